@@ -1,0 +1,59 @@
+"""Validated configuration: pydantic sections loaded from YAML, unknown keys rejected and named."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from slam.config.input import InputConfig, TimeFieldConfig
+from slam.errors import SlamError
+
+__all__ = ["InputConfig", "SlamConfig", "TimeFieldConfig", "load_config", "write_config"]
+
+
+class SlamConfig(BaseModel):
+    """The whole effective configuration of a run."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    input: InputConfig = Field(default_factory=InputConfig)
+
+
+def _describe(error: ValidationError, path: Path | None) -> str:
+    first = error.errors()[0]
+    where = ".".join(str(part) for part in first["loc"]) or "<root>"
+    reason = "unknown key" if first["type"] == "extra_forbidden" else first["msg"]
+    more = f" (and {error.error_count() - 1} more)" if error.error_count() > 1 else ""
+    return f"{path or 'config'}: {where}: {reason}{more}"
+
+
+def load_config(path: Path | None = None, **overrides: dict) -> SlamConfig:
+    """Defaults, then the YAML file, then per-section overrides (e.g. from command-line flags)."""
+    data: dict = {}
+    if path is not None:
+        try:
+            data = yaml.safe_load(Path(path).read_text()) or {}
+        except FileNotFoundError as exc:
+            raise SlamError(f"{path}: no such config file") from exc
+        except yaml.YAMLError as exc:
+            raise SlamError(f"{path}: not valid YAML ({exc.__class__.__name__})") from exc
+        if not isinstance(data, dict):
+            raise SlamError(f"{path}: a config file must be a mapping of sections")
+    for section, values in overrides.items():
+        merged = dict(data.get(section) or {})
+        merged.update({k: v for k, v in values.items() if v is not None})
+        data[section] = merged
+    try:
+        return SlamConfig.model_validate(data)
+    except ValidationError as exc:
+        raise SlamError(_describe(exc, path)) from exc
+
+
+def write_config(config: SlamConfig, path: Path) -> None:
+    """Write the effective config next to a result, so every result says how it was made."""
+    from slam.io.atomic import atomic_path
+
+    with atomic_path(path) as tmp:
+        tmp.write_text(yaml.safe_dump(config.model_dump(mode="json"), sort_keys=False))

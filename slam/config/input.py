@@ -1,0 +1,46 @@
+"""Config section for reading data: which topics, and how to read per-point time."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+
+class TimeFieldConfig(BaseModel):
+    """An explicit per-point time field, for clouds whose driver we do not recognise."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    name: str = Field(description="PointCloud2 field holding the per-point time")
+    scale: float = Field(gt=0, description="seconds per unit of the field (1e-9 for nanoseconds)")
+    absolute: bool = Field(
+        default=False, description="true: absolute time; false: offset from the sweep start"
+    )
+
+
+class InputConfig(BaseModel):
+    """Where the scans, IMU and GNSS come from. Topics left empty are found by message type."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    scan_topic: str | None = Field(default=None, description="PointCloud2 or LaserScan topic")
+    imu_topic: str | None = Field(default=None, description="sensor_msgs/Imu topic")
+    gnss_topic: str | None = Field(default=None, description="sensor_msgs/NavSatFix topic")
+    time_field: TimeFieldConfig | None = Field(
+        default=None, description="override the detected per-point time field"
+    )
+    stamp_marks: Literal["start", "end"] = Field(
+        default="start", description="which instant of the sweep header.stamp marks"
+    )
+    sweep_period: float = Field(
+        default=0.1, gt=0, description="sweep duration (s) when the cloud has no time field"
+    )
+    reorder_window: float = Field(
+        default=1.0,
+        ge=0,
+        description="seconds of records buffered to put header stamps in order",
+    )
+    kitti_azimuth_time: bool = Field(
+        default=True, description="KITTI: derive per-point time from the azimuth of the sweep"
+    )
