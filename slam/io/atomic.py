@@ -11,22 +11,26 @@ from pathlib import Path
 
 @contextmanager
 def atomic_path(final: Path) -> Iterator[Path]:
-    """Yield a temporary sibling path (file or folder); rename it to `final` only on success."""
+    """Yield a path with `final`'s name inside a hidden sibling folder; on success move it to
+    `final` (a file or a folder) in one rename, on failure remove it."""
     final = Path(final)
     final.parent.mkdir(parents=True, exist_ok=True)
-    tmp = final.with_name(f".{final.name}.partial-{os.getpid()}")
-    _remove(tmp)
+    staging = final.parent / f".{final.name}.partial-{os.getpid()}"
+    remove_path(staging)
+    staging.mkdir()
     try:
+        tmp = staging / final.name
         yield tmp
-    except BaseException:
-        _remove(tmp)
-        raise
-    if final.is_dir() and not final.is_symlink():
-        shutil.rmtree(final)
-    os.replace(tmp, final)
+        if not tmp.exists():
+            raise FileNotFoundError(f"{tmp} was not written")
+        remove_path(final)
+        os.replace(tmp, final)
+    finally:
+        remove_path(staging)
 
 
-def _remove(path: Path) -> None:
+def remove_path(path: Path) -> None:
+    """Remove a file, link or folder if it exists."""
     if path.is_dir() and not path.is_symlink():
         shutil.rmtree(path)
     elif path.exists() or path.is_symlink():

@@ -212,8 +212,10 @@ class BagSource:
 def _format_of(reader: AnyReader) -> str:
     if not reader.is2:
         return "ros1"
-    storage = type(reader.readers[0].storage).__name__.lower()  # type: ignore[attr-defined]
-    return "ros2-mcap" if "mcap" in storage else "ros2-sqlite3"
+    storage = reader.readers[0].storage  # type: ignore[attr-defined]
+    files = [str(f.get("path", "")) if isinstance(f, dict) else str(f) for f in getattr(storage, "files", [])]
+    files = files or [type(storage).__name__]  # a bare .mcap file is read by McapReader
+    return "ros2-mcap" if any("mcap" in f.lower() for f in files) else "ros2-sqlite3"
 
 
 def _reason(exc: BaseException) -> str:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 
@@ -15,7 +16,9 @@ def stamp_to_ns(stamp: Any) -> int:
 
 
 def sec_to_ns(seconds: float) -> int:
-    return int(round(seconds * 1e9))
+    """Float seconds to integer ns without the ~100 ns loss of `seconds * 1e9` at epoch scale."""
+    whole = math.floor(seconds)
+    return whole * 1_000_000_000 + int(round((seconds - whole) * 1e9))
 
 
 def make_time(typestore: Any, seconds: float) -> Any:

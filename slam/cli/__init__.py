@@ -1,0 +1,44 @@
+"""The `slam` command line: a thin layer over the library."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+import typer
+
+from slam import __version__
+from slam.cli import info as info_cmd
+from slam.cli.common import state
+
+app = typer.Typer(
+    name="slam",
+    help="Offline LiDAR graph-SLAM for recorded ROS bags, built for solar parks.",
+    rich_markup_mode="rich",
+    no_args_is_help=True,
+    pretty_exceptions_show_locals=False,
+    add_completion=False,
+)
+
+
+def _version(value: bool) -> None:
+    if value:
+        typer.echo(f"solarslam {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    debug: Annotated[bool, typer.Option("--debug", help="Show tracebacks for bad input.")] = False,
+    version: Annotated[
+        bool, typer.Option("--version", callback=_version, is_eager=True, help="Print the version.")
+    ] = False,
+) -> None:
+    """Offline LiDAR graph-SLAM for recorded ROS bags, built for solar parks."""
+    state.debug = debug
+
+
+app.command("info")(info_cmd.info)
+
+
+def main() -> None:
+    app()

@@ -1,0 +1,59 @@
+"""What every command shares: one-line errors with exit code 2, options, consoles."""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Callable
+from pathlib import Path
+from typing import Annotated, Any, TypeVar
+
+import typer
+from rich.console import Console
+
+from slam.errors import SlamError
+
+console = Console()
+err_console = Console(stderr=True)
+EXIT_BAD_INPUT = 2
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+
+class _State:
+    debug = False
+
+
+state = _State()
+
+
+def reports_errors(func: F) -> F:
+    """Turn a `SlamError` into one line on stderr and exit code 2 (a traceback with --debug)."""
+
+    @functools.wraps(func)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        try:
+            return func(*args, **kwargs)
+        except SlamError as exc:
+            if state.debug:
+                raise
+            err_console.print(f"[bold red]error:[/] {exc}", highlight=False, soft_wrap=True)
+            raise typer.Exit(EXIT_BAD_INPUT) from None
+        except KeyboardInterrupt:
+            err_console.print("[yellow]interrupted[/]: nothing was written")
+            raise typer.Exit(130) from None
+
+    return wrapper  # type: ignore[return-value]
+
+
+ConfigOption = Annotated[
+    Path | None, typer.Option("--config", "-c", help="YAML config file (see configs/).")
+]
+ScanTopicOption = Annotated[
+    str | None, typer.Option("--scan-topic", help="PointCloud2 or LaserScan topic (default: found by type).")
+]
+ImuTopicOption = Annotated[
+    str | None, typer.Option("--imu-topic", help="Imu topic (default: found by type).")
+]
+GnssTopicOption = Annotated[
+    str | None, typer.Option("--gnss-topic", help="NavSatFix topic (default: found by type).")
+]

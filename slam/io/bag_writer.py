@@ -1,0 +1,98 @@
+"""Write bags in the three formats users record: ROS1, ROS2 sqlite3 and ROS2 MCAP.
+
+The bag appears at its path only once it is complete (written under a temporary name first).
+"""
+
+from __future__ import annotations
+
+from contextlib import ExitStack
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+from rosbags.rosbag1 import Writer as Ros1Writer
+from rosbags.rosbag2 import StoragePlugin
+from rosbags.rosbag2 import Writer as Ros2Writer
+from rosbags.typesys import Stores, get_typestore
+
+from slam.io.atomic import atomic_path
+from slam.io.messages import imu_message, make_header, navsatfix_message
+from slam.io.pointcloud2 import make_pointcloud2
+from slam.io.records import GnssFix, ImuSample
+from slam.io.stamps import sec_to_ns
+
+BagFormat = Literal["ros1", "ros2-sqlite3", "ros2-mcap"]
+BAG_FORMATS: tuple[str, ...] = ("ros1", "ros2-sqlite3", "ros2-mcap")
+
+
+def typestore_for(fmt: str) -> Any:
+    return get_typestore(Stores.ROS1_NOETIC if fmt == "ros1" else Stores.ROS2_HUMBLE)
+
+
+def open_rosbags_writer(path: Path, fmt: str, ros2_version: int = 9) -> Any:
+    """An unopened rosbags writer for a format."""
+    if fmt == "ros1":
+        return Ros1Writer(path)
+    if fmt not in BAG_FORMATS:
+        raise ValueError(f"unknown bag format {fmt!r} (choose from {', '.join(BAG_FORMATS)})")
+    plugin = StoragePlugin.MCAP if fmt == "ros2-mcap" else StoragePlugin.SQLITE3
+    return Ros2Writer(path, version=ros2_version, storage_plugin=plugin)
+
+
+class BagWriter:
+    """Typed records and messages to a new bag; use as a context manager."""
+
+    def __init__(self, path: Path, fmt: BagFormat = "ros1") -> None:
+        self.path = Path(path)
+        self.format = fmt
+        self.typestore = typestore_for(fmt)
+        self._stack = ExitStack()
+        self._writer: Any = None
+        self._connections: dict[str, Any] = {}
+        self._seq: dict[str, int] = {}
+
+    def __enter__(self) -> BagWriter:
+        tmp = self._stack.enter_context(atomic_path(self.path))
+        self._writer = open_rosbags_writer(tmp, self.format)
+        self._writer.open()
+        return self
+
+    def __exit__(self, exc_type: object, *rest: object) -> None:
+        try:
+            if self._writer is not None:
+                self._writer.close()
+        finally:
+            self._stack.__exit__(exc_type, *rest)
+
+    def _serialize(self, msg: Any, msgtype: str) -> bytes:
+        if self.format == "ros1":
+            return self.typestore.serialize_ros1(msg, msgtype)
+        return self.typestore.serialize_cdr(msg, msgtype)
+
+    def _next_seq(self, topic: str) -> int:
+        self._seq[topic] = self._seq.get(topic, -1) + 1
+        return self._seq[topic]
+
+    def write(self, topic: str, msgtype: str, msg: Any, stamp: float) -> None:
+        """Write one message, recorded at `stamp` (float seconds)."""
+        if topic not in self._connections:
+            self._connections[topic] = self._writer.add_connection(
+                topic, msgtype, typestore=self.typestore
+            )
+        self._writer.write(self._connections[topic], sec_to_ns(stamp), self._serialize(msg, msgtype))
+
+    def write_cloud(
+        self, topic: str, stamp: float, frame_id: str, points: np.ndarray, record_time: float | None = None
+    ) -> None:
+        """A PointCloud2 holding a structured array's fields, e.g. x, y, z, intensity, t, ring."""
+        header = make_header(self.typestore, stamp, frame_id, self._next_seq(topic))
+        msg = make_pointcloud2(self.typestore, header, points)
+        self.write(topic, "sensor_msgs/msg/PointCloud2", msg, stamp if record_time is None else record_time)
+
+    def write_imu(self, topic: str, sample: ImuSample) -> None:
+        msg = imu_message(self.typestore, sample, self._next_seq(topic))
+        self.write(topic, "sensor_msgs/msg/Imu", msg, sample.stamp)
+
+    def write_gnss(self, topic: str, fix: GnssFix) -> None:
+        msg = navsatfix_message(self.typestore, fix, self._next_seq(topic))
+        self.write(topic, "sensor_msgs/msg/NavSatFix", msg, fix.stamp)

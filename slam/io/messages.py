@@ -1,0 +1,59 @@
+"""Build standard ROS messages (Header, Imu, NavSatFix) for a ROS1 or ROS2 typestore."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from slam.io.records import GnssFix, ImuSample
+from slam.io.stamps import make_time
+
+
+def make_header(typestore: Any, stamp: float, frame_id: str, seq: int = 0) -> Any:
+    header = typestore.types["std_msgs/msg/Header"]
+    fields = header.__dataclass_fields__
+    kwargs: dict[str, Any] = {"stamp": make_time(typestore, stamp), "frame_id": frame_id}
+    if "seq" in fields:  # ROS1 headers carry a sequence number
+        kwargs["seq"] = seq
+    return header(**kwargs)
+
+
+def _vector3(typestore: Any, v: np.ndarray) -> Any:
+    return typestore.types["geometry_msgs/msg/Vector3"](x=float(v[0]), y=float(v[1]), z=float(v[2]))
+
+
+def imu_message(typestore: Any, sample: ImuSample, seq: int = 0) -> Any:
+    """A `sensor_msgs/Imu`; without orientation its covariance is flagged -1, as REP 145 says."""
+    q = sample.orientation if sample.orientation is not None else np.array([0.0, 0.0, 0.0, 1.0])
+    orientation_cov = sample.orientation_covariance.reshape(-1).astype(np.float64)
+    if sample.orientation is None:
+        orientation_cov = np.zeros(9)
+        orientation_cov[0] = -1.0
+    return typestore.types["sensor_msgs/msg/Imu"](
+        header=make_header(typestore, sample.stamp, sample.frame_id, seq),
+        orientation=typestore.types["geometry_msgs/msg/Quaternion"](
+            x=float(q[0]), y=float(q[1]), z=float(q[2]), w=float(q[3])
+        ),
+        orientation_covariance=orientation_cov,
+        angular_velocity=_vector3(typestore, sample.angular_velocity),
+        angular_velocity_covariance=sample.angular_velocity_covariance.reshape(-1).astype(np.float64),
+        linear_acceleration=_vector3(typestore, sample.linear_acceleration),
+        linear_acceleration_covariance=sample.linear_acceleration_covariance.reshape(-1).astype(
+            np.float64
+        ),
+    )
+
+
+def navsatfix_message(typestore: Any, fix: GnssFix, seq: int = 0) -> Any:
+    return typestore.types["sensor_msgs/msg/NavSatFix"](
+        header=make_header(typestore, fix.stamp, fix.frame_id, seq),
+        status=typestore.types["sensor_msgs/msg/NavSatStatus"](
+            status=int(fix.status), service=int(fix.service)
+        ),
+        latitude=float(fix.latitude),
+        longitude=float(fix.longitude),
+        altitude=float(fix.altitude),
+        position_covariance=fix.covariance.reshape(-1).astype(np.float64),
+        position_covariance_type=int(fix.covariance_type),
+    )
