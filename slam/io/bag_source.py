@@ -101,7 +101,8 @@ class BagSource:
             reader = AnyReader(self.paths, default_typestore=get_typestore(Stores.ROS2_HUMBLE))
             reader.open()
         except Exception as exc:  # rosbags raises several types for unreadable input
-            raise SlamError(f"{self.path}: not a readable ROS bag ({_reason(exc)})") from exc
+            hint = "; an unindexed ROS1 bag needs `rosbag reindex`" if "index" in str(exc).lower() else ""
+            raise SlamError(f"{self.path}: not a readable ROS bag ({_reason(exc)}{hint})") from exc
         self._reader = reader
         self.format = _format_of(reader)
         return self

@@ -25,16 +25,16 @@ def _sample_bag_clouds(source: BagSource, topic: str, samples: int) -> dict[str,
     conns = source.connections(topic)
     reader = source.reader
     start, end = reader.start_time, reader.end_time
+    total = sum(c.msgcount for c in conns)
+    starts = [None] if total <= samples else [start + (end - start) * k // samples for k in range(samples)]
     seen: set[int] = set()
     points: list[int] = []
     valid: list[int] = []
-    stamps: list[float] = []
     first_msg = None
-    for k in range(samples):
-        t0 = start + (end - start) * k // samples
+    for t0 in starts:
         for conn, timestamp, rawdata in source.raw_messages(conns, start=t0):
             if timestamp in seen:
-                break
+                continue
             seen.add(timestamp)
             msg = reader.deserialize(rawdata, conn.msgtype)
             first_msg = first_msg or msg
@@ -42,8 +42,8 @@ def _sample_bag_clouds(source: BagSource, topic: str, samples: int) -> dict[str,
             assert isinstance(scan, Scan)
             points.append(int(msg.width) * int(msg.height) if conn.msgtype == POINTCLOUD2 else len(msg.ranges))
             valid.append(len(scan))
-            stamps.append(scan.stamp)
-            break
+            if t0 is not None:
+                break
     info: dict[str, Any] = {"sampled": len(points), "points": _summary(points), "valid_points": _summary(valid)}
     if first_msg is not None and conns[0].msgtype == POINTCLOUD2:
         fields = cloud_fields(first_msg)
