@@ -166,7 +166,7 @@ def fix_msg(ts: Any, stamp: float, lat: float, lon: float, alt: float, status: i
     )
 
 
-class TestBag:
+class RawBag:
     """Writes messages with the plain rosbags writers and remembers what was written."""
 
     def __init__(self, path: Path, fmt: str) -> None:
@@ -178,7 +178,7 @@ class TestBag:
             self.writer = Ros2Writer(path, version=9, storage_plugin=plugin)
         self.conns: dict[str, Any] = {}
 
-    def __enter__(self) -> TestBag:
+    def __enter__(self) -> RawBag:
         self.writer.open()
         return self
 
@@ -202,7 +202,7 @@ def write_sensor_bag(
     rng = np.random.default_rng(seed)
     t0 = 1_700_000_000.25
     truth: dict[str, list] = {"clouds": [], "imu": [], "gnss": []}
-    with TestBag(path, fmt) as bag:
+    with RawBag(path, fmt) as bag:
         events: list[tuple[float, str, str, Any]] = []
         for k in range(scans):
             msg, cloud = make_cloud(bag.ts, driver, t0 + 0.1 * k, rng)

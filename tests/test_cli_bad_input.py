@@ -9,7 +9,7 @@ import pytest
 from typer.testing import CliRunner
 
 from slam.cli import app
-from tests.bagmaker import TestBag, make_cloud, write_sensor_bag
+from tests.bagmaker import RawBag, make_cloud, write_sensor_bag
 
 runner = CliRunner()
 
@@ -64,7 +64,7 @@ def test_topic_that_does_not_exist_lists_the_ones_that_do(tmp_path: Path) -> Non
 
 
 def _bag_with_cloud(path: Path, edit) -> None:
-    with TestBag(path, "ros1") as bag:
+    with RawBag(path, "ros1") as bag:
         msg, _ = make_cloud(bag.ts, "ouster", 5.0, np.random.default_rng(0), width=8)
         edit(msg)
         bag.write("/points", "sensor_msgs/msg/PointCloud2", msg, 5.1)

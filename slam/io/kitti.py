@@ -91,7 +91,7 @@ def oxts_records(line: str, stamp: float, where: str) -> tuple[GnssFix, ImuSampl
         latitude=lat,
         longitude=lon,
         altitude=alt,
-        status=oxts_status(int(v[28])),
+        status=oxts_status(int(v[27])),
         covariance=np.diag([sigma**2, sigma**2, (2 * sigma) ** 2]),
         covariance_type=COVARIANCE_TYPE_APPROXIMATED,
         frame_id="oxts",

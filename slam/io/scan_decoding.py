@@ -32,11 +32,14 @@ def decode_pointcloud2(msg: Any, config: InputConfig, where: str) -> Scan:
     missing = [axis for axis in ("x", "y", "z") if axis not in names]
     if missing:
         raise SlamError(f"{where}: cloud has no '{missing[0]}' field (fields: {', '.join(names)})")
-    xyz = np.empty((arr.shape[0], 3), dtype=np.float64)
-    for column, axis in enumerate(("x", "y", "z")):
-        xyz[:, column] = arr[axis]
-    valid = np.isfinite(xyz).all(axis=1) & xyz.any(axis=1)
+    x, y, z = arr["x"], arr["y"], arr["z"]
+    r2 = x * x + y * y + z * z  # non-finite if any coordinate is; zero for no-returns
+    valid = np.isfinite(r2) & (r2 > 0)
     index = np.flatnonzero(valid)
+    take = slice(None) if index.size == arr.shape[0] else index
+    xyz = np.empty((index.size, 3), dtype=np.float64)
+    for column, values in enumerate((x, y, z)):
+        xyz[:, column] = values[take]
     stamp = stamp_to_sec(msg.header.stamp)
 
     intensity_name = _first_present(INTENSITY_FIELDS, names)
@@ -45,16 +48,16 @@ def decode_pointcloud2(msg: Any, config: InputConfig, where: str) -> Scan:
     if config.time_field is not None and spec is None:
         raise SlamError(f"{where}: configured time field '{config.time_field.name}' is not in the cloud")
     if spec is not None:
-        time, sweep_start = sweep_times(arr[spec.name][index], spec, stamp, config.stamp_marks)
+        time, sweep_start = sweep_times(arr[spec.name][take], spec, stamp, config.stamp_marks)
     else:
         time = None
         sweep_start = stamp if config.stamp_marks == "start" else stamp - config.sweep_period
     return Scan(
         stamp=stamp,
-        points=xyz[index],
+        points=xyz,
         frame_id=str(msg.header.frame_id),
-        intensity=None if intensity_name is None else arr[intensity_name][index].astype(np.float32),
-        ring=None if ring_name is None else arr[ring_name][index].astype(np.uint16),
+        intensity=None if intensity_name is None else arr[intensity_name][take].astype(np.float32),
+        ring=None if ring_name is None else arr[ring_name][take].astype(np.uint16),
         time=time,
         sweep_start=sweep_start,
         source_index=index,

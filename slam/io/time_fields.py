@@ -63,9 +63,9 @@ def sweep_times(
     `stamp` is `header.stamp`; `stamp_marks` says whether it is the first or the last instant.
     """
     values = raw.astype(np.float64) * spec.scale
-    absolute = spec.absolute or (values.size > 0 and float(np.median(values)) > _ABSOLUTE_THRESHOLD_S)
     if values.size == 0:
         return values, stamp
+    absolute = spec.absolute or float(values.max()) > _ABSOLUTE_THRESHOLD_S
     if absolute:
         start = stamp if stamp_marks == "start" else float(values.min())
         return values - start, start

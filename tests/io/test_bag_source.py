@@ -9,7 +9,7 @@ from slam.config.input import InputConfig
 from slam.errors import SlamError
 from slam.io import GnssFix, ImuSample, Scan, open_source
 from slam.io.source import StreamStats, reorder_by_stamp
-from tests.bagmaker import TestBag, make_cloud, write_sensor_bag
+from tests.bagmaker import RawBag, make_cloud, write_sensor_bag
 
 FORMATS = ["ros1", "ros2-sqlite3", "ros2-mcap"]
 
@@ -56,7 +56,7 @@ def test_reader_yields_exact_records_in_stamp_order(tmp_path: Path, fmt: str, dr
 
 def test_kinds_can_be_selected_and_missing_kinds_are_skipped(tmp_path: Path) -> None:
     path = tmp_path / "scans_only.bag"
-    with TestBag(path, "ros1") as bag:
+    with RawBag(path, "ros1") as bag:
         for k in range(3):
             msg, _ = make_cloud(bag.ts, "ouster", 10.0 + 0.1 * k, np.random.default_rng(k))
             bag.write("/os/points", "sensor_msgs/msg/PointCloud2", msg, 10.05 + 0.1 * k)
@@ -72,7 +72,7 @@ def test_split_ros1_bag_reads_as_one(tmp_path: Path) -> None:
     parts = [tmp_path / "run_0.bag", tmp_path / "run_1.bag"]
     stamps = []
     for i, part in enumerate(parts):
-        with TestBag(part, "ros1") as bag:
+        with RawBag(part, "ros1") as bag:
             for k in range(4):
                 stamp = 100.0 + i * 0.4 + k * 0.1
                 stamps.append(stamp)
@@ -87,7 +87,7 @@ def test_split_ros1_bag_reads_as_one(tmp_path: Path) -> None:
 def test_out_of_order_header_stamps_are_sorted(tmp_path: Path) -> None:
     path = tmp_path / "late.bag"
     order = [1.0, 1.2, 1.1, 1.3, 1.5, 1.4]
-    with TestBag(path, "ros1") as bag:
+    with RawBag(path, "ros1") as bag:
         for i, stamp in enumerate(order):
             msg, _ = make_cloud(bag.ts, "ouster", stamp, np.random.default_rng(i), width=4)
             bag.write("/p", "sensor_msgs/msg/PointCloud2", msg, 2.0 + 0.1 * i)
@@ -108,7 +108,7 @@ def test_records_older_than_the_window_are_kept_and_counted() -> None:
 
 def test_topic_selection_errors_name_the_choices(tmp_path: Path) -> None:
     path = tmp_path / "two.bag"
-    with TestBag(path, "ros1") as bag:
+    with RawBag(path, "ros1") as bag:
         for topic in ("/a/points", "/b/points"):
             msg, _ = make_cloud(bag.ts, "ouster", 1.0, np.random.default_rng(0), width=4)
             bag.write(topic, "sensor_msgs/msg/PointCloud2", msg, 1.0)
