@@ -1,0 +1,55 @@
+"""An IMU rigidly mounted on the LiDAR: gyro and accelerometer with white noise and drifting bias."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from slam.io.records import ImuSample
+from slam.sim.config import ImuConfig
+from slam.sim.trajectory import GRAVITY, Trajectory
+
+
+class Imu:
+    """Samples at `rate_hz`; the true specific force and body rate plus noise and bias.
+
+    The IMU frame has the LiDAR's orientation and sits at `offset` in the LiDAR frame.
+    """
+
+    def __init__(self, config: ImuConfig, rng: np.random.Generator) -> None:
+        self.config = config
+        self.rng = rng
+        self.dt = 1.0 / config.rate_hz
+        self.gyro_bias = rng.normal(0.0, config.gyro_bias, 3)
+        self.accel_bias = rng.normal(0.0, config.accel_bias, 3)
+        self.offset = np.asarray(config.offset, dtype=np.float64)
+
+    def true_measurements(self, trajectory: Trajectory, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Noise-free body rates and specific forces (N, 3) at `times`."""
+        _, acc = trajectory.point_velocity_and_acceleration(times, self.offset)
+        rot = trajectory.rotation(times)
+        specific_force = rot.inv().apply(acc - GRAVITY)
+        return trajectory.angular_velocity(times), specific_force
+
+    def samples(self, trajectory: Trajectory, times: np.ndarray) -> list[ImuSample]:
+        """Measurements at `times` (consecutive, spaced `dt`), advancing the bias random walks."""
+        c = self.config
+        gyro, accel = self.true_measurements(trajectory, times)
+        out = []
+        sqrt_rate = np.sqrt(c.rate_hz)
+        gyro_var = (c.gyro_noise * sqrt_rate) ** 2
+        accel_var = (c.accel_noise * sqrt_rate) ** 2
+        for k, stamp in enumerate(times):
+            self.gyro_bias += self.rng.normal(0.0, c.gyro_bias_walk * np.sqrt(self.dt), 3)
+            self.accel_bias += self.rng.normal(0.0, c.accel_bias_walk * np.sqrt(self.dt), 3)
+            out.append(
+                ImuSample(
+                    stamp=float(stamp),
+                    angular_velocity=gyro[k] + self.gyro_bias + self.rng.normal(0.0, c.gyro_noise * sqrt_rate, 3),
+                    linear_acceleration=accel[k] + self.accel_bias + self.rng.normal(0.0, c.accel_noise * sqrt_rate, 3),
+                    orientation=None,
+                    angular_velocity_covariance=np.eye(3) * gyro_var,
+                    linear_acceleration_covariance=np.eye(3) * accel_var,
+                    frame_id=c.frame_id,
+                )
+            )
+        return out

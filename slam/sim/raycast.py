@@ -1,0 +1,295 @@
+"""Cast LiDAR rays into the park: nearest hit distance, its class and the incidence cosine.
+
+Everything is vectorized over rays; each structure narrows the rays it tests first (its band in y,
+the rays not already stopped closer), so a 64×1024 sweep costs a few tens of milliseconds.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from slam.sim.scene import FENCE, GROUND, NONE, PANEL, POLE, RAIL, VEGETATION, Row, Scene
+
+_EPS = 1e-9
+
+
+@dataclass
+class Hits:
+    t: np.ndarray  # distance along the ray (inf: no return)
+    cls: np.ndarray  # class index (scene.CLASS_NAMES)
+    cos_inc: np.ndarray  # |cos| of the incidence angle
+
+    def take(self, idx: np.ndarray, t: np.ndarray, cls: int, cos_inc: np.ndarray) -> None:
+        closer = t < self.t[idx]
+        idx = idx[closer]
+        self.t[idx] = t[closer]
+        self.cls[idx] = cls
+        self.cos_inc[idx] = np.broadcast_to(cos_inc, closer.shape)[closer]
+
+
+def cast(
+    scene: Scene,
+    origins: np.ndarray,
+    origin_of: np.ndarray,
+    D: np.ndarray,
+    time: float,
+    rng: np.random.Generator,
+    max_range: float,
+) -> Hits:
+    """Nearest hit of each ray: unit directions D (M, 3) from `origins[origin_of]`.
+
+    Rays share few origins (one per LiDAR column), so terrain under the origins is evaluated once.
+    """
+    m = D.shape[0]
+    O = origins[origin_of]
+    hits = Hits(np.full(m, np.inf), np.full(m, NONE, np.uint8), np.zeros(m))
+    h0, g0 = scene.height_and_gradient(origins[:, :2])
+    ground_at_origin = h0[origin_of]
+    _ground(scene, O, D, hits, max_range, ground_at_origin, g0[origin_of])
+    # Each ray can only meet the rows its path crosses before the ground stops it or it climbs above
+    # the highest panel edge.
+    park = scene.config.park
+    top = max(float(r.table_base.max()) for r in scene.rows) + park.low_edge + scene.panel_rise + 0.1
+    climb = np.where(D[:, 2] > _EPS, (top - O[:, 2]) / np.maximum(D[:, 2], _EPS), np.inf)
+    reach = np.minimum(np.minimum(hits.t, climb), max_range)
+    y_end = O[:, 1] + reach * D[:, 1]
+    half = (scene.rows[0].y_high - scene.rows[0].y_low) / 2
+    first_row = np.ceil((np.minimum(O[:, 1], y_end) - half - scene.rows[0].y) / park.row_spacing - 1e-9)
+    last_row = np.floor((np.maximum(O[:, 1], y_end) + half - scene.rows[0].y) / park.row_spacing + 1e-9)
+    centre_y = float(np.mean(origins[:, 1]))
+    for r in sorted(range(len(scene.rows)), key=lambda i: abs(scene.rows[i].y - centre_y)):
+        row = scene.rows[r]
+        alive = np.flatnonzero((first_row <= r) & (last_row >= r))
+        if alive.size == 0:
+            continue
+        o, d = O[alive], D[alive]
+        sub = Hits(hits.t[alive], hits.cls[alive], hits.cos_inc[alive])
+        _panels(scene, row, o, d, sub)
+        for line in range(2):
+            width = _line_width(scene)
+            band = _band(o, d, row.pole_lines[line] - width, row.pole_lines[line] + width, sub.t)
+            if band.size:
+                ob, db = o[band], d[band]
+                lh = Hits(sub.t[band], sub.cls[band], sub.cos_inc[band])
+                _poles(scene, row, line, ob, db, lh)
+                _rails(scene, row, line, ob, db, lh)
+                sub.t[band], sub.cls[band], sub.cos_inc[band] = lh.t, lh.cls, lh.cos_inc
+        hits.t[alive], hits.cls[alive], hits.cos_inc[alive] = sub.t, sub.cls, sub.cos_inc
+    if scene.config.park.fence:
+        _fence(scene, O, D, hits, rng)
+    if scene.veg_height > 0:
+        _vegetation(scene, O, D, hits, time, rng, max_range, ground_at_origin, scene.canopy(origins[:, :2], time)[origin_of])
+    hits.t[hits.t > max_range] = np.inf
+    hits.cls[~np.isfinite(hits.t)] = NONE
+    return hits
+
+
+def _line_width(scene: Scene) -> float:
+    return max(scene.config.park.pole_radius, scene.config.park.rail_radius)
+
+
+def _ground(
+    scene: Scene, O: np.ndarray, D: np.ndarray, hits: Hits, max_range: float, h0: np.ndarray, g0: np.ndarray
+) -> None:
+    """Newton's method on z(t) - h(x(t), y(t)), started from the tangent plane under the origin."""
+    drop = np.einsum("ij,ij->i", g0, D[:, :2]) - D[:, 2]  # how fast the ray nears the tangent plane
+    down = np.flatnonzero(drop > 1e-4)
+    o, d = O[down], D[down]
+    t = np.minimum((o[:, 2] - h0[down]) / drop[down], max_range)
+    for _ in range(3):
+        h, grad = scene.height_and_gradient(o[:, :2] + t[:, None] * d[:, :2])
+        f = o[:, 2] + t * d[:, 2] - h
+        df = d[:, 2] - np.einsum("ij,ij->i", grad, d[:, :2])
+        t = t - f / np.where(np.abs(df) > _EPS, df, -_EPS)
+    h, grad = scene.height_and_gradient(o[:, :2] + t[:, None] * d[:, :2])
+    ok = (np.abs(o[:, 2] + t * d[:, 2] - h) < 1e-3) & (t > 0) & (t <= max_range)
+    grad = grad[ok]
+    normal = np.c_[-grad, np.ones(len(grad))]
+    normal /= np.linalg.norm(normal, axis=1, keepdims=True)
+    cos_inc = np.abs(np.einsum("ij,ij->i", normal, d[ok]))
+    hits.take(down[ok], t[ok], GROUND, cos_inc)
+
+
+def _band(O: np.ndarray, D: np.ndarray, y0: float, y1: float, t_best: np.ndarray) -> np.ndarray:
+    """Rays that are inside the band y0 <= y <= y1 somewhere between 0 and their current hit."""
+    dy = np.where(np.abs(D[:, 1]) > _EPS, D[:, 1], _EPS)
+    ta = (y0 - O[:, 1]) / dy
+    tb = (y1 - O[:, 1]) / dy
+    t_in = np.minimum(ta, tb)
+    t_out = np.maximum(ta, tb)
+    return np.flatnonzero((t_out > 0) & (t_in < t_best))
+
+
+def _table_of(row: Row, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Index of the table at x and whether x is on it."""
+    k = np.clip(np.searchsorted(row.table_x0, x, side="right") - 1, 0, len(row.table_x0) - 1)
+    return k, (x >= row.table_x0[k]) & (x <= row.table_x1[k])
+
+
+def _panels(scene: Scene, row: Row, O: np.ndarray, D: np.ndarray, hits: Hits) -> None:
+    idx = _band(O, D, row.y_low, row.y_high, hits.t)
+    if idx.size == 0:
+        return
+    o, d = O[idx], D[idx]
+    n = scene.panel_normal()
+    nd = d @ n
+    nd = np.where(np.abs(nd) > _EPS, nd, _EPS)
+    offset = scene.config.park.low_edge - row.y_low * np.tan(scene.tilt)  # plane: z = base + offset + y tan
+
+    def intersect(base: np.ndarray) -> np.ndarray:
+        c = n[2] * (base + offset)  # n . (0, 0, base + offset): the plane through y = 0
+        return (c - o @ n) / nd
+
+    t = intersect(np.full(idx.size, row.table_base.mean()))
+    k, _ = _table_of(row, o[:, 0] + t * d[:, 0])
+    t = intersect(row.table_base[k])
+    p = o + t[:, None] * d
+    k2, on_table = _table_of(row, p[:, 0])
+    ok = (t > 0) & on_table & (k2 == k) & (p[:, 1] >= row.y_low) & (p[:, 1] <= row.y_high)
+    hits.take(idx[ok], t[ok], PANEL, np.abs(nd[ok]))
+
+
+def _poles(scene: Scene, row: Row, line: int, O: np.ndarray, D: np.ndarray, hits: Hits) -> None:
+    r = scene.config.park.pole_radius
+    yl = row.pole_lines[line]
+    idx = np.arange(O.shape[0])
+    o, d = O, D
+    dy = np.where(np.abs(d[:, 1]) > _EPS, d[:, 1], _EPS)
+    ta, tb = (yl - r - o[:, 1]) / dy, (yl + r - o[:, 1]) / dy
+    xa, xb = o[:, 0] + ta * d[:, 0], o[:, 0] + tb * d[:, 0]
+    lo, hi = np.minimum(xa, xb) - r, np.maximum(xa, xb) + r
+    forward = d[:, 0] >= 0
+    first = np.where(forward, np.searchsorted(row.pole_x, lo), np.searchsorted(row.pole_x, hi) - 1)
+    step = np.where(forward, 1, -1)
+    remaining = np.ones(idx.size, bool)
+    for attempt in range(2):  # the first pole along the ray, or the next if the ray passes over it
+        k = first + attempt * step
+        valid = remaining & (k >= 0) & (k < row.pole_x.size)
+        kk = np.clip(k, 0, row.pole_x.size - 1)
+        valid &= (row.pole_x[kk] >= lo) & (row.pole_x[kk] <= hi)
+        # circle intersection in the xy plane
+        cx = o[:, 0] - row.pole_x[kk]
+        cy = o[:, 1] - yl
+        a = d[:, 0] ** 2 + d[:, 1] ** 2
+        b = cx * d[:, 0] + cy * d[:, 1]
+        c = cx**2 + cy**2 - r**2
+        disc = b * b - a * c
+        valid &= disc >= 0
+        t = (-b - np.sqrt(np.maximum(disc, 0))) / np.maximum(a, _EPS)
+        z = o[:, 2] + t * d[:, 2]
+        z_top = scene.panel_z(row, row.pole_table[kk], np.full(idx.size, yl)) - 0.05
+        valid &= (t > 0) & (z >= row.pole_ground[line][kk]) & (z <= z_top)
+        if valid.any():
+            nx, ny = (cx + t * d[:, 0]) / r, (cy + t * d[:, 1]) / r
+            cos_inc = np.abs(nx * d[:, 0] + ny * d[:, 1])
+            hits.take(idx[valid], t[valid], POLE, cos_inc[valid])
+        remaining &= ~valid
+
+
+def _rails(scene: Scene, row: Row, line: int, O: np.ndarray, D: np.ndarray, hits: Hits) -> None:
+    """A rail under the panel above each pole line, along every table."""
+    r = scene.config.park.rail_radius
+    yl = row.pole_lines[line]
+    idx = np.arange(O.shape[0])
+    o, d = O, D
+
+    def intersect(zc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        cy, cz = o[:, 1] - yl, o[:, 2] - zc
+        a = np.maximum(d[:, 1] ** 2 + d[:, 2] ** 2, _EPS)
+        b = cy * d[:, 1] + cz * d[:, 2]
+        disc = b * b - a * (cy**2 + cz**2 - r**2)
+        return (-b - np.sqrt(np.maximum(disc, 0))) / a, disc >= 0
+
+    above_base = scene.panel_z(row, np.zeros(1, int), np.array([yl]))[0] - row.table_base[0] - 0.05 - r
+    t, _ = intersect(np.full(idx.size, row.table_base.mean() + above_base))
+    k, _ = _table_of(row, o[:, 0] + t * d[:, 0])
+    zc = row.table_base[k] + above_base
+    t, ok = intersect(zc)
+    k2, on_table = _table_of(row, o[:, 0] + t * d[:, 0])
+    ok &= (t > 0) & on_table & (k2 == k)
+    py = o[:, 1] + t * d[:, 1] - yl
+    pz = o[:, 2] + t * d[:, 2] - zc
+    cos_inc = np.abs(py * d[:, 1] + pz * d[:, 2]) / r
+    hits.take(idx[ok], t[ok], RAIL, cos_inc[ok])
+
+
+def _fence(scene: Scene, O: np.ndarray, D: np.ndarray, hits: Hits, rng: np.random.Generator) -> None:
+    """A porous chain-link fence: a ray that reaches it returns with probability 0.35."""
+    park = scene.config.park
+    m = park.fence_margin
+    x0, x1 = scene.x_min - m, scene.x_max + m
+    y0, y1 = scene.y_min - m, scene.y_max + m
+    for axis, value in ((0, x0), (0, x1), (1, y0), (1, y1)):
+        dd = np.where(np.abs(D[:, axis]) > _EPS, D[:, axis], _EPS)
+        t = (value - O[:, axis]) / dd
+        idx = np.flatnonzero((t > 0) & (t < hits.t))
+        t = t[idx]
+        p = O[idx] + t[:, None] * D[idx]
+        other = 1 - axis
+        lo, hi = (y0, y1) if axis == 0 else (x0, x1)
+        z_rel = p[:, 2] - scene.height(p[:, :2])
+        ok = (p[:, other] >= lo) & (p[:, other] <= hi) & (z_rel >= 0) & (z_rel <= park.fence_height)
+        ok &= rng.random(t.size) < 0.35
+        hits.take(idx[ok], t[ok], FENCE, np.abs(dd[idx[ok]]))
+
+
+def _vegetation(
+    scene: Scene,
+    O: np.ndarray,
+    D: np.ndarray,
+    hits: Hits,
+    time: float,
+    rng: np.random.Generator,
+    max_range: float,
+    ground0: np.ndarray,
+    hv0: np.ndarray,
+) -> None:
+    """Vegetation as a porous layer (Beer-Lambert), densest at the ground and thinning upwards.
+
+    Along each ray the height above ground and the canopy height are taken as linear in the distance
+    (between the sensor and the ray's end); the optical depth is integrated over four pieces of the
+    part inside the canopy, and an exponential draw decides where (or whether) the ray stops.
+    """
+    end = np.minimum(hits.t, max_range)
+    a0 = O[:, 2] - ground0
+    inside0 = a0 <= hv0
+    # Height above ground at the ray's end: 0 on the ground; elsewhere only where it may be low.
+    tallest = scene.veg_height * (1 + scene.config.vegetation.sway)
+    z_end = O[:, 2] + end * D[:, 2]
+    near = np.flatnonzero((hits.cls != GROUND) & (z_end < np.max(ground0) + tallest + 1.0))
+    a1 = np.full(end.size, np.inf)
+    a1[hits.cls == GROUND] = 0.0
+    a1[near] = z_end[near] - scene.height(O[near, :2] + end[near, None] * D[near, :2])
+    cand = np.flatnonzero(inside0 | (a1 <= tallest))
+    if cand.size == 0:
+        return
+    p_end = O[cand, :2] + end[cand, None] * D[cand, :2]
+    hv1 = scene.canopy(p_end, time)
+    a0c, a1c, hv0c, e = a0[cand], a1[cand], hv0[cand], end[cand]
+    # inside where 0 <= a(t) <= hv(t); a - hv is linear in t
+    g0, g1 = a0c - hv0c, a1c - hv1
+    in0, in1 = g0 <= 0, g1 <= 0
+    t_cross = e * g0 / np.where(np.abs(g0 - g1) > _EPS, g0 - g1, _EPS)
+    t_in = np.where(in0, 0.0, t_cross)
+    t_out = np.where(in1, e, t_cross)
+    keep = np.flatnonzero((in0 | in1) & (t_out > t_in))
+    cand, t_in, t_out, e = cand[keep], t_in[keep], t_out[keep], e[keep]
+    a0c, a1c, hv0c, hv1c = a0c[keep], a1c[keep], hv0c[keep], hv1[keep]
+    o, d = O[cand], D[cand]
+    need = rng.exponential(1.0, cand.size)  # optical depth at which the ray stops
+    stop = np.full(cand.size, np.inf)
+    pieces = 4
+    length = (t_out - t_in) / pieces
+    for j in range(pieces):
+        tm = t_in + (j + 0.5) * length
+        frac = tm / np.maximum(e, _EPS)
+        rel = np.clip((a0c + (a1c - a0c) * frac) / np.maximum(hv0c + (hv1c - hv0c) * frac, 1e-3), 0, 1)
+        rho = scene.density(o[:, :2] + tm[:, None] * d[:, :2]) * (1 - rel) ** 1.5
+        tau = rho * length
+        inside = np.isinf(stop) & (tau >= need)
+        stop[inside] = t_in[inside] + j * length[inside] + need[inside] / rho[inside]
+        need = need - tau
+    ok = np.isfinite(stop)
+    hits.take(cand[ok], stop[ok], VEGETATION, rng.uniform(0.3, 1.0, ok.sum()))

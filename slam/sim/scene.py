@@ -1,0 +1,162 @@
+"""The solar park's geometry, deterministic from the config and a seed.
+
+World frame = local ENU at the GNSS origin: x east (along the rows), y north, z up. Panels face south:
+each table's low edge is on its south side.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from slam.sim.config import SimConfig
+
+CLASS_NAMES = ("none", "ground", "vegetation", "panel", "pole", "rail", "fence")
+NONE, GROUND, VEGETATION, PANEL, POLE, RAIL, FENCE = range(len(CLASS_NAMES))
+
+# Vegetation per level: canopy height in corridors (m), density at the ground (1/m), shade factor
+VEGETATION_LEVELS = {
+    "none": (0.0, 0.0, 1.0),
+    "low": (0.13, 25.0, 0.7),
+    "high": (1.2, 4.0, 0.45),
+}
+
+
+@dataclass
+class Row:
+    """One row of tables: a shared panel slope, per-table base heights, poles on two lines."""
+
+    y: float  # centre line
+    y_low: float  # south (low) edge
+    y_high: float  # north (high) edge
+    table_x0: np.ndarray  # start of each table along x
+    table_x1: np.ndarray
+    table_base: np.ndarray  # ground height under each table's centre
+    pole_lines: tuple[float, float]  # y of the front and back pole lines (and rails)
+    pole_x: np.ndarray  # pole positions along x (same for both lines)
+    pole_table: np.ndarray  # table index of each pole
+    pole_ground: tuple[np.ndarray, np.ndarray]  # ground height at each pole, per line
+
+
+class Scene:
+    """Ground, tables with poles and rails, fence and vegetation fields of one park."""
+
+    def __init__(self, config: SimConfig) -> None:
+        self.config = config
+        park, ground = config.park, config.ground
+        rng = np.random.default_rng([config.seed, 1])
+        # Terrain: a mean slope plus a few long waves whose amplitudes add up to `undulation`.
+        k = 4
+        wavelengths = ground.wavelength * rng.uniform(0.7, 1.5, k)
+        angles = rng.uniform(0, np.pi, k)
+        self._wave_k = (2 * np.pi / wavelengths)[:, None] * np.c_[np.cos(angles), np.sin(angles)]
+        amps = rng.uniform(0.5, 1.0, k)
+        self._wave_a = ground.undulation * amps / amps.sum()
+        self._wave_phase = rng.uniform(0, 2 * np.pi, k)
+        # Vegetation texture: short waves (2-6 m) with random phases.
+        self._veg_k = rng.uniform(2 * np.pi / 6, 2 * np.pi / 2, (6, 1)) * _unit_vectors(rng, 6)
+        self._veg_phase = rng.uniform(0, 2 * np.pi, 6)
+
+        self.tilt = np.deg2rad(park.tilt_deg)
+        half = park.panel_width * np.cos(self.tilt) / 2
+        self.panel_rise = park.panel_width * np.sin(self.tilt)
+        period = park.table_length + park.table_gap
+        n_tables = max(1, int((park.row_length + park.table_gap) // period))
+        x0 = np.arange(n_tables) * period
+        x1 = x0 + park.table_length
+        self.rows: list[Row] = []
+        for r in range(park.rows):
+            y = r * park.row_spacing
+            base = self.height(np.c_[(x0 + x1) / 2, np.full(n_tables, y)])
+            lines = (y - 0.6 * half, y + 0.6 * half)
+            per_table = max(2, int(np.ceil((park.table_length - 0.6) / park.pole_pitch)) + 1)
+            px = np.concatenate([np.linspace(a + 0.3, b - 0.3, per_table) for a, b in zip(x0, x1, strict=True)])
+            pt = np.repeat(np.arange(n_tables), per_table)
+            grounds = tuple(self.height(np.c_[px, np.full(px.size, ly)]) for ly in lines)
+            self.rows.append(Row(y, y - half, y + half, x0, x1, base, lines, px, pt, grounds))
+        self.x_min, self.x_max = 0.0, float(x1[-1])
+        self.y_min, self.y_max = -half, (park.rows - 1) * park.row_spacing + half
+        level = VEGETATION_LEVELS[config.vegetation.level]
+        self.veg_height, self.veg_density, self.veg_shade = level
+        self._build_vegetation_grid()
+
+    def _build_vegetation_grid(self, cell: float = 0.2) -> None:
+        """Canopy height and density on a grid over the fenced area: lookups are cheap per ray."""
+        m = self.config.park.fence_margin + 1.0
+        self._grid_origin = np.array([self.x_min - m, self.y_min - m])
+        self._grid_cell = cell
+        nx = int(np.ceil((self.x_max - self.x_min + 2 * m) / cell)) + 1
+        ny = int(np.ceil((self.y_max - self.y_min + 2 * m) / cell)) + 1
+        gx, gy = np.meshgrid(self._grid_origin[0] + cell * np.arange(nx), self._grid_origin[1] + cell * np.arange(ny), indexing="ij")
+        xy = np.stack([gx, gy], axis=-1)
+        shade = 1 - (1 - self.veg_shade) * self.under_panel(xy)
+        texture = 0.5 + 0.8 * np.mean(np.sin(xy @ self._veg_k.T + self._veg_phase), axis=-1)
+        self._grid_canopy = self.veg_height * (0.55 + 0.45 * np.clip(texture, 0.0, 1.0)) * shade
+        self._grid_density = self.veg_density * shade
+
+    def _grid_index(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        ij = np.rint((xy - self._grid_origin) / self._grid_cell).astype(np.intp)
+        shape = self._grid_canopy.shape
+        return np.clip(ij[..., 0], 0, shape[0] - 1), np.clip(ij[..., 1], 0, shape[1] - 1)
+
+    # -- terrain ---------------------------------------------------------------------------------
+    def height(self, xy: np.ndarray) -> np.ndarray:
+        """Ground height at points (..., 2)."""
+        g = self.config.ground
+        phase = xy @ self._wave_k.T + self._wave_phase
+        return g.slope_x * xy[..., 0] + g.slope_y * xy[..., 1] + np.sin(phase) @ self._wave_a
+
+    def gradient(self, xy: np.ndarray) -> np.ndarray:
+        """d height / d(x, y) at points (..., 2)."""
+        return self.height_and_gradient(xy)[1]
+
+    def height_and_gradient(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Both at once, sharing the wave phases (what Newton's method needs)."""
+        g = self.config.ground
+        phase = xy @ self._wave_k.T + self._wave_phase
+        height = g.slope_x * xy[..., 0] + g.slope_y * xy[..., 1] + np.sin(phase) @ self._wave_a
+        grad = (np.cos(phase) * self._wave_a) @ self._wave_k
+        grad[..., 0] += g.slope_x
+        grad[..., 1] += g.slope_y
+        return height, grad
+
+    # -- panels ----------------------------------------------------------------------------------
+    def panel_z(self, row: Row, table: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Height of a table's panel surface at `y`."""
+        rel = (y - row.y_low) * np.tan(self.tilt)
+        return row.table_base[table] + self.config.park.low_edge + rel
+
+    def panel_normal(self) -> np.ndarray:
+        """Up-facing unit normal of every panel (tilted towards the south)."""
+        return np.array([0.0, -np.sin(self.tilt), np.cos(self.tilt)])
+
+    def under_panel(self, xy: np.ndarray) -> np.ndarray:
+        """1 under a panel, 0 in a corridor, smooth in between (0.3 m)."""
+        s = self.config.park.row_spacing
+        dy = np.abs((xy[..., 1] + s / 2) % s - s / 2)  # distance to the nearest row centre line
+        half = self.config.park.panel_width * np.cos(self.tilt) / 2
+        inside_x = (xy[..., 0] > self.x_min) & (xy[..., 0] < self.x_max)
+        return np.clip((half + 0.15 - dy) / 0.3, 0, 1) * inside_x
+
+    # -- vegetation ------------------------------------------------------------------------------
+    def canopy(self, xy: np.ndarray, t: float) -> np.ndarray:
+        """Vegetation height above ground at points (..., 2) and time t (sways a little).
+
+        Thinner in the shade under the panels, clumpy (0.2 m cells, 2-6 m texture).
+        """
+        if self.veg_height == 0:
+            return np.zeros(xy.shape[:-1])
+        i, j = self._grid_index(xy)
+        sway = 1 + self.config.vegetation.sway * np.sin(2 * np.pi * 0.7 * t + 0.9 * i * self._grid_cell)
+        return self._grid_canopy[i, j] * sway
+
+    def density(self, xy: np.ndarray) -> np.ndarray:
+        """Vegetation density at the ground (1/m of path): denser in corridors than in the shade."""
+        i, j = self._grid_index(xy)
+        return self._grid_density[i, j]
+
+
+def _unit_vectors(rng: np.random.Generator, n: int) -> np.ndarray:
+    a = rng.uniform(0, np.pi, n)
+    return np.c_[np.cos(a), np.sin(a)]

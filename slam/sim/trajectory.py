@@ -1,0 +1,129 @@
+"""The true motion of the vehicle: smooth in position and orientation, with exact derivatives.
+
+Distance along the path follows a speed profile (standstill, smooth start, slower in turns); a small
+steering wobble moves the vehicle off the centre line; roll and pitch follow the terrain under the
+wheels. Splines through a dense sampling give positions, velocities, accelerations, orientations and
+body rates that agree with each other, which is what the IMU and LiDAR models need.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+from scipy.spatial.transform import Rotation, RotationSpline
+
+from slam.sim.config import SimConfig
+from slam.sim.drives import build_path
+from slam.sim.scene import Scene
+
+SAMPLE_RATE = 100.0  # Hz of the sampling the splines pass through
+GRAVITY = np.array([0.0, 0.0, -9.80665])
+
+
+def _speed_profile(config: SimConfig, path_length: float, curvature_of, duration: float) -> tuple[np.ndarray, np.ndarray]:
+    """Distance travelled on a fine time grid: a target speed smoothed by two first-order lags."""
+    drive = config.drive
+    dt = 0.01
+    t = np.arange(0.0, duration + 5 * dt, dt)
+    s = np.zeros(t.size)
+    v1 = v2 = 0.0
+    tau = 0.8  # s, each lag: the vehicle reaches its speed in about 3 s
+    for i in range(1, t.size):
+        moving = t[i] >= drive.standstill and s[i - 1] < path_length - 0.05
+        if moving:
+            curv = abs(curvature_of(s[i - 1] + 1.0))  # look a metre ahead
+            target = drive.turn_speed if curv > 1e-6 else drive.speed
+            remaining = path_length - s[i - 1]
+            target = min(target, max(0.0, np.sqrt(2 * 0.3 * remaining)))  # brake at the end
+        else:
+            target = 0.0
+        v1 += (target - v1) * dt / tau
+        v2 += (v1 - v2) * dt / tau
+        s[i] = s[i - 1] + v2 * dt
+    return t, s
+
+
+class Trajectory:
+    """Pose of the LiDAR in the world (ENU) frame as a function of time."""
+
+    def __init__(self, config: SimConfig, scene: Scene) -> None:
+        self.config = config
+        path = build_path(config)
+        self.path = path
+        drive = config.drive
+
+        grid = np.arange(0.0, path.length + 2.0, 0.05)
+        grid_curvature = path.at(grid)[2]
+
+        def curvature_of(s: float) -> float:
+            return float(grid_curvature[min(int(s / 0.05), grid.size - 1)])
+
+        nominal = drive.standstill + path.length / drive.turn_speed + 10.0
+        duration = drive.seconds if drive.seconds is not None else nominal
+        t_fine, s_fine = _speed_profile(config, path.length, curvature_of, duration + 1.0)
+        if drive.seconds is None:  # the whole scenario: until the vehicle has stopped at its end
+            done = np.flatnonzero(s_fine >= path.length - 0.06)
+            duration = float(t_fine[done[0]] + 1.0) if done.size else float(t_fine[-1] - 1.0)
+        self.duration = duration
+        t = np.arange(0.0, duration + 1.0 + 1e-9, 1.0 / SAMPLE_RATE)
+        s = np.interp(t, t_fine, s_fine)
+        xy, heading, _ = path.at(s)
+        # Steering wobble: a lateral offset that grows in once the vehicle moves.
+        ramp = np.clip(s / 3.0, 0.0, 1.0)
+        dramp = np.where(s < 3.0, 1.0 / 3.0, 0.0)
+        k = 2 * np.pi / drive.wobble_period
+        lateral = drive.wobble * ramp * np.sin(k * s)
+        dlat_ds = drive.wobble * (dramp * np.sin(k * s) + ramp * k * np.cos(k * s))
+        left = np.c_[-np.sin(heading), np.cos(heading)]
+        xy = xy + lateral[:, None] * left
+        yaw = heading + np.arctan(np.clip(dlat_ds, -0.5, 0.5))
+        # Terrain under the wheels: the mean normal over a 1.0 m × 0.6 m footprint.
+        forward = np.c_[np.cos(yaw), np.sin(yaw)]
+        side = np.c_[-np.sin(yaw), np.cos(yaw)]
+        normals = np.zeros((t.size, 3))
+        for a, b in ((0.5, 0.3), (0.5, -0.3), (-0.5, 0.3), (-0.5, -0.3)):
+            g = scene.gradient(xy + a * forward + b * side)
+            normals += np.c_[-g, np.ones(t.size)]
+        normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+        f3 = np.c_[forward, np.zeros(t.size)]
+        x_axis = f3 - np.einsum("ij,ij->i", f3, normals)[:, None] * normals
+        x_axis /= np.linalg.norm(x_axis, axis=1, keepdims=True)
+        y_axis = np.cross(normals, x_axis)
+        rot = np.stack([x_axis, y_axis, normals], axis=-1)  # columns = body axes in the world
+        ground = scene.height(xy)
+        pos = np.c_[xy, ground] + config.lidar.mount_height * normals
+        self.times = t
+        self._pos = CubicSpline(t, pos, axis=0)
+        self._rot = RotationSpline(t, Rotation.from_matrix(rot))
+        self.distance = CubicSpline(t, s)
+
+    # positions, velocities and accelerations in the world frame
+    def position(self, t: np.ndarray | float) -> np.ndarray:
+        return self._pos(t)
+
+    def velocity(self, t: np.ndarray | float) -> np.ndarray:
+        return self._pos(t, 1)
+
+    def acceleration(self, t: np.ndarray | float) -> np.ndarray:
+        return self._pos(t, 2)
+
+    def rotation(self, t: np.ndarray | float) -> Rotation:
+        """Orientation of the LiDAR frame (body to world)."""
+        return self._rot(t)
+
+    def angular_velocity(self, t: np.ndarray | float) -> np.ndarray:
+        """Body-frame angular rate (rad/s)."""
+        return self._rot(t, 1)
+
+    def angular_acceleration(self, t: np.ndarray | float) -> np.ndarray:
+        return self._rot(t, 2)
+
+    def point_velocity_and_acceleration(self, t: np.ndarray, offset: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """World velocity and acceleration of a point rigidly attached at `offset` (body frame)."""
+        R = self.rotation(t)
+        w = self.angular_velocity(t)
+        dw = self.angular_acceleration(t)
+        r = np.broadcast_to(offset, w.shape)
+        v = self.velocity(t) + R.apply(np.cross(w, r))
+        a = self.acceleration(t) + R.apply(np.cross(dw, r) + np.cross(w, np.cross(w, r)))
+        return v, a
