@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import resource
 import subprocess
 import sys
 import tempfile
@@ -24,19 +23,11 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from slam.io.bag_writer import BagWriter  # noqa: E402
-
-OUSTER = np.dtype(
-    {
-        "names": ["x", "y", "z", "intensity", "t", "reflectivity", "ring", "ambient", "range"],
-        "formats": ["<f4", "<f4", "<f4", "<f4", "<u4", "<u2", "<u2", "<u2", "<u4"],
-        "offsets": [0, 4, 8, 16, 20, 24, 26, 28, 32],
-        "itemsize": 48,
-    }
-)
+from slam.sim.lidar import OUSTER_POINT  # noqa: E402
 
 
 def ouster_cloud(rng: np.random.Generator, beams: int = 64, columns: int = 1024) -> np.ndarray:
-    pts = np.zeros(beams * columns, OUSTER)
+    pts = np.zeros(beams * columns, OUSTER_POINT)
     elev = np.repeat(np.deg2rad(np.linspace(16.6, -16.6, beams)), columns)
     azim = np.tile(np.linspace(0, 2 * np.pi, columns, endpoint=False), beams)
     r = rng.uniform(1.0, 60.0, pts.size)
@@ -56,7 +47,9 @@ def write_bag(path: Path, fmt: str, scans: int, columns: int) -> None:
     clouds = [ouster_cloud(rng, columns=columns) for _ in range(4)]
     with BagWriter(path, fmt) as writer:
         for k in range(scans):
-            writer.write_cloud("/ouster/points", 1_700_000_000.0 + 0.1 * k, "os_sensor", clouds[k % 4])
+            writer.write_cloud(
+                "/ouster/points", 1_700_000_000.0 + 0.1 * k, "os_sensor", clouds[k % 4]
+            )
 
 
 def plain_anyreader(path: Path) -> tuple[int, int]:
@@ -105,8 +98,12 @@ def peak_rss_mb(path: Path, which: str) -> float:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--scans", type=int, default=40, help="scans in the short bag (the long one has 10×)")
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument(
+        "--scans", type=int, default=40, help="scans in the short bag (the long one has 10×)"
+    )
     parser.add_argument("--columns", type=int, default=1024)
     parser.add_argument("--formats", default="ros1,ros2-mcap,ros2-sqlite3")
     parser.add_argument("--repeats", type=int, default=3)
@@ -141,14 +138,20 @@ def main() -> None:
             results.append(row)
             for p in (short, long):
                 subprocess.run(["rm", "-rf", str(p)], check=True)
-    print(f"{'format':13} {'plain scans/s':>13} {'ours scans/s':>12} {'ours Mpts/s':>11} {'overhead':>9} "
-          f"{'RSS short':>9} {'RSS 10x':>8} {'ratio':>6}")
+    print(
+        f"{'format':13} {'plain scans/s':>13} {'ours scans/s':>12} {'ours Mpts/s':>11} {'overhead':>9} "
+        f"{'RSS short':>9} {'RSS 10x':>8} {'ratio':>6}"
+    )
     for r in results:
-        print(f"{r['format']:13} {r['plain_scans_per_s']:13.1f} {r['ours_scans_per_s']:12.1f} "
-              f"{r['ours_points_per_s'] / 1e6:11.2f} {r['overhead']:+9.1%} {r['rss_ours_short_mb']:7.0f}MB "
-              f"{r['rss_ours_long_mb']:6.0f}MB {r['rss_long_over_short']:6.2f}")
-    print(f"goals: overhead <= +20% ({'met' if all(r['overhead'] <= 0.2 for r in results) else 'NOT met'}), "
-          f"RSS ratio <= 1.2 ({'met' if all(r['rss_long_over_short'] <= 1.2 for r in results) else 'NOT met'})")
+        print(
+            f"{r['format']:13} {r['plain_scans_per_s']:13.1f} {r['ours_scans_per_s']:12.1f} "
+            f"{r['ours_points_per_s'] / 1e6:11.2f} {r['overhead']:+9.1%} {r['rss_ours_short_mb']:7.0f}MB "
+            f"{r['rss_ours_long_mb']:6.0f}MB {r['rss_long_over_short']:6.2f}"
+        )
+    print(
+        f"goals: overhead <= +20% ({'met' if all(r['overhead'] <= 0.2 for r in results) else 'NOT met'}), "
+        f"RSS ratio <= 1.2 ({'met' if all(r['rss_long_over_short'] <= 1.2 for r in results) else 'NOT met'})"
+    )
     if args.json:
         args.json.write_text(json.dumps(results, indent=2))
 

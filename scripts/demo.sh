@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
-# `make demo`: the most complete job that exists so far, on data made here.
+# `make demo`: the most complete job that exists so far, on data the simulator makes here.
 set -euo pipefail
 out=${1:-demo_out}
 bin=.venv/bin
-mkdir -p "$out"
-$bin/python scripts/make_demo_bag.py "$out/demo.bag"
-$bin/slam info "$out/demo.bag"
+$bin/slam simulate "$out/sim" --scenario row --vegetation low --seconds 15 --stats
+$bin/slam info "$out/sim/run.bag"
+echo "demo: bag, reference trajectory, labels and GNSS truth in $out/sim/"

@@ -21,23 +21,51 @@ PF_CODES = {"i1": 1, "u1": 2, "i2": 3, "u2": 4, "i4": 5, "u4": 6, "f4": 7, "f8":
 # name -> (numpy code, offset); point_step follows each driver's real layout.
 LAYOUTS: dict[str, tuple[list[tuple[str, str, int]], int]] = {
     "ouster": (
-        [("x", "f4", 0), ("y", "f4", 4), ("z", "f4", 8), ("intensity", "f4", 16), ("t", "u4", 20),
-         ("reflectivity", "u2", 24), ("ring", "u2", 26), ("ambient", "u2", 28), ("range", "u4", 32)],
+        [
+            ("x", "f4", 0),
+            ("y", "f4", 4),
+            ("z", "f4", 8),
+            ("intensity", "f4", 16),
+            ("t", "u4", 20),
+            ("reflectivity", "u2", 24),
+            ("ring", "u2", 26),
+            ("ambient", "u2", 28),
+            ("range", "u4", 32),
+        ],
         48,
     ),
     "velodyne": (
-        [("x", "f4", 0), ("y", "f4", 4), ("z", "f4", 8), ("intensity", "f4", 12), ("ring", "u2", 16),
-         ("time", "f4", 18)],
+        [
+            ("x", "f4", 0),
+            ("y", "f4", 4),
+            ("z", "f4", 8),
+            ("intensity", "f4", 12),
+            ("ring", "u2", 16),
+            ("time", "f4", 18),
+        ],
         22,
     ),
     "hesai": (
-        [("x", "f4", 0), ("y", "f4", 4), ("z", "f4", 8), ("intensity", "f4", 16),
-         ("timestamp", "f8", 24), ("ring", "u2", 32)],
+        [
+            ("x", "f4", 0),
+            ("y", "f4", 4),
+            ("z", "f4", 8),
+            ("intensity", "f4", 16),
+            ("timestamp", "f8", 24),
+            ("ring", "u2", 32),
+        ],
         48,
     ),
     "livox": (
-        [("x", "f4", 0), ("y", "f4", 4), ("z", "f4", 8), ("reflectivity", "u1", 12), ("tag", "u1", 13),
-         ("line", "u1", 14), ("offset_time", "u4", 18)],
+        [
+            ("x", "f4", 0),
+            ("y", "f4", 4),
+            ("z", "f4", 8),
+            ("reflectivity", "u1", 12),
+            ("tag", "u1", 13),
+            ("line", "u1", 14),
+            ("offset_time", "u4", 18),
+        ],
         26,
     ),
 }
@@ -97,7 +125,9 @@ def make_cloud(
     def put(name: str, values: np.ndarray) -> None:
         code, offset = next((c, o) for f, c, o in fields if f == name)
         dt = np.dtype("<" + code)
-        flat[:, offset : offset + dt.itemsize] = values.astype(dt).view(np.uint8).reshape(n, dt.itemsize)
+        flat[:, offset : offset + dt.itemsize] = (
+            values.astype(dt).view(np.uint8).reshape(n, dt.itemsize)
+        )
 
     for i, axis in enumerate("xyz"):
         put(axis, xyz[:, i])
@@ -154,7 +184,9 @@ def imu_msg(ts: Any, stamp: float, gyro: np.ndarray, acc: np.ndarray) -> Any:
     )
 
 
-def fix_msg(ts: Any, stamp: float, lat: float, lon: float, alt: float, status: int, var: float) -> Any:
+def fix_msg(
+    ts: Any, stamp: float, lat: float, lon: float, alt: float, status: int, var: float
+) -> Any:
     return ts.types["sensor_msgs/msg/NavSatFix"](
         header=header(ts, stamp, "gnss"),
         status=ts.types["sensor_msgs/msg/NavSatStatus"](status=status, service=1),
@@ -207,19 +239,30 @@ def write_sensor_bag(
         for k in range(scans):
             msg, cloud = make_cloud(bag.ts, driver, t0 + 0.1 * k, rng)
             truth["clouds"].append(cloud)
-            events.append((cloud.stamp + 0.1 + delay, "/points", "sensor_msgs/msg/PointCloud2", msg))
+            events.append(
+                (cloud.stamp + 0.1 + delay, "/points", "sensor_msgs/msg/PointCloud2", msg)
+            )
         for k in range(scans * 10):
             stamp = t0 + 0.01 * k
             gyro, acc = rng.normal(size=3), rng.normal(size=3) + [0, 0, 9.81]
             truth["imu"].append((stamp, gyro, acc))
-            events.append((stamp + delay, "/imu", "sensor_msgs/msg/Imu", imu_msg(bag.ts, stamp, gyro, acc)))
+            events.append(
+                (stamp + delay, "/imu", "sensor_msgs/msg/Imu", imu_msg(bag.ts, stamp, gyro, acc))
+            )
         for k in range(scans * 2):
             stamp = t0 + 0.2 * k + 0.05
             nofix = k == 1
             lat, lon, alt = (np.nan,) * 3 if nofix else (48.1 + 1e-6 * k, 11.5, 520.0)
             status = -1 if nofix else 2
             truth["gnss"].append((stamp, lat, lon, alt, status))
-            events.append((stamp + delay, "/fix", "sensor_msgs/msg/NavSatFix", fix_msg(bag.ts, stamp, lat, lon, alt, status, 1e-4)))
+            events.append(
+                (
+                    stamp + delay,
+                    "/fix",
+                    "sensor_msgs/msg/NavSatFix",
+                    fix_msg(bag.ts, stamp, lat, lon, alt, status, 1e-4),
+                )
+            )
         for record_time, topic, msgtype, msg in sorted(events, key=lambda e: e[0]):
             bag.write(topic, msgtype, msg, record_time)
     return truth

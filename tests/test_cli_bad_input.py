@@ -42,10 +42,14 @@ def test_not_a_bag(tmp_path: Path) -> None:
     assert_one_line_error(run("info", str(fake)), "notes.bag", "not a readable ROS bag")
     folder = tmp_path / "empty"
     folder.mkdir()
-    assert_one_line_error(run("info", str(folder)), "empty", "neither a ROS2 bag folder nor a KITTI")
+    assert_one_line_error(
+        run("info", str(folder)), "empty", "neither a ROS2 bag folder nor a KITTI"
+    )
 
 
-@pytest.mark.parametrize("fmt,inner", [("ros1", ""), ("ros2-mcap", "run.mcap"), ("ros2-sqlite3", "run.db3")])
+@pytest.mark.parametrize(
+    "fmt,inner", [("ros1", ""), ("ros2-mcap", "run.mcap"), ("ros2-sqlite3", "run.db3")]
+)
 def test_truncated_bag(tmp_path: Path, fmt: str, inner: str) -> None:
     path = tmp_path / ("run.bag" if fmt == "ros1" else "run")
     write_sensor_bag(path, fmt)
@@ -93,9 +97,13 @@ def test_bad_config_names_the_key(tmp_path: Path) -> None:
     write_sensor_bag(path, "ros1", scans=1)
     config = tmp_path / "c.yaml"
     config.write_text("input:\n  scan_topik: /points\n")
-    assert_one_line_error(run("info", str(path), "--config", str(config)), "c.yaml", "input.scan_topik", "unknown key")
+    assert_one_line_error(
+        run("info", str(path), "--config", str(config)), "c.yaml", "input.scan_topik", "unknown key"
+    )
     config.write_text("input:\n  sweep_period: -1\n")
-    assert_one_line_error(run("info", str(path), "-c", str(config)), "input.sweep_period", "greater than 0")
+    assert_one_line_error(
+        run("info", str(path), "-c", str(config)), "input.sweep_period", "greater than 0"
+    )
 
 
 def test_debug_shows_the_traceback(tmp_path: Path) -> None:

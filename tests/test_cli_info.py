@@ -23,8 +23,18 @@ def counts(info: dict) -> dict[str, int]:
 
 
 @pytest.mark.parametrize("fmt", ["ros1", "ros2-sqlite3", "ros2-mcap"])
-@pytest.mark.parametrize("driver,time_name,unit", [("ouster", "t", "ns"), ("velodyne", "time", "s"), ("hesai", "timestamp", "s"), ("livox", "offset_time", "ns")])
-def test_info_reports_topics_and_cloud_layout(tmp_path: Path, fmt: str, driver: str, time_name: str, unit: str) -> None:
+@pytest.mark.parametrize(
+    "driver,time_name,unit",
+    [
+        ("ouster", "t", "ns"),
+        ("velodyne", "time", "s"),
+        ("hesai", "timestamp", "s"),
+        ("livox", "offset_time", "ns"),
+    ],
+)
+def test_info_reports_topics_and_cloud_layout(
+    tmp_path: Path, fmt: str, driver: str, time_name: str, unit: str
+) -> None:
     path = tmp_path / ("run.bag" if fmt == "ros1" else "run")
     write_sensor_bag(path, fmt, driver=driver, scans=8)
     info = info_json(path)
@@ -47,7 +57,12 @@ def test_info_human_output(tmp_path: Path) -> None:
     write_sensor_bag(path, "ros1", scans=3)
     result = runner.invoke(app, ["info", str(path)])
     assert result.exit_code == 0
-    for text in ("/points", "sensor_msgs/msg/PointCloud2", "t (Ouster, ns, from sweep start)", "points/scan min 64"):
+    for text in (
+        "/points",
+        "sensor_msgs/msg/PointCloud2",
+        "t (Ouster, ns, from sweep start)",
+        "points/scan min 64",
+    ):
         assert text in result.output
 
 
@@ -55,12 +70,20 @@ def test_help_lists_commands_with_examples() -> None:
     result = runner.invoke(app, ["--help"])
     assert result.exit_code == 0 and "info" in result.output
     result = runner.invoke(app, ["info", "--help"])
-    assert result.exit_code == 0 and "Examples" in result.output and "slam info run.bag" in result.output
+    assert (
+        result.exit_code == 0
+        and "Examples" in result.output
+        and "slam info run.bag" in result.output
+    )
 
 
 def test_shared_evo_bags(shared_data: Path) -> None:
     evo = shared_data / "evo"
-    assert counts(info_json(evo / "ROS_example.bag")) == {"groundtruth": 12765, "ORB-SLAM": 8362, "S-PTAM": 5439}
+    assert counts(info_json(evo / "ROS_example.bag")) == {
+        "groundtruth": 12765,
+        "ORB-SLAM": 8362,
+        "S-PTAM": 5439,
+    }
     assert counts(info_json(evo / "tf_example")) == {"/tf": 517, "/tf_static": 1}
     assert counts(info_json(evo / "nav2_turtlebot.mcap"))["/odom"] == 2639
 

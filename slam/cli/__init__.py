@@ -8,6 +8,7 @@ import typer
 
 from slam import __version__
 from slam.cli import info as info_cmd
+from slam.cli import simulate as simulate_cmd
 from slam.cli.common import state
 
 app = typer.Typer(
@@ -38,6 +39,7 @@ def _root(
 
 
 app.command("info")(info_cmd.info)
+app.command("simulate")(simulate_cmd.simulate)
 
 
 def main() -> None:

@@ -49,7 +49,8 @@ ConfigOption = Annotated[
     Path | None, typer.Option("--config", "-c", help="YAML config file (see configs/).")
 ]
 ScanTopicOption = Annotated[
-    str | None, typer.Option("--scan-topic", help="PointCloud2 or LaserScan topic (default: found by type).")
+    str | None,
+    typer.Option("--scan-topic", help="PointCloud2 or LaserScan topic (default: found by type)."),
 ]
 ImuTopicOption = Annotated[
     str | None, typer.Option("--imu-topic", help="Imu topic (default: found by type).")

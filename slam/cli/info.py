@@ -47,11 +47,18 @@ def _render(info: dict[str, Any]) -> None:
             continue
         console.print(f"[bold]{t['topic']}[/] ({cloud['sampled']} scans sampled)")
         if cloud.get("fields"):
-            fields = ", ".join(f"{f['name']}:{f['type']}" + (f"×{f['count']}" if f["count"] > 1 else "") for f in cloud["fields"])
+            fields = ", ".join(
+                f"{f['name']}:{f['type']}" + (f"×{f['count']}" if f["count"] > 1 else "")
+                for f in cloud["fields"]
+            )
             console.print(f"  fields      {fields}", highlight=False)
         tf = cloud.get("time_field")
-        time_text = "none (no per-point time)" if tf is None else (
-            f"{tf['name']} ({tf['driver']}, {tf['unit']}, {'absolute' if tf['absolute'] else 'from sweep start'})"
+        time_text = (
+            "none (no per-point time)"
+            if tf is None
+            else (
+                f"{tf['name']} ({tf['driver']}, {tf['unit']}, {'absolute' if tf['absolute'] else 'from sweep start'})"
+            )
         )
         console.print(f"  time field  {time_text}", highlight=False)
         p, v = cloud["points"], cloud["valid_points"]
@@ -64,9 +71,16 @@ def _render(info: dict[str, Any]) -> None:
 
 @reports_errors
 def info(
-    paths: Annotated[list[Path], typer.Argument(help="A bag (several files for a split ROS1 bag), a ROS2 bag folder, an .mcap file or a KITTI folder.")],
+    paths: Annotated[
+        list[Path],
+        typer.Argument(
+            help="A bag (several files for a split ROS1 bag), a ROS2 bag folder, an .mcap file or a KITTI folder."
+        ),
+    ],
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON for scripts.")] = False,
-    samples: Annotated[int, typer.Option(min=1, help="Clouds sampled for the points-per-scan figures.")] = 20,
+    samples: Annotated[
+        int, typer.Option(min=1, help="Clouds sampled for the points-per-scan figures.")
+    ] = 20,
     config: ConfigOption = None,
     scan_topic: ScanTopicOption = None,
     imu_topic: ImuTopicOption = None,
@@ -77,7 +91,9 @@ def info(
     For each point-cloud topic, a sample of clouds spread over the recording is decoded: their fields,
     the per-point time field that was recognised (and its unit), and the points per scan.
     """
-    cfg = load_config(config, input={"scan_topic": scan_topic, "imu_topic": imu_topic, "gnss_topic": gnss_topic})
+    cfg = load_config(
+        config, input={"scan_topic": scan_topic, "imu_topic": imu_topic, "gnss_topic": gnss_topic}
+    )
     with open_source(paths, cfg.input) as source:
         if scan_topic:
             source.resolve_topic("scan")

@@ -28,7 +28,11 @@ KIND_TYPES: dict[RecordKind, tuple[str, ...]] = {
     "imu": (IMU,),
     "gnss": (NAVSATFIX,),
 }
-KIND_FLAGS: dict[RecordKind, str] = {"scan": "--scan-topic", "imu": "--imu-topic", "gnss": "--gnss-topic"}
+KIND_FLAGS: dict[RecordKind, str] = {
+    "scan": "--scan-topic",
+    "imu": "--imu-topic",
+    "gnss": "--gnss-topic",
+}
 
 
 def _cov3(values: Any) -> np.ndarray:
@@ -77,7 +81,11 @@ def bag_paths(paths: list[Path]) -> list[Path]:
     for p in paths:
         if not p.exists():
             raise SlamError(f"{p}: no such file or directory")
-    if len(paths) == 1 and paths[0].suffix == ".db3" and (paths[0].parent / "metadata.yaml").exists():
+    if (
+        len(paths) == 1
+        and paths[0].suffix == ".db3"
+        and (paths[0].parent / "metadata.yaml").exists()
+    ):
         return [paths[0].parent]
     if len(paths) > 1 and any(p.is_dir() or p.suffix != ".bag" for p in paths):
         raise SlamError(f"{paths[1]}: only ROS1 .bag files can be combined (split bags)")
@@ -101,7 +109,11 @@ class BagSource:
             reader = AnyReader(self.paths, default_typestore=get_typestore(Stores.ROS2_HUMBLE))
             reader.open()
         except Exception as exc:  # rosbags raises several types for unreadable input
-            hint = "; an unindexed ROS1 bag needs `rosbag reindex`" if "index" in str(exc).lower() else ""
+            hint = (
+                "; an unindexed ROS1 bag needs `rosbag reindex`"
+                if "index" in str(exc).lower()
+                else ""
+            )
             raise SlamError(f"{self.path}: not a readable ROS bag ({_reason(exc)}{hint})") from exc
         self._reader = reader
         self.format = _format_of(reader)
@@ -192,7 +204,9 @@ class BagSource:
             except StopIteration:
                 return
             except Exception as exc:
-                raise SlamError(f"{self.path}: bag is truncated or corrupt ({_reason(exc)})") from exc
+                raise SlamError(
+                    f"{self.path}: bag is truncated or corrupt ({_reason(exc)})"
+                ) from exc
             yield item
 
     def records(self, kinds: Iterable[RecordKind] = ALL_KINDS) -> Iterator[Record]:
@@ -214,7 +228,10 @@ def _format_of(reader: AnyReader) -> str:
     if not reader.is2:
         return "ros1"
     storage = reader.readers[0].storage  # type: ignore[attr-defined]
-    files = [str(f.get("path", "")) if isinstance(f, dict) else str(f) for f in getattr(storage, "files", [])]
+    files = [
+        str(f.get("path", "")) if isinstance(f, dict) else str(f)
+        for f in getattr(storage, "files", [])
+    ]
     files = files or [type(storage).__name__]  # a bare .mcap file is read by McapReader
     return "ros2-mcap" if any("mcap" in f.lower() for f in files) else "ros2-sqlite3"
 

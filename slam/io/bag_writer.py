@@ -79,15 +79,24 @@ class BagWriter:
             self._connections[topic] = self._writer.add_connection(
                 topic, msgtype, typestore=self.typestore
             )
-        self._writer.write(self._connections[topic], sec_to_ns(stamp), self._serialize(msg, msgtype))
+        self._writer.write(
+            self._connections[topic], sec_to_ns(stamp), self._serialize(msg, msgtype)
+        )
 
     def write_cloud(
-        self, topic: str, stamp: float, frame_id: str, points: np.ndarray, record_time: float | None = None
+        self,
+        topic: str,
+        stamp: float,
+        frame_id: str,
+        points: np.ndarray,
+        record_time: float | None = None,
     ) -> None:
         """A PointCloud2 holding a structured array's fields, e.g. x, y, z, intensity, t, ring."""
         header = make_header(self.typestore, stamp, frame_id, self._next_seq(topic))
         msg = make_pointcloud2(self.typestore, header, points)
-        self.write(topic, "sensor_msgs/msg/PointCloud2", msg, stamp if record_time is None else record_time)
+        self.write(
+            topic, "sensor_msgs/msg/PointCloud2", msg, stamp if record_time is None else record_time
+        )
 
     def write_imu(self, topic: str, sample: ImuSample) -> None:
         msg = imu_message(self.typestore, sample, self._next_seq(topic))

@@ -26,7 +26,11 @@ def _sample_bag_clouds(source: BagSource, topic: str, samples: int) -> dict[str,
     reader = source.reader
     start, end = reader.start_time, reader.end_time
     total = sum(c.msgcount for c in conns)
-    starts = [None] if total <= samples else [start + (end - start) * k // samples for k in range(samples)]
+    starts = (
+        [None]
+        if total <= samples
+        else [start + (end - start) * k // samples for k in range(samples)]
+    )
     seen: set[int] = set()
     points: list[int] = []
     valid: list[int] = []
@@ -40,26 +44,43 @@ def _sample_bag_clouds(source: BagSource, topic: str, samples: int) -> dict[str,
             first_msg = first_msg or msg
             scan = source.decode(conn, rawdata)
             assert isinstance(scan, Scan)
-            points.append(int(msg.width) * int(msg.height) if conn.msgtype == POINTCLOUD2 else len(msg.ranges))
+            points.append(
+                int(msg.width) * int(msg.height) if conn.msgtype == POINTCLOUD2 else len(msg.ranges)
+            )
             valid.append(len(scan))
             if t0 is not None:
                 break
-    info: dict[str, Any] = {"sampled": len(points), "points": _summary(points), "valid_points": _summary(valid)}
+    info: dict[str, Any] = {
+        "sampled": len(points),
+        "points": _summary(points),
+        "valid_points": _summary(valid),
+    }
     if first_msg is not None and conns[0].msgtype == POINTCLOUD2:
         fields = cloud_fields(first_msg)
         info["fields"] = [
-            {"name": f.name, "type": DATATYPES.get(f.datatype, f"?{f.datatype}"), "offset": f.offset, "count": f.count}
+            {
+                "name": f.name,
+                "type": DATATYPES.get(f.datatype, f"?{f.datatype}"),
+                "offset": f.offset,
+                "count": f.count,
+            }
             for f in fields
         ]
         info["point_step"] = int(first_msg.point_step)
         info["organized"] = int(first_msg.height) > 1
         spec = detect_time_field(fields, source.config.time_field)
-        info["time_field"] = None if spec is None else {
-            "name": spec.name,
-            "driver": spec.driver,
-            "unit": "ns" if spec.scale == 1e-9 else ("s" if spec.scale == 1.0 else f"{spec.scale} s"),
-            "absolute": spec.absolute,
-        }
+        info["time_field"] = (
+            None
+            if spec is None
+            else {
+                "name": spec.name,
+                "driver": spec.driver,
+                "unit": "ns"
+                if spec.scale == 1e-9
+                else ("s" if spec.scale == 1.0 else f"{spec.scale} s"),
+                "absolute": spec.absolute,
+            }
+        )
         info["frame_id"] = str(first_msg.header.frame_id)
     return info
 
@@ -85,10 +106,22 @@ def describe(source: Source, samples: int = 20) -> dict[str, Any]:
             "sampled": len(sizes),
             "points": _summary(sizes),
             "valid_points": _summary(sizes),
-            "fields": [{"name": n, "type": "f4", "offset": 4 * i, "count": 1} for i, n in enumerate("xyz") ]
+            "fields": [
+                {"name": n, "type": "f4", "offset": 4 * i, "count": 1} for i, n in enumerate("xyz")
+            ]
             + [{"name": "reflectance", "type": "f4", "offset": 12, "count": 1}],
-            "time_field": {"name": "azimuth", "driver": "KITTI (derived)", "unit": "s", "absolute": False}
+            "time_field": {
+                "name": "azimuth",
+                "driver": "KITTI (derived)",
+                "unit": "s",
+                "absolute": False,
+            }
             if source.config.kitti_azimuth_time
             else None,
         }
-    return {"path": str(source.path), "format": source.format, "duration_s": round(duration, 6), "topics": topics}
+    return {
+        "path": str(source.path),
+        "format": source.format,
+        "duration_s": round(duration, 6),
+        "topics": topics,
+    }

@@ -137,10 +137,14 @@ class KittiSource:
             if start_file.exists():
                 self.starts = parse_kitti_timestamps(start_file)
             else:
-                self.starts = parse_kitti_timestamps(velo / "timestamps.txt") - KITTI_SWEEP_PERIOD / 2
+                self.starts = (
+                    parse_kitti_timestamps(velo / "timestamps.txt") - KITTI_SWEEP_PERIOD / 2
+                )
             end_file = velo / "timestamps_end.txt"
             self.ends = (
-                parse_kitti_timestamps(end_file) if end_file.exists() else self.starts + KITTI_SWEEP_PERIOD
+                parse_kitti_timestamps(end_file)
+                if end_file.exists()
+                else self.starts + KITTI_SWEEP_PERIOD
             )
         else:
             self.files = scan_files(self.path / "velodyne")
@@ -148,7 +152,9 @@ class KittiSource:
             self.starts = times - KITTI_SWEEP_PERIOD / 2
             self.ends = times + KITTI_SWEEP_PERIOD / 2
         if len(self.starts) < len(self.files):
-            raise SlamError(f"{self.path}: {len(self.files)} scans but {len(self.starts)} timestamps")
+            raise SlamError(
+                f"{self.path}: {len(self.files)} scans but {len(self.starts)} timestamps"
+            )
         self.oxts_lines = self._oxts_lines()
 
     def __enter__(self) -> KittiSource:
@@ -215,7 +221,10 @@ class KittiSource:
         """Odometry sequences: (stamps, N×4×4 poses of the left camera) from poses.txt, if any."""
         if self.kind != "odometry":
             return None
-        for candidate in (self.path / "poses.txt", self.path.parent.parent / "poses" / f"{self.path.name}.txt"):
+        for candidate in (
+            self.path / "poses.txt",
+            self.path.parent.parent / "poses" / f"{self.path.name}.txt",
+        ):
             if candidate.exists():
                 rows = np.loadtxt(candidate, dtype=np.float64, ndmin=2)
                 poses = np.tile(np.eye(4), (len(rows), 1, 1))

@@ -37,7 +37,9 @@ def imu_message(typestore: Any, sample: ImuSample, seq: int = 0) -> Any:
         ),
         orientation_covariance=orientation_cov,
         angular_velocity=_vector3(typestore, sample.angular_velocity),
-        angular_velocity_covariance=sample.angular_velocity_covariance.reshape(-1).astype(np.float64),
+        angular_velocity_covariance=sample.angular_velocity_covariance.reshape(-1).astype(
+            np.float64
+        ),
         linear_acceleration=_vector3(typestore, sample.linear_acceleration),
         linear_acceleration_covariance=sample.linear_acceleration_covariance.reshape(-1).astype(
             np.float64

@@ -43,7 +43,9 @@ def cloud_dtype(fields: list[CloudField], point_step: int, where: str) -> np.dty
     offsets: list[int] = []
     for f in fields:
         if f.datatype not in DATATYPES:
-            raise SlamError(f"{where}: field '{f.name}' has unknown PointField datatype {f.datatype}")
+            raise SlamError(
+                f"{where}: field '{f.name}' has unknown PointField datatype {f.datatype}"
+            )
         if f.name in names:
             continue  # a repeated name cannot be addressed; the first one wins
         code = "<" + DATATYPES[f.datatype]
@@ -56,7 +58,9 @@ def cloud_dtype(fields: list[CloudField], point_step: int, where: str) -> np.dty
         names.append(f.name)
         formats.append(code if f.count <= 1 else (code, (f.count,)))
         offsets.append(f.offset)
-    return np.dtype({"names": names, "formats": formats, "offsets": offsets, "itemsize": point_step})
+    return np.dtype(
+        {"names": names, "formats": formats, "offsets": offsets, "itemsize": point_step}
+    )
 
 
 def point_bytes(msg: Any, where: str) -> np.ndarray:

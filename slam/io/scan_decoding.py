@@ -46,7 +46,9 @@ def decode_pointcloud2(msg: Any, config: InputConfig, where: str) -> Scan:
     ring_name = _first_present(RING_FIELDS, names)
     spec = detect_time_field(cloud_fields(msg), config.time_field)
     if config.time_field is not None and spec is None:
-        raise SlamError(f"{where}: configured time field '{config.time_field.name}' is not in the cloud")
+        raise SlamError(
+            f"{where}: configured time field '{config.time_field.name}' is not in the cloud"
+        )
     if spec is not None:
         time, sweep_start = sweep_times(arr[spec.name][take], spec, stamp, config.stamp_marks)
     else:
@@ -72,7 +74,9 @@ def decode_laserscan(msg: Any, where: str) -> Scan:
     """
     ranges = np.asarray(msg.ranges, dtype=np.float64)
     angles = float(msg.angle_min) + np.arange(ranges.size) * float(msg.angle_increment)
-    valid = np.isfinite(ranges) & (ranges >= float(msg.range_min)) & (ranges <= float(msg.range_max))
+    valid = (
+        np.isfinite(ranges) & (ranges >= float(msg.range_min)) & (ranges <= float(msg.range_max))
+    )
     index = np.flatnonzero(valid)
     r, a = ranges[index], angles[index]
     points = np.column_stack([r * np.cos(a), r * np.sin(a), np.zeros_like(r)])

@@ -53,7 +53,9 @@ class Source(Protocol):
     def __exit__(self, *exc: object) -> None: ...
 
 
-def reorder_by_stamp(records: Iterable[Record], window: float, stats: StreamStats) -> Iterator[Record]:
+def reorder_by_stamp(
+    records: Iterable[Record], window: float, stats: StreamStats
+) -> Iterator[Record]:
     """Put records that arrive in record-time order into header-stamp order.
 
     A record is held until one `window` seconds newer has arrived. One that arrives after the stamps

@@ -24,4 +24,6 @@ def sec_to_ns(seconds: float) -> int:
 def make_time(typestore: Any, seconds: float) -> Any:
     """A `builtin_interfaces/Time` of the typestore for float seconds (rounded to the ns)."""
     ns = sec_to_ns(seconds)
-    return typestore.types["builtin_interfaces/msg/Time"](sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+    return typestore.types["builtin_interfaces/msg/Time"](
+        sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000
+    )

@@ -41,7 +41,9 @@ class GroundConfig(_Section):
 
 class VegetationConfig(_Section):
     level: Literal["none", "low", "high"] = "low"
-    sway: float = Field(0.04, ge=0, description="relative change of canopy height from scan to scan")
+    sway: float = Field(
+        0.04, ge=0, description="relative change of canopy height from scan to scan"
+    )
 
 
 class LidarConfig(_Section):
@@ -70,19 +72,28 @@ class ImuConfig(_Section):
     accel_bias: float = Field(0.02, ge=0, description="m/s^2, 1-sigma initial bias")
     gyro_bias_walk: float = Field(1e-5, ge=0, description="rad/s^2/sqrt(Hz)")
     accel_bias_walk: float = Field(2e-4, ge=0, description="m/s^3/sqrt(Hz)")
-    offset: tuple[float, float, float] = Field((0.006, -0.012, 0.008), description="m, in the LiDAR frame")
+    offset: tuple[float, float, float] = Field(
+        (0.006, -0.012, 0.008), description="m, in the LiDAR frame"
+    )
     topic: str = "/ouster/imu"
     frame_id: str = "os_imu"
 
 
 class GnssConfig(_Section):
     rate_hz: float = Field(10.0, ge=1, le=20)
-    origin: tuple[float, float, float] = Field((48.3, 11.6, 480.0), description="lat, lon (deg), alt (m)")
-    lever_arm: tuple[float, float, float] = Field((-0.25, 0.0, 0.35), description="antenna in the LiDAR frame, m")
-    model: Literal["park", "open"] = Field(
-        "park", description="park: quality degrades near and under panels; open: RTK-fixed throughout"
+    origin: tuple[float, float, float] = Field(
+        (48.3, 11.6, 480.0), description="lat, lon (deg), alt (m)"
     )
-    time_to_fix: float = Field(4.0, ge=0, description="s of float after the sky opens before RTK fix")
+    lever_arm: tuple[float, float, float] = Field(
+        (-0.25, 0.0, 0.35), description="antenna in the LiDAR frame, m"
+    )
+    model: Literal["park", "open"] = Field(
+        "park",
+        description="park: quality degrades near and under panels; open: RTK-fixed throughout",
+    )
+    time_to_fix: float = Field(
+        4.0, ge=0, description="s of float after the sky opens before RTK fix"
+    )
     topic: str = "/fix"
     frame_id: str = "gnss"
 
@@ -93,7 +104,9 @@ class DriveConfig(_Section):
     turn_speed: float = Field(0.5, gt=0, description="m/s in turns")
     seconds: float | None = Field(None, gt=0, description="duration; default: the whole scenario")
     standstill: float = Field(3.0, ge=0, description="s standing still at the start")
-    corridor: int = Field(2, ge=0, description="corridor index to start in (between rows i and i+1)")
+    corridor: int = Field(
+        2, ge=0, description="corridor index to start in (between rows i and i+1)"
+    )
     corridors: int = Field(2, ge=2, description="serpentine: corridors driven (even)")
     start_x: float = Field(-4.0, description="m, start position along x (rows start at 0)")
     wobble: float = Field(0.08, ge=0, description="m, amplitude of the steering wobble")
@@ -102,7 +115,9 @@ class DriveConfig(_Section):
     @model_validator(mode="after")
     def _even_corridors(self) -> DriveConfig:
         if self.corridors % 2:
-            raise ValueError("drive.corridors must be even, so that the drive returns past its start")
+            raise ValueError(
+                "drive.corridors must be even, so that the drive returns past its start"
+            )
         return self
 
 
@@ -119,10 +134,16 @@ class SimConfig(_Section):
 
     @model_validator(mode="after")
     def _corridor_exists(self) -> SimConfig:
-        last = self.drive.corridor + (self.drive.corridors - 1 if self.drive.scenario == "serpentine" else 0)
+        last = self.drive.corridor + (
+            self.drive.corridors - 1 if self.drive.scenario == "serpentine" else 0
+        )
         if last > self.park.rows - 2:
             raise ValueError(
                 f"drive.corridor {self.drive.corridor}: the park has corridors 0..{self.park.rows - 2}"
-                + (" and the serpentine needs drive.corridors of them" if self.drive.scenario == "serpentine" else "")
+                + (
+                    " and the serpentine needs drive.corridors of them"
+                    if self.drive.scenario == "serpentine"
+                    else ""
+                )
             )
         return self

@@ -22,7 +22,9 @@ class Segment:
         """Positions (N, 2) and headings at distances s along this segment."""
         x0, y0 = self.start
         if self.curvature == 0:
-            return np.c_[x0 + s * np.cos(self.heading), y0 + s * np.sin(self.heading)], np.full(s.shape, self.heading)
+            return np.c_[x0 + s * np.cos(self.heading), y0 + s * np.sin(self.heading)], np.full(
+                s.shape, self.heading
+            )
         k = self.curvature
         heading = self.heading + k * s
         x = x0 + (np.sin(heading) - np.sin(self.heading)) / k

@@ -111,27 +111,51 @@ class GnssReceiver:
             self.quality = FLOAT  # float comes first on the way to a fix
 
     def epoch(self, t: float, antenna_enu: np.ndarray) -> GnssEpoch:
-        obstruction = 0.0 if self.config.model == "open" else sky_obstruction(self.scene, antenna_enu)
-        self._update_quality(t, FIXED if self.config.model == "open" else target_quality(obstruction))
+        obstruction = (
+            0.0 if self.config.model == "open" else sky_obstruction(self.scene, antenna_enu)
+        )
+        self._update_quality(
+            t, FIXED if self.config.model == "open" else target_quality(obstruction)
+        )
         lat0, lon0, alt0 = self.config.origin
         truth_lla = pymap3d.enu2geodetic(*antenna_enu, lat0, lon0, alt0)
         truth_lla = tuple(float(v) for v in truth_lla)
         stamp = float(t)
         if self.quality == NONE_Q:
-            fix = GnssFix(stamp, np.nan, np.nan, np.nan, STATUS_NO_FIX, 1, np.zeros((3, 3)),
-                          COVARIANCE_TYPE_UNKNOWN, self.config.frame_id)
+            fix = GnssFix(
+                stamp,
+                np.nan,
+                np.nan,
+                np.nan,
+                STATUS_NO_FIX,
+                1,
+                np.zeros((3, 3)),
+                COVARIANCE_TYPE_UNKNOWN,
+                self.config.frame_id,
+            )
             self.last_t = t
             return GnssEpoch(fix, antenna_enu, truth_lla, NONE_Q, float("inf"), obstruction)
         sigma_h, sigma_v, corr, reported = ERROR_MODEL[self.quality]
         sigma = np.array([sigma_h, sigma_h, sigma_v])
         dt = 0.0 if self.last_t is None else t - self.last_t
         phi = np.exp(-dt / corr)
-        self.error = self.error * (sigma / self.sigma) * phi + np.sqrt(1 - phi**2) * sigma * self.rng.normal(size=3)
+        self.error = self.error * (sigma / self.sigma) * phi + np.sqrt(
+            1 - phi**2
+        ) * sigma * self.rng.normal(size=3)
         self.sigma = sigma
         self.last_t = t
         measured = antenna_enu + self.error
         lat, lon, alt = pymap3d.enu2geodetic(*measured, lat0, lon0, alt0)
         cov = np.diag((sigma * reported) ** 2)
-        fix = GnssFix(stamp, float(lat), float(lon), float(alt), STATUS[self.quality], 1, cov,
-                      COVARIANCE_TYPE_DIAGONAL_KNOWN, self.config.frame_id)
+        fix = GnssFix(
+            stamp,
+            float(lat),
+            float(lon),
+            float(alt),
+            STATUS[self.quality],
+            1,
+            cov,
+            COVARIANCE_TYPE_DIAGONAL_KNOWN,
+            self.config.frame_id,
+        )
         return GnssEpoch(fix, antenna_enu, truth_lla, self.quality, sigma_h, obstruction)

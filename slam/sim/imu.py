@@ -23,7 +23,9 @@ class Imu:
         self.accel_bias = rng.normal(0.0, config.accel_bias, 3)
         self.offset = np.asarray(config.offset, dtype=np.float64)
 
-    def true_measurements(self, trajectory: Trajectory, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def true_measurements(
+        self, trajectory: Trajectory, times: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Noise-free body rates and specific forces (N, 3) at `times`."""
         _, acc = trajectory.point_velocity_and_acceleration(times, self.offset)
         rot = trajectory.rotation(times)
@@ -34,22 +36,30 @@ class Imu:
         """Measurements at `times` (consecutive, spaced `dt`), advancing the bias random walks."""
         c = self.config
         gyro, accel = self.true_measurements(trajectory, times)
-        out = []
+        n = len(times)
         sqrt_rate = np.sqrt(c.rate_hz)
         gyro_var = (c.gyro_noise * sqrt_rate) ** 2
         accel_var = (c.accel_noise * sqrt_rate) ** 2
-        for k, stamp in enumerate(times):
-            self.gyro_bias += self.rng.normal(0.0, c.gyro_bias_walk * np.sqrt(self.dt), 3)
-            self.accel_bias += self.rng.normal(0.0, c.accel_bias_walk * np.sqrt(self.dt), 3)
-            out.append(
-                ImuSample(
-                    stamp=float(stamp),
-                    angular_velocity=gyro[k] + self.gyro_bias + self.rng.normal(0.0, c.gyro_noise * sqrt_rate, 3),
-                    linear_acceleration=accel[k] + self.accel_bias + self.rng.normal(0.0, c.accel_noise * sqrt_rate, 3),
-                    orientation=None,
-                    angular_velocity_covariance=np.eye(3) * gyro_var,
-                    linear_acceleration_covariance=np.eye(3) * accel_var,
-                    frame_id=c.frame_id,
-                )
+        walk = np.sqrt(self.dt)
+        gyro_bias = self.gyro_bias + np.cumsum(
+            self.rng.normal(0.0, c.gyro_bias_walk * walk, (n, 3)), axis=0
+        )
+        accel_bias = self.accel_bias + np.cumsum(
+            self.rng.normal(0.0, c.accel_bias_walk * walk, (n, 3)), axis=0
+        )
+        if n:
+            self.gyro_bias, self.accel_bias = gyro_bias[-1].copy(), accel_bias[-1].copy()
+        gyro = gyro + gyro_bias + self.rng.normal(0.0, np.sqrt(gyro_var), (n, 3))
+        accel = accel + accel_bias + self.rng.normal(0.0, np.sqrt(accel_var), (n, 3))
+        return [
+            ImuSample(
+                stamp=float(times[k]),
+                angular_velocity=gyro[k],
+                linear_acceleration=accel[k],
+                orientation=None,
+                angular_velocity_covariance=np.eye(3) * gyro_var,
+                linear_acceleration_covariance=np.eye(3) * accel_var,
+                frame_id=c.frame_id,
             )
-        return out
+            for k in range(n)
+        ]

@@ -20,7 +20,15 @@ OUSTER_POINT = np.dtype(
 )
 
 # Reflectivity (0-255) by class: soil, vegetation (bright in the NIR), glass, steel, fence wire.
-REFLECTIVITY = {NONE: 0.0, GROUND: 28.0, VEGETATION: 70.0, PANEL: 12.0, POLE: 150.0, RAIL: 130.0, FENCE: 90.0}
+REFLECTIVITY = {
+    NONE: 0.0,
+    GROUND: 28.0,
+    VEGETATION: 70.0,
+    PANEL: 12.0,
+    POLE: 150.0,
+    RAIL: 130.0,
+    FENCE: 90.0,
+}
 
 
 class Lidar:
@@ -35,7 +43,8 @@ class Lidar:
         azimuth = np.pi - 2 * np.pi * np.arange(c.columns) / c.columns
         el, az = elevation[:, None], azimuth[None, :]
         self.directions = np.stack(
-            np.broadcast_arrays(np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)), axis=-1
+            np.broadcast_arrays(np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)),
+            axis=-1,
         )  # (beams, columns, 3), unit vectors in the sensor frame
         self.column_offsets = np.arange(c.columns) * (self.period / c.columns)
         self._lut = np.array([REFLECTIVITY[k] for k in range(len(REFLECTIVITY))])

@@ -51,13 +51,19 @@ def cast(
     # Each ray can only meet the rows its path crosses before the ground stops it or it climbs above
     # the highest panel edge.
     park = scene.config.park
-    top = max(float(r.table_base.max()) for r in scene.rows) + park.low_edge + scene.panel_rise + 0.1
+    top = (
+        max(float(r.table_base.max()) for r in scene.rows) + park.low_edge + scene.panel_rise + 0.1
+    )
     climb = np.where(D[:, 2] > _EPS, (top - O[:, 2]) / np.maximum(D[:, 2], _EPS), np.inf)
     reach = np.minimum(np.minimum(hits.t, climb), max_range)
     y_end = O[:, 1] + reach * D[:, 1]
     half = (scene.rows[0].y_high - scene.rows[0].y_low) / 2
-    first_row = np.ceil((np.minimum(O[:, 1], y_end) - half - scene.rows[0].y) / park.row_spacing - 1e-9)
-    last_row = np.floor((np.maximum(O[:, 1], y_end) + half - scene.rows[0].y) / park.row_spacing + 1e-9)
+    first_row = np.ceil(
+        (np.minimum(O[:, 1], y_end) - half - scene.rows[0].y) / park.row_spacing - 1e-9
+    )
+    last_row = np.floor(
+        (np.maximum(O[:, 1], y_end) + half - scene.rows[0].y) / park.row_spacing + 1e-9
+    )
     centre_y = float(np.mean(origins[:, 1]))
     for r in sorted(range(len(scene.rows)), key=lambda i: abs(scene.rows[i].y - centre_y)):
         row = scene.rows[r]
@@ -80,7 +86,17 @@ def cast(
     if scene.config.park.fence:
         _fence(scene, O, D, hits, rng)
     if scene.veg_height > 0:
-        _vegetation(scene, O, D, hits, time, rng, max_range, ground_at_origin, scene.canopy(origins[:, :2], time)[origin_of])
+        _vegetation(
+            scene,
+            O,
+            D,
+            hits,
+            time,
+            rng,
+            max_range,
+            ground_at_origin,
+            scene.canopy(origins[:, :2], time)[origin_of],
+        )
     hits.t[hits.t > max_range] = np.inf
     hits.cls[~np.isfinite(hits.t)] = NONE
     return hits
@@ -91,7 +107,13 @@ def _line_width(scene: Scene) -> float:
 
 
 def _ground(
-    scene: Scene, O: np.ndarray, D: np.ndarray, hits: Hits, max_range: float, h0: np.ndarray, g0: np.ndarray
+    scene: Scene,
+    O: np.ndarray,
+    D: np.ndarray,
+    hits: Hits,
+    max_range: float,
+    h0: np.ndarray,
+    g0: np.ndarray,
 ) -> None:
     """Newton's method on z(t) - h(x(t), y(t)), started from the tangent plane under the origin."""
     drop = np.einsum("ij,ij->i", g0, D[:, :2]) - D[:, 2]  # how fast the ray nears the tangent plane
@@ -136,7 +158,9 @@ def _panels(scene: Scene, row: Row, O: np.ndarray, D: np.ndarray, hits: Hits) ->
     n = scene.panel_normal()
     nd = d @ n
     nd = np.where(np.abs(nd) > _EPS, nd, _EPS)
-    offset = scene.config.park.low_edge - row.y_low * np.tan(scene.tilt)  # plane: z = base + offset + y tan
+    offset = scene.config.park.low_edge - row.y_low * np.tan(
+        scene.tilt
+    )  # plane: z = base + offset + y tan
 
     def intersect(base: np.ndarray) -> np.ndarray:
         c = n[2] * (base + offset)  # n . (0, 0, base + offset): the plane through y = 0
@@ -163,29 +187,28 @@ def _poles(scene: Scene, row: Row, line: int, O: np.ndarray, D: np.ndarray, hits
     forward = d[:, 0] >= 0
     first = np.where(forward, np.searchsorted(row.pole_x, lo), np.searchsorted(row.pole_x, hi) - 1)
     step = np.where(forward, 1, -1)
-    remaining = np.ones(idx.size, bool)
+    todo = np.arange(idx.size)
     for attempt in range(2):  # the first pole along the ray, or the next if the ray passes over it
-        k = first + attempt * step
-        valid = remaining & (k >= 0) & (k < row.pole_x.size)
-        kk = np.clip(k, 0, row.pole_x.size - 1)
-        valid &= (row.pole_x[kk] >= lo) & (row.pole_x[kk] <= hi)
-        # circle intersection in the xy plane
-        cx = o[:, 0] - row.pole_x[kk]
-        cy = o[:, 1] - yl
-        a = d[:, 0] ** 2 + d[:, 1] ** 2
-        b = cx * d[:, 0] + cy * d[:, 1]
-        c = cx**2 + cy**2 - r**2
-        disc = b * b - a * c
-        valid &= disc >= 0
-        t = (-b - np.sqrt(np.maximum(disc, 0))) / np.maximum(a, _EPS)
-        z = o[:, 2] + t * d[:, 2]
-        z_top = scene.panel_z(row, row.pole_table[kk], np.full(idx.size, yl)) - 0.05
-        valid &= (t > 0) & (z >= row.pole_ground[line][kk]) & (z <= z_top)
-        if valid.any():
-            nx, ny = (cx + t * d[:, 0]) / r, (cy + t * d[:, 1]) / r
-            cos_inc = np.abs(nx * d[:, 0] + ny * d[:, 1])
-            hits.take(idx[valid], t[valid], POLE, cos_inc[valid])
-        remaining &= ~valid
+        k = first[todo] + attempt * step[todo]
+        inside = (k >= 0) & (k < row.pole_x.size)
+        todo, k = todo[inside], k[inside]
+        near = (row.pole_x[k] >= lo[todo]) & (row.pole_x[k] <= hi[todo])
+        todo, k = todo[near], k[near]
+        if todo.size == 0:
+            return
+        oo, dd = o[todo], d[todo]
+        cx, cy = oo[:, 0] - row.pole_x[k], oo[:, 1] - yl
+        a = np.maximum(dd[:, 0] ** 2 + dd[:, 1] ** 2, _EPS)
+        b = cx * dd[:, 0] + cy * dd[:, 1]
+        disc = b * b - a * (cx**2 + cy**2 - r**2)
+        t = (-b - np.sqrt(np.maximum(disc, 0))) / a
+        z = oo[:, 2] + t * dd[:, 2]
+        z_top = scene.panel_z(row, row.pole_table[k], np.full(k.size, yl)) - 0.05
+        valid = (disc >= 0) & (t > 0) & (z >= row.pole_ground[line][k]) & (z <= z_top)
+        nx, ny = (cx + t * dd[:, 0]) / r, (cy + t * dd[:, 1]) / r
+        cos_inc = np.abs(nx * dd[:, 0] + ny * dd[:, 1])
+        hits.take(idx[todo[valid]], t[valid], POLE, cos_inc[valid])
+        todo = todo[~valid & (disc >= 0)]  # passed over or under this pole: try the next one
 
 
 def _rails(scene: Scene, row: Row, line: int, O: np.ndarray, D: np.ndarray, hits: Hits) -> None:
@@ -202,7 +225,9 @@ def _rails(scene: Scene, row: Row, line: int, O: np.ndarray, D: np.ndarray, hits
         disc = b * b - a * (cy**2 + cz**2 - r**2)
         return (-b - np.sqrt(np.maximum(disc, 0))) / a, disc >= 0
 
-    above_base = scene.panel_z(row, np.zeros(1, int), np.array([yl]))[0] - row.table_base[0] - 0.05 - r
+    above_base = (
+        scene.panel_z(row, np.zeros(1, int), np.array([yl]))[0] - row.table_base[0] - 0.05 - r
+    )
     t, _ = intersect(np.full(idx.size, row.table_base.mean() + above_base))
     k, _ = _table_of(row, o[:, 0] + t * d[:, 0])
     zc = row.table_base[k] + above_base
@@ -215,7 +240,9 @@ def _rails(scene: Scene, row: Row, line: int, O: np.ndarray, D: np.ndarray, hits
     hits.take(idx[ok], t[ok], RAIL, cos_inc[ok])
 
 
-def _fence(scene: Scene, O: np.ndarray, D: np.ndarray, hits: Hits, rng: np.random.Generator) -> None:
+def _fence(
+    scene: Scene, O: np.ndarray, D: np.ndarray, hits: Hits, rng: np.random.Generator
+) -> None:
     """A porous chain-link fence: a ray that reaches it returns with probability 0.35."""
     park = scene.config.park
     m = park.fence_margin
@@ -285,7 +312,9 @@ def _vegetation(
     for j in range(pieces):
         tm = t_in + (j + 0.5) * length
         frac = tm / np.maximum(e, _EPS)
-        rel = np.clip((a0c + (a1c - a0c) * frac) / np.maximum(hv0c + (hv1c - hv0c) * frac, 1e-3), 0, 1)
+        rel = np.clip(
+            (a0c + (a1c - a0c) * frac) / np.maximum(hv0c + (hv1c - hv0c) * frac, 1e-3), 0, 1
+        )
         rho = scene.density(o[:, :2] + tm[:, None] * d[:, :2]) * (1 - rel) ** 1.5
         tau = rho * length
         inside = np.isinf(stop) & (tau >= need)

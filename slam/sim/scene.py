@@ -18,7 +18,7 @@ NONE, GROUND, VEGETATION, PANEL, POLE, RAIL, FENCE = range(len(CLASS_NAMES))
 # Vegetation per level: canopy height in corridors (m), density at the ground (1/m), shade factor
 VEGETATION_LEVELS = {
     "none": (0.0, 0.0, 1.0),
-    "low": (0.13, 25.0, 0.7),
+    "low": (0.13, 10.0, 0.7),
     "high": (1.2, 4.0, 0.45),
 }
 
@@ -71,7 +71,9 @@ class Scene:
             base = self.height(np.c_[(x0 + x1) / 2, np.full(n_tables, y)])
             lines = (y - 0.6 * half, y + 0.6 * half)
             per_table = max(2, int(np.ceil((park.table_length - 0.6) / park.pole_pitch)) + 1)
-            px = np.concatenate([np.linspace(a + 0.3, b - 0.3, per_table) for a, b in zip(x0, x1, strict=True)])
+            px = np.concatenate(
+                [np.linspace(a + 0.3, b - 0.3, per_table) for a, b in zip(x0, x1, strict=True)]
+            )
             pt = np.repeat(np.arange(n_tables), per_table)
             grounds = tuple(self.height(np.c_[px, np.full(px.size, ly)]) for ly in lines)
             self.rows.append(Row(y, y - half, y + half, x0, x1, base, lines, px, pt, grounds))
@@ -88,7 +90,11 @@ class Scene:
         self._grid_cell = cell
         nx = int(np.ceil((self.x_max - self.x_min + 2 * m) / cell)) + 1
         ny = int(np.ceil((self.y_max - self.y_min + 2 * m) / cell)) + 1
-        gx, gy = np.meshgrid(self._grid_origin[0] + cell * np.arange(nx), self._grid_origin[1] + cell * np.arange(ny), indexing="ij")
+        gx, gy = np.meshgrid(
+            self._grid_origin[0] + cell * np.arange(nx),
+            self._grid_origin[1] + cell * np.arange(ny),
+            indexing="ij",
+        )
         xy = np.stack([gx, gy], axis=-1)
         shade = 1 - (1 - self.veg_shade) * self.under_panel(xy)
         texture = 0.5 + 0.8 * np.mean(np.sin(xy @ self._veg_k.T + self._veg_phase), axis=-1)
@@ -148,7 +154,9 @@ class Scene:
         if self.veg_height == 0:
             return np.zeros(xy.shape[:-1])
         i, j = self._grid_index(xy)
-        sway = 1 + self.config.vegetation.sway * np.sin(2 * np.pi * 0.7 * t + 0.9 * i * self._grid_cell)
+        sway = 1 + self.config.vegetation.sway * np.sin(
+            2 * np.pi * 0.7 * t + 0.9 * i * self._grid_cell
+        )
         return self._grid_canopy[i, j] * sway
 
     def density(self, xy: np.ndarray) -> np.ndarray:

@@ -45,8 +45,9 @@ def sweeps(
             yield lidar.sweep(scene, trajectory, k * lidar.period, sweep_rng(config.seed, k))
         return
     context = multiprocessing.get_context("spawn")  # no fork under a progress thread
-    with ProcessPoolExecutor(workers, mp_context=context, initializer=_init_worker,
-                             initargs=(config.model_dump_json(),)) as pool:
+    with ProcessPoolExecutor(
+        workers, mp_context=context, initializer=_init_worker, initargs=(config.model_dump_json(),)
+    ) as pool:
         pending: deque[Future] = deque()
         submitted = 0
         while submitted < count or pending:

@@ -20,7 +20,9 @@ SAMPLE_RATE = 100.0  # Hz of the sampling the splines pass through
 GRAVITY = np.array([0.0, 0.0, -9.80665])
 
 
-def _speed_profile(config: SimConfig, path_length: float, curvature_of, duration: float) -> tuple[np.ndarray, np.ndarray]:
+def _speed_profile(
+    config: SimConfig, path_length: float, curvature_of, duration: float
+) -> tuple[np.ndarray, np.ndarray]:
     """Distance travelled on a fine time grid: a target speed smoothed by two first-order lags."""
     drive = config.drive
     dt = 0.01
@@ -118,7 +120,9 @@ class Trajectory:
     def angular_acceleration(self, t: np.ndarray | float) -> np.ndarray:
         return self._rot(t, 2)
 
-    def point_velocity_and_acceleration(self, t: np.ndarray, offset: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def point_velocity_and_acceleration(
+        self, t: np.ndarray, offset: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         """World velocity and acceleration of a point rigidly attached at `offset` (body frame)."""
         R = self.rotation(t)
         w = self.angular_velocity(t)

@@ -112,10 +112,15 @@ def test_topic_selection_errors_name_the_choices(tmp_path: Path) -> None:
         for topic in ("/a/points", "/b/points"):
             msg, _ = make_cloud(bag.ts, "ouster", 1.0, np.random.default_rng(0), width=4)
             bag.write(topic, "sensor_msgs/msg/PointCloud2", msg, 1.0)
-    with open_source([path]) as source, pytest.raises(SlamError, match=r"\(/a/points, /b/points\); choose one with --scan-topic"):
+    with (
+        open_source([path]) as source,
+        pytest.raises(SlamError, match=r"\(/a/points, /b/points\); choose one with --scan-topic"),
+    ):
         list(source.records(["scan"]))
     with open_source([path], InputConfig(scan_topic="/c")) as source:
-        with pytest.raises(SlamError, match=r"topic '/c' does not exist \(topics: /a/points, /b/points\)"):
+        with pytest.raises(
+            SlamError, match=r"topic '/c' does not exist \(topics: /a/points, /b/points\)"
+        ):
             list(source.records(["scan"]))
     with open_source([path], InputConfig(scan_topic="/b/points")) as source:
         assert [r.topic for r in source.records(["scan"])] == ["/b/points"]

@@ -24,7 +24,9 @@ def stamps(base: str, n: int, offset: float) -> str:
     return "\n".join(f"{base}.{int((offset + 0.1 * i) * 1e9):09d}" for i in range(n)) + "\n"
 
 
-def make_raw_drive(root: Path, n: int = 3, compressed: bool = False) -> tuple[Path, list[np.ndarray]]:
+def make_raw_drive(
+    root: Path, n: int = 3, compressed: bool = False
+) -> tuple[Path, list[np.ndarray]]:
     drive = root / "2011_09_26" / "2011_09_26_drive_0001_sync"
     velo = drive / "velodyne_points"
     (velo / "data").mkdir(parents=True)
@@ -71,7 +73,9 @@ def test_raw_drive_scans_and_oxts(tmp_path: Path, compressed: bool) -> None:
     assert fix.stamp == imu.stamp == pytest.approx(1317042145.06, abs=1e-6)
     assert fix.status == STATUS_GBAS_FIX and fix.latitude == 49.011212804408
     assert fix.horizontal_std == pytest.approx(0.49229361157748)
-    np.testing.assert_allclose(imu.linear_acceleration, [-0.29437452763793, 0.037166856911681, 9.9957015129717])
+    np.testing.assert_allclose(
+        imu.linear_acceleration, [-0.29437452763793, 0.037166856911681, 9.9957015129717]
+    )
     assert [r.stamp for r in records] == sorted(r.stamp for r in records)
 
 

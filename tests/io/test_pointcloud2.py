@@ -17,7 +17,9 @@ TS = typestore("ros2")
 @pytest.mark.parametrize("height,row_pad", [(1, 0), (4, 0), (4, 12)])
 def test_driver_layouts_decode_exactly(driver: str, height: int, row_pad: int) -> None:
     rng = np.random.default_rng(3)
-    msg, truth = make_cloud(TS, driver, 1_700_000_000.5, rng, width=16, height=height, row_pad=row_pad)
+    msg, truth = make_cloud(
+        TS, driver, 1_700_000_000.5, rng, width=16, height=height, row_pad=row_pad
+    )
     scan = decode_pointcloud2(msg, InputConfig(), "test")
     v = truth.valid
     assert len(scan) == v.sum() < truth.xyz.shape[0]
@@ -51,14 +53,18 @@ def test_cloud_without_time_field_has_no_time() -> None:
 
 
 def test_time_field_override_and_absolute_detection() -> None:
-    pts = np.zeros(3, dtype=[("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("stamp_us", "<u4"), ("time", "<f8")])
+    pts = np.zeros(
+        3, dtype=[("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("stamp_us", "<u4"), ("time", "<f8")]
+    )
     pts["x"] = 1
     pts["stamp_us"] = [0, 500, 1000]
     pts["time"] = [1e9 + 0.01, 1e9 + 0.02, 1e9 + 0.03]  # absolute despite the relative name
     msg = make_pointcloud2(TS, header(TS, 1e9, "l"), pts)
     override = InputConfig(time_field=TimeFieldConfig(name="stamp_us", scale=1e-6))
     np.testing.assert_allclose(decode_pointcloud2(msg, override, "t").time, [0, 5e-4, 1e-3])
-    np.testing.assert_allclose(decode_pointcloud2(msg, InputConfig(), "t").time, [0.01, 0.02, 0.03], atol=1e-6)
+    np.testing.assert_allclose(
+        decode_pointcloud2(msg, InputConfig(), "t").time, [0.01, 0.02, 0.03], atol=1e-6
+    )
     missing = InputConfig(time_field=TimeFieldConfig(name="nope", scale=1.0))
     with pytest.raises(SlamError, match="'nope'"):
         decode_pointcloud2(msg, missing, "t")
@@ -105,13 +111,22 @@ def test_subset_keeps_every_byte_of_surviving_points() -> None:
 def test_laserscan_to_points() -> None:
     ranges = np.array([1.0, np.nan, 2.0, np.inf, 0.01, 50.0], dtype=np.float32)
     msg = TS.types["sensor_msgs/msg/LaserScan"](
-        header=header(TS, 3.0, "laser"), angle_min=0.0, angle_max=2.5, angle_increment=0.5,
-        time_increment=0.001, scan_time=0.1, range_min=0.1, range_max=30.0, ranges=ranges,
+        header=header(TS, 3.0, "laser"),
+        angle_min=0.0,
+        angle_max=2.5,
+        angle_increment=0.5,
+        time_increment=0.001,
+        scan_time=0.1,
+        range_min=0.1,
+        range_max=30.0,
+        ranges=ranges,
         intensities=np.arange(6, dtype=np.float32),
     )
     scan = decode_laserscan(msg, "t")
     np.testing.assert_array_equal(scan.source_index, [0, 2])
-    np.testing.assert_allclose(scan.points, [[1, 0, 0], [2 * np.cos(1.0), 2 * np.sin(1.0), 0]], atol=1e-7)
+    np.testing.assert_allclose(
+        scan.points, [[1, 0, 0], [2 * np.cos(1.0), 2 * np.sin(1.0), 0]], atol=1e-7
+    )
     np.testing.assert_allclose(scan.time, [0.0, 0.002])
     np.testing.assert_array_equal(scan.intensity, [0, 2])
     assert stamp_to_sec(msg.header.stamp) == scan.stamp == 3.0

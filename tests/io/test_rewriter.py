@@ -5,13 +5,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from slam.config.input import InputConfig
 from slam.errors import SlamError
 from slam.io import Scan, open_source
 from slam.io.bag_source import BagSource
 from slam.io.pointcloud2 import subset_cloud
 from slam.io.rewriter import rewrite_bag
 from slam.io.scan_decoding import decode_pointcloud2
-from slam.config.input import InputConfig
 from tests.bagmaker import write_sensor_bag
 
 
@@ -77,5 +77,8 @@ def test_failed_rewrite_leaves_no_output(tmp_path: Path) -> None:
     with BagSource([src]) as source, pytest.raises(RuntimeError):
         rewrite_bag(source, dst, "/points", boom)
     assert list(tmp_path.iterdir()) == [src]
-    with BagSource([src]) as source, pytest.raises(SlamError, match="'/imu' is sensor_msgs/msg/Imu"):
+    with (
+        BagSource([src]) as source,
+        pytest.raises(SlamError, match="'/imu' is sensor_msgs/msg/Imu"),
+    ):
         rewrite_bag(source, dst, "/imu", lambda msg: None)

@@ -1,0 +1,1 @@
+"""Trajectory evaluation against RTK and TUM references (issue 4)."""

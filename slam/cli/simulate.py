@@ -1,0 +1,154 @@
+"""`slam simulate`: a solar-park drive as a bag, with its ground truth."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import typer
+import yaml
+from pydantic import ValidationError
+from rich.table import Table
+
+from slam.cli.common import console, reports_errors
+from slam.cli.progress import progress_bar
+from slam.errors import SlamError
+from slam.sim.config import SimConfig
+from slam.sim.simulation import simulate as run_simulation
+
+EXAMPLES = """
+[bold]Examples[/]
+
+  slam simulate sim/                                   [dim]# the thesis row: 130 m, low vegetation[/]
+  slam simulate sim/ --vegetation high --seconds 30 --stats
+  slam simulate loop/ --scenario serpentine --format ros2 --columns 2048
+  slam simulate sim/ --config my_park.yaml --seed 3
+"""
+
+FORMATS = {
+    "ros1": "ros1",
+    "ros2": "ros2-sqlite3",
+    "ros2-sqlite3": "ros2-sqlite3",
+    "ros2-mcap": "ros2-mcap",
+    "mcap": "ros2-mcap",
+}
+
+
+def sim_config(config: Path | None, overrides: dict[str, Any]) -> SimConfig:
+    """Defaults, the YAML file (its `simulator:` section or the whole file), then the flags."""
+    data: dict[str, Any] = {}
+    if config is not None:
+        try:
+            loaded = yaml.safe_load(config.read_text()) or {}
+        except (OSError, yaml.YAMLError) as exc:
+            raise SlamError(f"{config}: cannot read the config ({exc.__class__.__name__})") from exc
+        data = loaded.get("simulator", loaded) if isinstance(loaded, dict) else None
+        if not isinstance(data, dict):
+            raise SlamError(f"{config}: a simulator config must be a mapping")
+    for dotted, value in overrides.items():
+        if value is None:
+            continue
+        section, _, key = dotted.rpartition(".")
+        target = data.setdefault(section, {}) if section else data
+        target[key] = value
+    try:
+        return SimConfig.model_validate(data)
+    except ValidationError as exc:
+        first = exc.errors()[0]
+        where = ".".join(str(p) for p in first["loc"]) or "config"
+        reason = "unknown key" if first["type"] == "extra_forbidden" else first["msg"]
+        raise SlamError(f"{config or 'simulator'}: {where}: {reason}") from exc
+
+
+def _print_stats(stats: dict[str, Any]) -> None:
+    table = Table(
+        "class",
+        "all",
+        *stats["range_bins"],
+        header_style="bold",
+        title="returns by class and range",
+    )
+    for name, fraction in stats["fraction"].items():
+        by_range = stats["fraction_by_range"][name]
+        table.add_row(name, f"{fraction:.1%}", *(f"{v:.1%}" for v in by_range))
+    table.add_row(
+        "[dim]returns[/]", f"{stats['returns']}", *(str(n) for n in stats["returns_by_range"])
+    )
+    console.print(table)
+
+
+@reports_errors
+def simulate(
+    out_dir: Annotated[
+        Path,
+        typer.Argument(
+            help="Folder for run.bag (or run/), reference_tum.txt, labels.npz, gnss_truth.csv, meta.json."
+        ),
+    ],
+    scenario: Annotated[
+        Literal["row", "serpentine"] | None,
+        typer.Option(help="Drive: one corridor, or corridors joined by turns."),
+    ] = None,
+    vegetation: Annotated[
+        Literal["none", "low", "high"] | None, typer.Option(help="Vegetation level.")
+    ] = None,
+    seconds: Annotated[
+        float | None, typer.Option(min=0.2, help="Duration (default: the whole scenario).")
+    ] = None,
+    columns: Annotated[int | None, typer.Option(help="LiDAR columns: 512, 1024 or 2048.")] = None,
+    seed: Annotated[int | None, typer.Option(help="Random seed (the scene and all noise).")] = None,
+    bag_format: Annotated[
+        str | None, typer.Option("--format", help="ros1, ros2 (sqlite3) or ros2-mcap.")
+    ] = None,
+    gnss: Annotated[
+        Literal["park", "open"] | None,
+        typer.Option(
+            help="GNSS quality model: park (degrades near panels) or open (RTK throughout)."
+        ),
+    ] = None,
+    config: Annotated[
+        Path | None,
+        typer.Option("--config", "-c", help="YAML simulator config (see configs/simulator/)."),
+    ] = None,
+    workers: Annotated[
+        int, typer.Option(min=0, help="Processes for the LiDAR sweeps (0: one per core).")
+    ] = 0,
+    stats: Annotated[
+        bool, typer.Option("--stats", help="Print label statistics by class and range.")
+    ] = False,
+) -> None:
+    """Simulate a drive through a solar park: a bag any ROS tool opens, and its exact truth.
+
+    The bag holds Ouster-style PointCloud2 (x, y, z, intensity, t, reflectivity, ring, ambient, range),
+    IMU and NavSatFix messages; beside it the LiDAR's true pose (TUM), the class of every point, the
+    true antenna position and simulated fix quality of every epoch, and meta.json.
+    """
+    if bag_format is not None and bag_format not in FORMATS:
+        raise SlamError(f"--format {bag_format}: choose ros1, ros2 or ros2-mcap")
+    cfg = sim_config(
+        config,
+        {
+            "drive.scenario": scenario,
+            "vegetation.level": vegetation,
+            "drive.seconds": seconds,
+            "lidar.columns": columns,
+            "seed": seed,
+            "format": FORMATS.get(bag_format or "", None),
+            "gnss.model": gnss,
+        },
+    )
+    n_workers = workers or min(2, os.cpu_count() or 1)
+    with progress_bar("simulating") as update:
+        result = run_simulation(cfg, out_dir, progress=update, workers=n_workers)
+    q = result.gnss_quality
+    console.print(
+        f"wrote [bold]{result.bag}[/]: {result.scans} scans, {result.imu} IMU samples, {result.gnss} fixes "
+        f"(fixed {q['fixed']}, float {q['float']}, single {q['single']}, none {q['none']}), {result.duration:.1f} s",
+        highlight=False,
+    )
+    if stats:
+        _print_stats(result.stats.as_dict())
+
+
+simulate.__doc__ = (simulate.__doc__ or "") + "\n\n" + EXAMPLES
