@@ -76,13 +76,22 @@ def ours(path: Path) -> tuple[int, int]:
     return scans, points
 
 
-def timed(fn, path: Path, repeats: int) -> tuple[float, int, int]:
-    best = float("inf")
+def paired_timing(path: Path, repeats: int) -> tuple[float, float, float, int, int]:
+    """Best plain and ours times, and the median of the per-repeat ratios (runs alternate, so drift
+    on a shared machine hits both alike)."""
+    plain_times, our_times = [], []
     for _ in range(repeats):
-        t0 = time.perf_counter()
-        scans, points = fn(path)
-        best = min(best, time.perf_counter() - t0)
-    return best, scans, points
+        for fn, times in ((plain_anyreader, plain_times), (ours, our_times)):
+            t0 = time.perf_counter()
+            scans, points = fn(path)
+            times.append(time.perf_counter() - t0)
+            if fn is ours:
+                n_ours, p_ours = scans, points
+            else:
+                n_plain = scans
+    ratio = float(np.median(np.array(our_times) / np.array(plain_times)))
+    assert n_plain == n_ours
+    return min(plain_times), min(our_times), ratio, n_ours, p_ours
 
 
 def peak_rss_mb(path: Path, which: str) -> float:
@@ -106,7 +115,7 @@ def main() -> None:
     )
     parser.add_argument("--columns", type=int, default=1024)
     parser.add_argument("--formats", default="ros1,ros2-mcap,ros2-sqlite3")
-    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--repeats", type=int, default=7)
     parser.add_argument("--json", type=Path, help="also write the results here")
     args = parser.parse_args()
     results = []
@@ -115,9 +124,8 @@ def main() -> None:
             short = Path(tmp) / f"short_{fmt}" if fmt != "ros1" else Path(tmp) / "short.bag"
             long = Path(tmp) / f"long_{fmt}" if fmt != "ros1" else Path(tmp) / "long.bag"
             write_bag(short, fmt, args.scans, args.columns)
-            t_plain, n, p_plain = timed(plain_anyreader, short, args.repeats)
-            t_ours, n2, p_ours = timed(ours, short, args.repeats)
-            assert n == n2 == args.scans
+            t_plain, t_ours, ratio, n, p_ours = paired_timing(short, args.repeats)
+            assert n == args.scans
             write_bag(long, fmt, args.scans * 10, args.columns)
             rss = {
                 "plain_short": peak_rss_mb(short, "plain_anyreader"),
@@ -129,9 +137,8 @@ def main() -> None:
                 "scans": n,
                 "plain_scans_per_s": n / t_plain,
                 "ours_scans_per_s": n / t_ours,
-                "plain_points_per_s": p_plain / t_plain,
                 "ours_points_per_s": p_ours / t_ours,
-                "overhead": t_ours / t_plain - 1.0,
+                "overhead": ratio - 1.0,
                 **{f"rss_{k}_mb": v for k, v in rss.items()},
                 "rss_long_over_short": rss["ours_long"] / rss["ours_short"],
             }

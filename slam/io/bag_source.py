@@ -178,8 +178,11 @@ class BagSource:
     # -- streaming -------------------------------------------------------------------------------
     def decode(self, connection: Connection, rawdata: bytes) -> Record:
         """One raw message to its record, with errors naming the bag and topic."""
+        return self.decode_message(connection, self.reader.deserialize(rawdata, connection.msgtype))
+
+    def decode_message(self, connection: Connection, msg: Any) -> Record:
+        """A deserialized message to its record."""
         where = f"{self.path}: topic '{connection.topic}'"
-        msg = self.reader.deserialize(rawdata, connection.msgtype)
         if connection.msgtype == POINTCLOUD2:
             record: Record = decode_pointcloud2(msg, self.config, where)
         elif connection.msgtype == LASERSCAN:
@@ -215,11 +218,17 @@ class BagSource:
         topics = [self.resolve_topic(k, required=(k == "scan")) for k in kinds]
         conns = [c for t in topics if t for c in self.connections(t)]
 
-        def decoded() -> Iterator[Record]:
+        def by_header_stamp() -> Iterator[tuple[float, tuple[Connection, Any]]]:
+            # Deserializing is cheap (the cloud's data stays a view on the raw bytes); decoding waits
+            # until the record leaves the reorder window, so that few decoded scans are alive at once.
             for connection, _, rawdata in self.raw_messages(conns):
-                yield self.decode(connection, rawdata)
+                msg = self.reader.deserialize(rawdata, connection.msgtype)
+                yield stamp_to_sec(msg.header.stamp), (connection, msg)
 
-        for record in reorder_by_stamp(decoded(), self.config.reorder_window, self.stats):
+        for connection, msg in reorder_by_stamp(
+            by_header_stamp(), self.config.reorder_window, self.stats
+        ):
+            record = self.decode_message(connection, msg)
             self.stats.count(type(record).__name__)
             yield record
 

@@ -9,7 +9,6 @@ import numpy as np
 from slam.io.bag_source import LASERSCAN, POINTCLOUD2, BagSource
 from slam.io.kitti import KittiSource
 from slam.io.pointcloud2 import DATATYPES, cloud_fields
-from slam.io.records import Scan
 from slam.io.source import Source
 from slam.io.time_fields import detect_time_field
 
@@ -42,8 +41,7 @@ def _sample_bag_clouds(source: BagSource, topic: str, samples: int) -> dict[str,
             seen.add(timestamp)
             msg = reader.deserialize(rawdata, conn.msgtype)
             first_msg = first_msg or msg
-            scan = source.decode(conn, rawdata)
-            assert isinstance(scan, Scan)
+            scan = source.decode_message(conn, msg)
             points.append(
                 int(msg.width) * int(msg.height) if conn.msgtype == POINTCLOUD2 else len(msg.ranges)
             )

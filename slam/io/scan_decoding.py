@@ -8,6 +8,7 @@ import numpy as np
 
 from slam.config.input import InputConfig
 from slam.errors import SlamError
+from slam.io.compaction import compact_valid
 from slam.io.pointcloud2 import cloud_array, cloud_fields
 from slam.io.records import Scan
 from slam.io.stamps import stamp_to_sec
@@ -32,34 +33,33 @@ def decode_pointcloud2(msg: Any, config: InputConfig, where: str) -> Scan:
     missing = [axis for axis in ("x", "y", "z") if axis not in names]
     if missing:
         raise SlamError(f"{where}: cloud has no '{missing[0]}' field (fields: {', '.join(names)})")
-    x, y, z = arr["x"], arr["y"], arr["z"]
-    r2 = x * x + y * y + z * z  # non-finite if any coordinate is; zero for no-returns
-    valid = np.isfinite(r2) & (r2 > 0)
-    index = np.flatnonzero(valid)
-    take = slice(None) if index.size == arr.shape[0] else index
-    xyz = np.empty((index.size, 3), dtype=np.float64)
-    for column, values in enumerate((x, y, z)):
-        xyz[:, column] = values[take]
-    stamp = stamp_to_sec(msg.header.stamp)
-
-    intensity_name = _first_present(INTENSITY_FIELDS, names)
-    ring_name = _first_present(RING_FIELDS, names)
     spec = detect_time_field(cloud_fields(msg), config.time_field)
     if config.time_field is not None and spec is None:
         raise SlamError(
             f"{where}: configured time field '{config.time_field.name}' is not in the cloud"
         )
+    intensity_name = _first_present(INTENSITY_FIELDS, names)
+    ring_name = _first_present(RING_FIELDS, names)
+    xyz, index, intensity, ring, time = compact_valid(
+        arr["x"],
+        arr["y"],
+        arr["z"],
+        None if intensity_name is None else arr[intensity_name],
+        None if ring_name is None else arr[ring_name],
+        None if spec is None else arr[spec.name],
+        1.0 if spec is None else spec.scale,
+    )
+    stamp = stamp_to_sec(msg.header.stamp)
     if spec is not None:
-        time, sweep_start = sweep_times(arr[spec.name][take], spec, stamp, config.stamp_marks)
+        time, sweep_start = sweep_times(time, spec, stamp, config.stamp_marks)
     else:
-        time = None
         sweep_start = stamp if config.stamp_marks == "start" else stamp - config.sweep_period
     return Scan(
         stamp=stamp,
         points=xyz,
         frame_id=str(msg.header.frame_id),
-        intensity=None if intensity_name is None else arr[intensity_name][take].astype(np.float32),
-        ring=None if ring_name is None else arr[ring_name][take].astype(np.uint16),
+        intensity=intensity,
+        ring=ring,
         time=time,
         sweep_start=sweep_start,
         source_index=index,

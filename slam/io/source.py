@@ -7,7 +7,7 @@ import itertools
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Literal, Protocol
+from typing import Literal, Protocol, TypeVar
 
 from slam.io.records import Record
 
@@ -53,24 +53,27 @@ class Source(Protocol):
     def __exit__(self, *exc: object) -> None: ...
 
 
-def reorder_by_stamp(
-    records: Iterable[Record], window: float, stats: StreamStats
-) -> Iterator[Record]:
-    """Put records that arrive in record-time order into header-stamp order.
+T = TypeVar("T")
 
-    A record is held until one `window` seconds newer has arrived. One that arrives after the stamps
+
+def reorder_by_stamp(
+    items: Iterable[tuple[float, T]], window: float, stats: StreamStats
+) -> Iterator[T]:
+    """Put (stamp, item) pairs that arrive in record-time order into stamp order.
+
+    An item is held until one `window` seconds newer has arrived. One that arrives after the stamps
     around it were released is still yielded (never dropped) and counted in `stats.late`.
     """
-    heap: list[tuple[float, int, Record]] = []
+    heap: list[tuple[float, int, T]] = []
     order = itertools.count()
     released = float("-inf")
-    for record in records:
-        if record.stamp < released:
+    for stamp, item in items:
+        if stamp < released:
             stats.late += 1
-            yield record
+            yield item
             continue
-        heapq.heappush(heap, (record.stamp, next(order), record))
-        while heap and heap[0][0] <= record.stamp - window:
+        heapq.heappush(heap, (stamp, next(order), item))
+        while heap and heap[0][0] <= stamp - window:
             released = heap[0][0]
             yield heapq.heappop(heap)[2]
     while heap:

@@ -53,16 +53,15 @@ def detect_time_field(
 
 
 def sweep_times(
-    raw: np.ndarray,
+    values: np.ndarray,
     spec: TimeField,
     stamp: float,
     stamp_marks: Literal["start", "end"],
 ) -> tuple[np.ndarray, float]:
     """Per-point seconds since the sweep start, and the absolute sweep start.
 
-    `stamp` is `header.stamp`; `stamp_marks` says whether it is the first or the last instant.
+    `values` is the time field already in seconds (× `spec.scale`); `stamp` is `header.stamp`; `stamp_marks` says whether it is the first or the last instant.
     """
-    values = raw.astype(np.float64) * spec.scale
     if values.size == 0:
         return values, stamp
     absolute = spec.absolute or float(values.max()) > _ABSOLUTE_THRESHOLD_S

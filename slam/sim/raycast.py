@@ -21,6 +21,12 @@ class Hits:
     cls: np.ndarray  # class index (scene.CLASS_NAMES)
     cos_inc: np.ndarray  # |cos| of the incidence angle
 
+    def subset(self, idx: np.ndarray) -> Hits:
+        return Hits(self.t[idx], self.cls[idx], self.cos_inc[idx])
+
+    def put(self, idx: np.ndarray, sub: Hits) -> None:
+        self.t[idx], self.cls[idx], self.cos_inc[idx] = sub.t, sub.cls, sub.cos_inc
+
     def take(self, idx: np.ndarray, t: np.ndarray, cls: int, cos_inc: np.ndarray) -> None:
         closer = t < self.t[idx]
         idx = idx[closer]
@@ -51,10 +57,9 @@ def cast(
     # Each ray can only meet the rows its path crosses before the ground stops it or it climbs above
     # the highest panel edge.
     park = scene.config.park
-    top = (
-        max(float(r.table_base.max()) for r in scene.rows) + park.low_edge + scene.panel_rise + 0.1
+    climb = np.where(
+        D[:, 2] > _EPS, (scene.panel_top - O[:, 2]) / np.maximum(D[:, 2], _EPS), np.inf
     )
-    climb = np.where(D[:, 2] > _EPS, (top - O[:, 2]) / np.maximum(D[:, 2], _EPS), np.inf)
     reach = np.minimum(np.minimum(hits.t, climb), max_range)
     y_end = O[:, 1] + reach * D[:, 1]
     half = (scene.rows[0].y_high - scene.rows[0].y_low) / 2
@@ -71,18 +76,18 @@ def cast(
         if alive.size == 0:
             continue
         o, d = O[alive], D[alive]
-        sub = Hits(hits.t[alive], hits.cls[alive], hits.cos_inc[alive])
+        sub = hits.subset(alive)
         _panels(scene, row, o, d, sub)
         for line in range(2):
             width = _line_width(scene)
             band = _band(o, d, row.pole_lines[line] - width, row.pole_lines[line] + width, sub.t)
             if band.size:
                 ob, db = o[band], d[band]
-                lh = Hits(sub.t[band], sub.cls[band], sub.cos_inc[band])
-                _poles(scene, row, line, ob, db, lh)
-                _rails(scene, row, line, ob, db, lh)
-                sub.t[band], sub.cls[band], sub.cos_inc[band] = lh.t, lh.cls, lh.cos_inc
-        hits.t[alive], hits.cls[alive], hits.cos_inc[alive] = sub.t, sub.cls, sub.cos_inc
+                near_line = sub.subset(band)
+                _poles(scene, row, line, ob, db, near_line)
+                _rails(scene, row, line, ob, db, near_line)
+                sub.put(band, near_line)
+        hits.put(alive, sub)
     if scene.config.park.fence:
         _fence(scene, O, D, hits, rng)
     if scene.veg_height > 0:

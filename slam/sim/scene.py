@@ -78,6 +78,13 @@ class Scene:
             grounds = tuple(self.height(np.c_[px, np.full(px.size, ly)]) for ly in lines)
             self.rows.append(Row(y, y - half, y + half, x0, x1, base, lines, px, pt, grounds))
         self.x_min, self.x_max = 0.0, float(x1[-1])
+        # Highest point of any panel: rays above it can meet no table.
+        self.panel_top = (
+            max(float(r.table_base.max()) for r in self.rows)
+            + park.low_edge
+            + self.panel_rise
+            + 0.1
+        )
         self.y_min, self.y_max = -half, (park.rows - 1) * park.row_spacing + half
         level = VEGETATION_LEVELS[config.vegetation.level]
         self.veg_height, self.veg_density, self.veg_shade = level

@@ -97,13 +97,11 @@ def test_out_of_order_header_stamps_are_sorted(tmp_path: Path) -> None:
 
 
 def test_records_older_than_the_window_are_kept_and_counted() -> None:
-    class R:
-        def __init__(self, stamp: float) -> None:
-            self.stamp = stamp
-
     stats = StreamStats()
-    out = [r.stamp for r in reorder_by_stamp([R(0.0), R(2.0), R(5.0), R(1.0), R(6.0)], 1.0, stats)]
-    assert sorted(out) == [0.0, 1.0, 2.0, 5.0, 6.0] and stats.late == 1
+    items = [(t, f"item at {t}") for t in (0.0, 2.0, 5.0, 1.0, 6.0, 5.5)]
+    out = list(reorder_by_stamp(items, 1.0, stats))
+    assert sorted(out) == sorted(i for _, i in items) and stats.late == 1  # 1.0 came after 2.0 left
+    assert out.index("item at 5.5") < out.index("item at 6.0")  # within the window: sorted
 
 
 def test_topic_selection_errors_name_the_choices(tmp_path: Path) -> None:
