@@ -7,6 +7,7 @@ from typing import Annotated
 import typer
 
 from slam import __version__
+from slam.cli import evaluate as evaluate_cmd
 from slam.cli import info as info_cmd
 from slam.cli import simulate as simulate_cmd
 from slam.cli.common import state
@@ -40,6 +41,7 @@ def _root(
 
 app.command("info")(info_cmd.info)
 app.command("simulate")(simulate_cmd.simulate)
+app.command("evaluate")(evaluate_cmd.evaluate)
 
 
 def main() -> None:

@@ -1,0 +1,88 @@
+"""Associate an estimate with a reference in time: interpolation at reference stamps, offsets."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial.transform import Slerp
+
+from evaluation.alignment import yaw_translation
+from evaluation.trajectory import Trajectory
+
+
+@dataclass
+class Matched:
+    """Estimate interpolated at the reference epochs it covers (both in the same order)."""
+
+    ref: Trajectory
+    est: Trajectory
+    ref_index: np.ndarray  # indices into the original reference
+
+
+def interpolate(traj: Trajectory, t: np.ndarray, max_gap: float) -> tuple[Trajectory, np.ndarray]:
+    """`traj` at times t (linear in position, slerp in orientation); valid only where the two
+    neighbouring samples are at most `max_gap` apart (or t hits a sample exactly)."""
+    s = traj.stamps
+    i = np.searchsorted(s, t, side="right") - 1
+    inside = (i >= 0) & (t <= s[-1])
+    i = np.clip(i, 0, len(s) - 2) if len(s) > 1 else np.zeros_like(i)
+    exact = inside & (np.abs(t - s[np.clip(i, 0, len(s) - 1)]) < 1e-9)
+    gap = s[np.minimum(i + 1, len(s) - 1)] - s[i]
+    valid = inside & ((gap <= max_gap) | exact)
+    tv = t[valid]
+    if len(s) == 1:
+        positions = np.repeat(traj.positions, tv.size, axis=0)
+    else:
+        w = np.clip((tv - s[i[valid]]) / np.maximum(gap[valid], 1e-12), 0, 1)[:, None]
+        positions = (1 - w) * traj.positions[i[valid]] + w * traj.positions[i[valid] + 1]
+    orientations = None
+    if traj.orientations is not None and len(s) > 1:
+        orientations = Slerp(s, traj.orientations)(np.clip(tv, s[0], s[-1]))
+    return Trajectory(tv, positions, orientations, None, traj.name), valid
+
+
+def associate(
+    est: Trajectory, ref: Trajectory, max_gap: float = 0.25, offset: float = 0.0
+) -> Matched:
+    """The estimate (its stamps shifted by `offset`) at every reference epoch it covers."""
+    shifted = est.shifted(offset) if offset else est
+    at_ref, valid = interpolate(shifted, ref.stamps, max_gap)
+    idx = np.flatnonzero(valid)
+    if idx.size < 2:
+        raise ValueError(
+            f"{est.name or 'estimate'} and {ref.name or 'reference'} share fewer than 2 epochs "
+            f"(estimate {est.stamps[0]:.3f}-{est.stamps[-1]:.3f} s, reference {ref.stamps[0]:.3f}-{ref.stamps[-1]:.3f} s)"
+        )
+    return Matched(ref.subset(idx), at_ref, idx)
+
+
+def estimate_time_offset(
+    est: Trajectory, ref: Trajectory, search: float = 1.0, max_gap: float = 0.25
+) -> float:
+    """The constant offset (s) to add to the estimate's stamps that best matches the reference.
+
+    Cost: position RMSE after 4-DoF alignment (so drift and frame differences matter little).
+    A coarse grid over ±`search` (50 ms), a fine one around its best (5 ms), then a parabola.
+    """
+
+    def cost(offset: float) -> float:
+        at_ref, valid = interpolate(est.shifted(offset), ref.stamps, max_gap)
+        if valid.sum() < 10:
+            return np.inf
+        r, t = yaw_translation(at_ref.positions, ref.positions[valid])
+        residual = r.apply(at_ref.positions) + t - ref.positions[valid]
+        return float(np.sqrt(np.mean(np.sum(residual**2, axis=1))))
+
+    best = 0.0
+    for half, step in ((search, 0.05), (0.05, 0.005)):
+        grid = best + np.arange(-half, half + step / 2, step)
+        costs = np.array([cost(o) for o in grid])
+        k = int(np.argmin(costs))
+        best = float(grid[k])
+    if 0 < k < len(grid) - 1 and np.all(np.isfinite(costs[k - 1 : k + 2])):
+        c0, c1, c2 = costs[k - 1 : k + 2]
+        denom = c0 - 2 * c1 + c2
+        if denom > 0:
+            best += 0.5 * step * (c0 - c2) / denom
+    return best

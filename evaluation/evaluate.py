@@ -1,0 +1,133 @@
+"""One estimate against one reference: association, alignment, every metric, as one result."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from evaluation.alignment import AlignMode, align, alignment
+from evaluation.association import Matched, associate, estimate_time_offset
+from evaluation.evo_metrics import ape, rpe
+from evaluation.metrics import GlobalError, PerSecond, global_error, per_second, statistics
+from evaluation.reference import GnssEpochs
+from evaluation.segments import nearest_quality, split_errors, time_since_good
+from evaluation.trajectory import QUALITIES, Trajectory
+
+
+@dataclass
+class EvaluationOptions:
+    align: AlignMode = "start"
+    align_first: float | None = None  # seconds of the start to align on (se3, 4dof); None: all
+    delta: float = 1.0  # s, per-second window
+    max_gap: float = 0.25  # s, largest gap interpolated over
+    time_offset: float | None = 0.0  # s added to the estimate's stamps; None: estimate it
+    lever_arm: tuple[float, float, float] = (
+        0.0,
+        0.0,
+        0.0,
+    )  # GNSS antenna in the estimate's body frame
+    outage_after: float = 1.0  # s without a good fix that count as an outage
+    dropouts: list[tuple[float, float]] = field(default_factory=list)  # absolute times without GNSS
+    rpe_delta: float = 1.0
+    rpe_unit: str = "frames"
+
+
+@dataclass
+class Evaluation:
+    name: str
+    matched: Matched  # reference epochs and the aligned estimate at them
+    time_offset: float
+    global_error: GlobalError
+    per_second: PerSecond
+    ape: dict[str, float]
+    rpe: dict[str, float] | None
+    segments: dict[str, Any]
+    since_good_fix: np.ndarray  # s since the last good GNSS fix, per reference epoch
+    options: EvaluationOptions
+    excluded: dict[str, int]
+
+    def summary(self) -> dict[str, Any]:
+        """What metrics.json holds (metres and seconds)."""
+        horizontal = statistics(self.global_error.horizontal)
+        return {
+            "name": self.name,
+            "global_error": {k: horizontal[k] for k in ("mean", "median", "rmse", "max", "final")}
+            | {"horizontal": horizontal, "3d": statistics(self.global_error.full)},
+            "per_second": self.per_second.summary(),
+            "ape": self.ape,
+            "rpe": self.rpe,
+            "time_offset": self.time_offset,
+            "segments": self.segments,
+            "alignment": self.options.align,
+            "epochs": len(self.matched.ref),
+            "duration_s": self.matched.ref.duration,
+            "reference_excluded": self.excluded,
+        }
+
+
+def antenna_track(est: Trajectory, lever_arm: tuple[float, float, float]) -> Trajectory:
+    """Where the GNSS antenna was, given the estimate's body poses."""
+    lever = np.asarray(lever_arm, dtype=np.float64)
+    if not lever.any():
+        return est
+    if est.orientations is None:
+        raise ValueError(f"{est.name}: a lever arm needs the estimate's orientations")
+    out = est.subset(np.arange(len(est)))
+    out.positions = est.positions + est.orientations.apply(lever)
+    return out
+
+
+def evaluate(
+    est: Trajectory, ref: Trajectory, options: EvaluationOptions, gnss: GnssEpochs | None = None
+) -> Evaluation:
+    """Every metric of `est` against `ref`."""
+    est = antenna_track(est, options.lever_arm)
+    offset = options.time_offset
+    if offset is None:
+        offset = estimate_time_offset(est, ref, max_gap=options.max_gap)
+    matched = associate(est, ref, options.max_gap, offset)
+    if options.align == "se3" and options.align_first is None:
+        aligned_ape = ape(matched.est, matched.ref, align_se3=True)  # exactly evo_ape -a
+        aligned = align(matched.est, matched.ref, "se3")
+    else:
+        r, t = alignment(matched.est, matched.ref, options.align, options.align_first)
+        aligned = matched.est.transformed(r, t)
+        aligned_ape = ape(aligned, matched.ref)
+    result = Matched(matched.ref, aligned, matched.ref_index)
+    err = global_error(aligned, matched.ref)
+    ps = per_second(aligned, matched.ref, options.delta, options.max_gap)
+    good, quality = _good_fixes(err, matched.ref, gnss, options)
+    segments = split_errors(err.stamps, err.horizontal, good, quality, options.outage_after)
+    return Evaluation(
+        name=est.name,
+        matched=result,
+        time_offset=float(offset),
+        global_error=err,
+        per_second=ps,
+        ape=aligned_ape,
+        rpe=rpe(aligned, matched.ref, options.rpe_delta, options.rpe_unit),
+        segments=segments,
+        since_good_fix=time_since_good(err.stamps, good),
+        options=options,
+        excluded=dict(ref.excluded),
+    )
+
+
+def _good_fixes(
+    err: GlobalError, ref: Trajectory, gnss: GnssEpochs | None, options: EvaluationOptions
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """Stamps of the good (RTK-fixed) fixes outside the dropouts, and each epoch's fix quality.
+    Without any GNSS information, every reference epoch counts as covered but for the dropouts."""
+    fixed = QUALITIES.index("rtk_fixed")
+    if gnss is not None:
+        good = gnss.stamps[gnss.quality == fixed]
+        quality = nearest_quality(err.stamps, gnss.stamps, gnss.quality)
+    elif ref.quality is not None and np.any(ref.quality != QUALITIES.index("truth")):
+        good, quality = ref.stamps[ref.quality == fixed], ref.quality
+    else:
+        good, quality = err.stamps, None  # a truth reference: GNSS lost only in the dropouts
+    for a, b in options.dropouts:
+        good = good[(good < a) | (good > b)]
+    return good, quality

@@ -1,0 +1,92 @@
+"""References to evaluate against: trajectory files, or the GNSS topic of a bag.
+
+GNSS fixes go to a local ENU frame with pymap3d around an origin (the first accepted fix, or one
+given). Every fix keeps its quality; only those of the accepted qualities become reference epochs,
+the others are counted by reason and kept for the outage analysis.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pymap3d
+
+from evaluation.files import read_trajectory
+from evaluation.trajectory import QUALITIES, Trajectory
+from slam.config.input import InputConfig
+from slam.errors import SlamError
+from slam.io.kitti import find_kitti_root
+from slam.io.open_source import open_source
+from slam.io.records import STATUS_FIX, STATUS_GBAS_FIX, GnssFix
+
+
+@dataclass
+class GnssReferenceConfig:
+    topic: str | None = None
+    origin: tuple[float, float, float] | None = None  # lat, lon, alt; None: the first accepted fix
+    qualities: tuple[str, ...] = ("rtk_fixed",)
+    fixed_std: float = 0.05  # m: a GBAS fix with a larger horizontal std is RTK float
+    lever_arm: tuple[float, float, float] = (0.0, 0.0, 0.0)  # antenna in the estimate's body frame
+
+
+@dataclass
+class GnssEpochs:
+    """Every fix of the bag, with its quality: what the outage analysis needs."""
+
+    stamps: np.ndarray
+    quality: np.ndarray  # index into QUALITIES
+    origin: tuple[float, float, float] | None = None
+    counts: dict[str, int] = field(default_factory=dict)
+
+
+def fix_quality(fix: GnssFix, fixed_std: float) -> str:
+    if not fix.has_position:
+        return "no_fix"
+    if fix.status == STATUS_GBAS_FIX:
+        return "rtk_fixed" if fix.horizontal_std <= fixed_std else "rtk_float"
+    return "single" if fix.status >= STATUS_FIX else "no_fix"
+
+
+def gnss_reference(bag: list[Path], config: GnssReferenceConfig) -> tuple[Trajectory, GnssEpochs]:
+    """The accepted fixes as a reference trajectory (ENU), and all fixes with their quality."""
+    fixes: list[GnssFix] = []
+    with open_source(bag, InputConfig(gnss_topic=config.topic)) as source:
+        topic = source.resolve_topic("gnss")
+        fixes = [r for r in source.records(["gnss"]) if isinstance(r, GnssFix)]
+    if not fixes:
+        raise SlamError(f"{bag[0]}: topic '{topic}' has no fixes")
+    unknown = set(config.qualities) - set(QUALITIES)
+    if unknown:
+        raise SlamError(
+            f"unknown GNSS quality {sorted(unknown)[0]!r} (choose from {', '.join(QUALITIES[1:])})"
+        )
+    quality = np.array([QUALITIES.index(fix_quality(f, config.fixed_std)) for f in fixes])
+    stamps = np.array([f.stamp for f in fixes])
+    accepted = np.isin(quality, [QUALITIES.index(q) for q in config.qualities])
+    counts = {q: int(np.sum(quality == QUALITIES.index(q))) for q in QUALITIES[1:]}
+    if not accepted.any():
+        raise SlamError(
+            f"{bag[0]}: no fix of quality {', '.join(config.qualities)} on '{topic}' ({counts})"
+        )
+    first = fixes[int(np.flatnonzero(accepted)[0])]
+    origin = config.origin or (first.latitude, first.longitude, first.altitude)
+    lla = np.array([[f.latitude, f.longitude, f.altitude] for f in fixes])[accepted]
+    e, n, u = pymap3d.geodetic2enu(lla[:, 0], lla[:, 1], lla[:, 2], *origin)
+    ref = Trajectory(stamps[accepted], np.c_[e, n, u], None, quality[accepted], f"GNSS {topic}")
+    ref.excluded = {q: c for q, c in counts.items() if q not in config.qualities and c}
+    return ref, GnssEpochs(stamps, quality, tuple(float(v) for v in origin), counts)
+
+
+def load_reference(
+    paths: list[Path], gnss: GnssReferenceConfig
+) -> tuple[Trajectory, GnssEpochs | None]:
+    """A TUM/KITTI file, or a bag (its GNSS topic)."""
+    path = Path(paths[0])
+    if not path.exists():
+        raise SlamError(f"{path}: no such file or directory")
+    is_bag = path.is_dir() or path.suffix in (".bag", ".mcap", ".db3")
+    if is_bag and not (path.is_dir() and find_kitti_root(path)):
+        return gnss_reference([Path(p) for p in paths], gnss)
+    return read_trajectory(path), None

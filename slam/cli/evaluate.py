@@ -1,0 +1,173 @@
+"""`slam evaluate`: trajectories against an RTK or TUM/KITTI reference."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from evaluation.alignment import ALIGN_MODES
+from evaluation.evaluate import EvaluationOptions
+from evaluation.evaluate import evaluate as run_evaluation
+from evaluation.files import read_trajectory
+from evaluation.plots import plot_all
+from evaluation.reference import GnssReferenceConfig, load_reference
+from evaluation.report import markdown, write_metrics, write_report
+from evaluation.trajectory import QUALITIES
+from slam.cli.common import console, reports_errors
+from slam.errors import SlamError
+
+EXAMPLES = """
+[bold]Examples[/]
+
+  slam evaluate out/trajectory_tum.txt --reference sim/reference_tum.txt --out eval/
+  slam evaluate out/ --reference run.bag --align none --lever-arm -0.25,0,0.35 --out eval/
+  slam evaluate a.txt b.txt c.txt --reference gt.txt --align se3 --out compare/   [dim]# one table[/]
+  slam evaluate est.txt --reference gt.txt --estimate-offset --dropout 30-90 --out eval/
+"""
+
+
+def _floats(text: str | None, n: int, flag: str) -> tuple[float, ...] | None:
+    if text is None:
+        return None
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        values = ()
+    if len(values) != n:
+        raise SlamError(f"{flag} {text}: expected {n} comma-separated numbers")
+    return values
+
+
+def _window(text: str) -> tuple[float, float]:
+    try:
+        a, b = (float(v) for v in text.split("-", 1))
+    except ValueError:
+        raise SlamError(f"--dropout {text}: expected START-END in seconds from the start") from None
+    if b <= a:
+        raise SlamError(f"--dropout {text}: the end must come after the start")
+    return a, b
+
+
+def _estimate_file(path: Path) -> Path:
+    if path.is_dir():
+        candidate = path / "trajectory_tum.txt"
+        if not candidate.exists():
+            raise SlamError(f"{path}: a run folder needs trajectory_tum.txt")
+        return candidate
+    if not path.exists():
+        raise SlamError(f"{path}: no such file or directory")
+    return path
+
+
+@reports_errors
+def evaluate(
+    estimates: Annotated[
+        list[Path], typer.Argument(help="TUM or KITTI trajectories, or `slam run` output folders.")
+    ],
+    reference: Annotated[
+        list[Path],
+        typer.Option(
+            "--reference",
+            "-r",
+            help="TUM/KITTI file, or a bag whose GNSS topic is the reference (several files for a split bag).",
+        ),
+    ],
+    out: Annotated[
+        Path, typer.Option("--out", "-o", help="Folder for metrics.json, report.md and the plots.")
+    ],
+    align: Annotated[
+        str, typer.Option(help="none | start (start pose known) | se3 | 4dof.")
+    ] = "start",
+    align_first: Annotated[
+        float | None, typer.Option(help="Align (se3/4dof) on the first S seconds only.")
+    ] = None,
+    delta: Annotated[
+        float, typer.Option(min=0.01, help="Window of the per-second error (s).")
+    ] = 1.0,
+    max_gap: Annotated[
+        float, typer.Option(min=0.0, help="Largest gap interpolated over (s).")
+    ] = 0.25,
+    time_offset: Annotated[
+        float, typer.Option(help="Constant offset added to the estimates' stamps (s).")
+    ] = 0.0,
+    estimate_offset: Annotated[
+        bool, typer.Option("--estimate-offset", help="Estimate the time offset instead.")
+    ] = False,
+    gnss_topic: Annotated[
+        str | None, typer.Option(help="NavSatFix topic of a bag reference.")
+    ] = None,
+    qualities: Annotated[
+        str, typer.Option(help="Fix qualities used as reference: rtk_fixed, rtk_float, single.")
+    ] = "rtk_fixed",
+    fixed_std: Annotated[
+        float, typer.Option(help="Largest horizontal std (m) of an RTK-fixed fix.")
+    ] = 0.05,
+    lever_arm: Annotated[
+        str | None,
+        typer.Option(
+            help="GNSS antenna in the estimate's body frame, x,y,z (m); default from a simulator's meta.json."
+        ),
+    ] = None,
+    origin: Annotated[
+        str | None, typer.Option(help="ENU origin lat,lon,alt (default: first accepted fix).")
+    ] = None,
+    dropout: Annotated[
+        list[str] | None,
+        typer.Option(help="START-END seconds from the reference start without GNSS (repeatable)."),
+    ] = None,
+    plots: Annotated[bool, typer.Option("--plots/--no-plots", help="Write the figures.")] = True,
+) -> None:
+    """Evaluate trajectories: global error over time, per-second error along and across track,
+    APE/RPE as evo computes them, and errors split by GNSS availability.
+
+    Writes metrics.json (metres and seconds), report.md and, unless --no-plots, the global error over
+    time, the per-second error, the trajectories from above and the error against time since GNSS
+    loss. Several estimates give one comparison table.
+    """
+    if align not in ALIGN_MODES:
+        raise SlamError(f"--align {align}: choose from {', '.join(ALIGN_MODES)}")
+    wanted = tuple(q.strip() for q in qualities.split(",") if q.strip())
+    if not wanted or any(q not in QUALITIES[1:-1] for q in wanted):
+        raise SlamError(f"--qualities {qualities}: choose from rtk_fixed, rtk_float, single")
+    lever = _floats(lever_arm, 3, "--lever-arm")
+    gnss_cfg = GnssReferenceConfig(
+        gnss_topic, _floats(origin, 3, "--origin"), wanted, fixed_std, lever or (0.0, 0.0, 0.0)
+    )
+    ref, gnss = load_reference(reference, gnss_cfg)
+    meta = reference[0].parent / "meta.json"  # beside a simulator's run.bag or run/ folder
+    if gnss is not None and lever is None and meta.exists():
+        gnss_cfg.lever_arm = tuple(json.loads(meta.read_text()).get("lever_arm", (0.0, 0.0, 0.0)))
+        console.print(f"lever arm {gnss_cfg.lever_arm} from {meta}", highlight=False)
+    windows = [_window(w) for w in dropout or []]
+    options = EvaluationOptions(
+        align=align,  # type: ignore[arg-type]
+        align_first=align_first,
+        delta=delta,
+        max_gap=max_gap,
+        time_offset=None if estimate_offset else time_offset,
+        lever_arm=gnss_cfg.lever_arm if gnss is not None else (0.0, 0.0, 0.0),
+        dropouts=[(ref.stamps[0] + a, ref.stamps[0] + b) for a, b in windows],
+    )
+    results = []
+    for path in estimates:
+        est = read_trajectory(_estimate_file(path))
+        est.name = path.name if path.is_dir() else path.stem
+        try:
+            results.append(run_evaluation(est, ref, options, gnss))
+        except ValueError as exc:
+            raise SlamError(f"{path}: {exc}") from exc
+    out.mkdir(parents=True, exist_ok=True)
+    figures = plot_all(results, out) if plots else []
+    write_metrics(results, out / "metrics.json")
+    write_report(results, ref.name, figures, out / "report.md")
+    console.print(markdown(results, ref.name, []), highlight=False)
+    console.print(
+        f"wrote {out / 'metrics.json'}, {out / 'report.md'}"
+        + (f" and {len(figures)} plots" if figures else "")
+    )
+
+
+evaluate.__doc__ = (evaluate.__doc__ or "") + "\n\n" + EXAMPLES
