@@ -27,8 +27,9 @@ def interpolate(traj: Trajectory, t: np.ndarray, max_gap: float) -> tuple[Trajec
     i = np.searchsorted(s, t, side="right") - 1
     inside = (i >= 0) & (t <= s[-1])
     i = np.clip(i, 0, len(s) - 2) if len(s) > 1 else np.zeros_like(i)
-    exact = inside & (np.abs(t - s[np.clip(i, 0, len(s) - 1)]) < 1e-9)
-    gap = s[np.minimum(i + 1, len(s) - 1)] - s[i]
+    nxt = np.minimum(i + 1, len(s) - 1)
+    exact = inside & ((np.abs(t - s[i]) < 1e-9) | (np.abs(t - s[nxt]) < 1e-9))
+    gap = s[nxt] - s[i]
     valid = inside & ((gap <= max_gap) | exact)
     tv = t[valid]
     if len(s) == 1:

@@ -53,7 +53,7 @@ def track_frames(ref: Trajectory, max_gap: float) -> Rotation:
         return ref.orientations
     velocity = np.gradient(ref.positions, ref.stamps, axis=0)
     heading = np.arctan2(velocity[:, 1], velocity[:, 0])
-    return Rotation.from_euler("z", heading)
+    return Rotation.from_euler("z", heading[:, None])
 
 
 @dataclass

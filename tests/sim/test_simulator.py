@@ -235,3 +235,21 @@ def test_deterministic_and_independent_of_workers(tmp_path: Path) -> None:
     assert [f.latitude for f in fa] == [f.latitude for f in fb]
     c = simulate(small_config(drive={"seconds": 0.6}, seed=5), tmp_path / "c")
     assert not np.array_equal(np.load(c.out_dir / "labels.npz")["labels"], la)
+
+
+def test_truth_against_the_simulated_rtk_fixes(row_sim, tmp_path: Path) -> None:
+    """The evaluation reads the simulator's GNSS: the true trajectory is within RTK noise of it,
+    the lever arm coming from meta.json."""
+    from typer.testing import CliRunner
+
+    from slam.cli import app
+
+    _, result = row_sim
+    out = tmp_path / "eval"
+    run = CliRunner().invoke(app, ["evaluate", str(result.out_dir / "reference_tum.txt"), "--reference",
+                                   str(result.bag), "--align", "none", "--no-plots", "--out", str(out)])
+    assert run.exit_code == 0, run.output
+    assert "lever arm (-0.25, 0.0, 0.35)" in run.output
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["global_error"]["mean"] < 0.04
+    assert metrics["reference_excluded"].get("rtk_float", 0) > 0  # the corridor's float fixes are left out
