@@ -59,13 +59,17 @@ def associate(
 
 
 def estimate_time_offset(
-    est: Trajectory, ref: Trajectory, search: float = 1.0, max_gap: float = 0.25
+    est: Trajectory, ref: Trajectory, search: float = 1.0, max_gap: float = 0.25, max_epochs: int = 4000
 ) -> float:
     """The constant offset (s) to add to the estimate's stamps that best matches the reference.
 
     Cost: position RMSE after 4-DoF alignment (so drift and frame differences matter little).
-    A coarse grid over ±`search` (50 ms), a fine one around its best (5 ms), then a parabola.
+    A coarse grid over ±`search` (50 ms), a fine one around its best (5 ms), then a parabola;
+    on at most `max_epochs` reference epochs spread over the run.
     """
+    if len(ref) > max_epochs:
+        ref = ref.subset(np.linspace(0, len(ref) - 1, max_epochs).astype(int))
+    est = Trajectory(est.stamps, est.positions, name=est.name)  # positions are all the cost needs
 
     def cost(offset: float) -> float:
         at_ref, valid = interpolate(est.shifted(offset), ref.stamps, max_gap)

@@ -133,14 +133,20 @@ def evaluate(
     if not wanted or any(q not in QUALITIES[1:-1] for q in wanted):
         raise SlamError(f"--qualities {qualities}: choose from rtk_fixed, rtk_float, single")
     lever = _floats(lever_arm, 3, "--lever-arm")
+    origin_lla = _floats(origin, 3, "--origin")
+    meta = reference[0].parent / "meta.json"  # beside a simulator's run.bag or run/ folder
+    if meta.exists() and reference[0].suffix != ".txt":
+        info = json.loads(meta.read_text())
+        if lever is None and "lever_arm" in info:
+            lever = tuple(info["lever_arm"])
+            console.print(f"lever arm {lever} from {meta}", highlight=False)
+        if origin_lla is None and "origin" in info:
+            origin_lla = (info["origin"]["lat"], info["origin"]["lon"], info["origin"]["alt"])
+            console.print(f"ENU origin {origin_lla} from {meta}", highlight=False)
     gnss_cfg = GnssReferenceConfig(
-        gnss_topic, _floats(origin, 3, "--origin"), wanted, fixed_std, lever or (0.0, 0.0, 0.0)
+        gnss_topic, origin_lla, wanted, fixed_std, lever or (0.0, 0.0, 0.0)
     )
     ref, gnss = load_reference(reference, gnss_cfg)
-    meta = reference[0].parent / "meta.json"  # beside a simulator's run.bag or run/ folder
-    if gnss is not None and lever is None and meta.exists():
-        gnss_cfg.lever_arm = tuple(json.loads(meta.read_text()).get("lever_arm", (0.0, 0.0, 0.0)))
-        console.print(f"lever arm {gnss_cfg.lever_arm} from {meta}", highlight=False)
     windows = [_window(w) for w in dropout or []]
     options = EvaluationOptions(
         align=align,  # type: ignore[arg-type]
