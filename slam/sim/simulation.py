@@ -20,6 +20,7 @@ from slam.sim.imu import Imu
 from slam.sim.lidar import Lidar
 from slam.sim.scene import CLASS_NAMES, Scene
 from slam.sim.sweeps import sweeps
+from slam.sim.topdown import TopDownMap
 from slam.sim.trajectory import Trajectory
 
 EPOCH = 1_700_000_000.0  # bag clock at simulation time 0
@@ -126,6 +127,10 @@ def simulate(
     imu_scan = np.floor(imu_times / period + 1e-6).astype(int)  # the sweep each sample falls in
     gnss_scan = np.floor(gnss_times / period + 1e-6).astype(int)
     stats = LabelStats()
+    margin = config.park.fence_margin + 2.0
+    topdown = TopDownMap(
+        (scene.x_min - margin, scene.x_max + margin), (scene.y_min - margin, scene.y_max + margin)
+    )
     labels = np.zeros((n_scans, config.lidar.beams * config.lidar.columns), np.uint8)
     stamps = np.zeros(n_scans)
     epochs = []
@@ -152,6 +157,7 @@ def simulate(
             labels[k] = cls
             stamps[k] = EPOCH + start
             stats.add(cls, points["range"] * 1e-3)
+            topdown.add_sweep(points, trajectory, start, period)
             queue.push(
                 EPOCH + start + period + lc.latency,
                 lambda p=points, s=EPOCH + start: writer.write_cloud(
@@ -175,6 +181,7 @@ def simulate(
                 columns=lc.columns,
             )
     _write_gnss_truth(out_dir / "gnss_truth.csv", epochs)
+    topdown.render(out_dir / "topdown.png", trajectory, n_scans * period)
     quality_counts = {q: sum(1 for e in epochs if QUALITIES[e.quality] == q) for q in QUALITIES}
     result = SimulationResult(
         out_dir, bag, n_scans, imu_times.size, len(epochs), n_scans * period, stats, quality_counts
