@@ -39,7 +39,12 @@ class InputConfig(BaseModel):
     reorder_window: float = Field(
         default=1.0,
         ge=0,
-        description="seconds of records buffered to put header stamps in order",
+        description="s: the longest a record is held to put header stamps in order across topics",
+    )
+    reorder_jitter: float = Field(
+        default=0.05,
+        ge=0,
+        description="s: how far out of stamp order one topic's own messages may be recorded",
     )
     kitti_azimuth_time: bool = Field(
         default=True, description="KITTI: derive per-point time from the azimuth of the sweep"

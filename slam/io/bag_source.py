@@ -218,16 +218,22 @@ class BagSource:
         topics = [self.resolve_topic(k, required=(k == "scan")) for k in kinds]
         conns = [c for t in topics if t for c in self.connections(t)]
 
-        def by_header_stamp() -> Iterator[tuple[float, tuple[Connection, Any]]]:
+        def by_header_stamp() -> Iterator[tuple[str, float, tuple[Connection, Any]]]:
             # Deserializing is cheap (the cloud's data stays a view on the raw bytes); decoding waits
-            # until the record leaves the reorder window, so that few decoded scans are alive at once.
+            # until the record leaves the reorder buffer, so that few decoded scans are alive at once.
             for connection, _, rawdata in self.raw_messages(conns):
                 msg = self.reader.deserialize(rawdata, connection.msgtype)
-                yield stamp_to_sec(msg.header.stamp), (connection, msg)
+                yield connection.topic, stamp_to_sec(msg.header.stamp), (connection, msg)
 
-        for connection, msg in reorder_by_stamp(
-            by_header_stamp(), self.config.reorder_window, self.stats
-        ):
+        streams = {c.topic for c in conns if c.msgcount > 0}
+        reordered = reorder_by_stamp(
+            by_header_stamp(),
+            self.config.reorder_window,
+            self.stats,
+            streams,
+            self.config.reorder_jitter,
+        )
+        for connection, msg in reordered:
             record = self.decode_message(connection, msg)
             self.stats.count(type(record).__name__)
             yield record

@@ -57,23 +57,35 @@ T = TypeVar("T")
 
 
 def reorder_by_stamp(
-    items: Iterable[tuple[float, T]], window: float, stats: StreamStats
+    items: Iterable[tuple[str, float, T]],
+    window: float,
+    stats: StreamStats,
+    streams: Iterable[str] = (),
+    jitter: float = 0.05,
 ) -> Iterator[T]:
-    """Put (stamp, item) pairs that arrive in record-time order into stamp order.
+    """Put (stream, stamp, item) triples that arrive in record-time order into stamp order.
 
-    An item is held until one `window` seconds newer has arrived. One that arrives after the stamps
-    around it were released is still yielded (never dropped) and counted in `stats.late`.
+    An item is released as soon as every stream in `streams` has delivered an item stamped more
+    than `jitter` seconds after it (each stream is taken to be in order within `jitter`), and at
+    the latest once one `window` seconds newer has arrived. So an in-order stream holds one item,
+    and streams recorded with different latencies (a sweep recorded after it ends, an IMU at once)
+    merge correctly. An item that arrives after the stamps around it were released is still
+    yielded (never dropped) and counted in `stats.late`.
     """
     heap: list[tuple[float, int, T]] = []
     order = itertools.count()
     released = float("-inf")
-    for stamp, item in items:
+    newest = dict.fromkeys(streams, float("-inf"))
+    for stream, stamp, item in items:
         if stamp < released:
             stats.late += 1
             yield item
             continue
+        newest[stream] = max(newest.get(stream, float("-inf")), stamp)
         heapq.heappush(heap, (stamp, next(order), item))
-        while heap and heap[0][0] <= stamp - window:
+        passed = min(newest.values()) - jitter
+        latest = max(newest.values())
+        while heap and (heap[0][0] < passed or heap[0][0] <= latest - window):
             released = heap[0][0]
             yield heapq.heappop(heap)[2]
     while heap:

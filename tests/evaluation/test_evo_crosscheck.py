@@ -21,8 +21,12 @@ EVO_BIN = Path(sys.executable).parent
 
 def evo_cli(tool: str, args: list[str], tmp: Path) -> dict[str, float]:
     out = tmp / f"{tool}_{len(list(tmp.iterdir()))}.zip"
-    subprocess.run([str(EVO_BIN / tool), *args, "--save_results", str(out), "--no_warnings"],
-                   check=True, capture_output=True, cwd=tmp)
+    subprocess.run(
+        [str(EVO_BIN / tool), *args, "--save_results", str(out), "--no_warnings"],
+        check=True,
+        capture_output=True,
+        cwd=tmp,
+    )
     with zipfile.ZipFile(out) as z:
         return json.loads(z.read("stats.json"))
 
@@ -64,9 +68,27 @@ def test_rpe_equals_evo_rpe(kitti, shared_data: Path, tmp_path: Path) -> None:
     m = associate(read_trajectory(orb), read_trajectory(gt))
     # RPE uses orientations, which we hold exactly orthonormal (KITTI's matrices are so to ~1e-8):
     # evo gets the very poses we use, and then agrees to 1e-9.
-    ref_file, est_file = write_kitti(m.ref, tmp_path / "gt.txt"), write_kitti(m.est, tmp_path / "est.txt")
+    ref_file, est_file = (
+        write_kitti(m.ref, tmp_path / "gt.txt"),
+        write_kitti(m.est, tmp_path / "est.txt"),
+    )
     for delta, unit, flag in ((10, "frames", "f"), (1, "frames", "f"), (10, "m", "m")):
         ours = rpe(m.est, m.ref, delta=delta, unit=unit)
-        close(ours, evo_cli("evo_rpe", ["kitti", str(ref_file), str(est_file), "--delta", str(delta), "--delta_unit", flag], tmp_path))
+        close(
+            ours,
+            evo_cli(
+                "evo_rpe",
+                [
+                    "kitti",
+                    str(ref_file),
+                    str(est_file),
+                    "--delta",
+                    str(delta),
+                    "--delta_unit",
+                    flag,
+                ],
+                tmp_path,
+            ),
+        )
     # (evo's saved orb_rpe.zip of 2018 is not compared: evo has since changed how it picks the
     # pairs of a metric delta; the saved APE above still matches.)

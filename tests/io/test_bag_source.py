@@ -96,12 +96,38 @@ def test_out_of_order_header_stamps_are_sorted(tmp_path: Path) -> None:
         assert source.stats.late == 0
 
 
+def test_reorder_merges_streams_and_holds_little() -> None:
+    stats = StreamStats()
+    # clouds stamped at the sweep start but recorded 0.1 s later; the IMU recorded at once
+    arrivals = []
+    for k in range(10):
+        arrivals += [("imu", 1.0 + 0.1 * k + 0.02 * j, f"imu{k}.{j}") for j in range(5)]
+        arrivals.append(("cloud", 1.0 + 0.1 * k - 0.1, f"cloud{k}"))
+    held = []
+
+    def feed():
+        for a in arrivals:
+            held.append(a)
+            yield a
+
+    out = []
+    for item in reorder_by_stamp(feed(), 1.0, stats, ["imu", "cloud"], jitter=0.05):
+        out.append(item)
+        waiting = [i for _, _, i in held if i not in out]
+        assert len(waiting) <= 20 and sum(w.startswith("cloud") for w in waiting) <= 2  # not 1 s of data
+    stamp = {i: t for _, t, i in arrivals}
+    assert [stamp[i] for i in out] == sorted(stamp[i] for i in out) and stats.late == 0
+    assert len(out) == len(arrivals)
+
+
 def test_records_older_than_the_window_are_kept_and_counted() -> None:
     stats = StreamStats()
-    items = [(t, f"item at {t}") for t in (0.0, 2.0, 5.0, 1.0, 6.0, 5.5)]
-    out = list(reorder_by_stamp(items, 1.0, stats))
-    assert sorted(out) == sorted(i for _, i in items) and stats.late == 1  # 1.0 came after 2.0 left
-    assert out.index("item at 5.5") < out.index("item at 6.0")  # within the window: sorted
+    items = [("a", t, f"item at {t}") for t in (0.0, 2.0, 5.0, 1.0, 6.0, 5.98)]
+    out = list(reorder_by_stamp(items, 1.0, stats, ["a"], jitter=0.05))
+    assert (
+        sorted(out) == sorted(i for _, _, i in items) and stats.late == 1
+    )  # 1.0 came after 2.0 left
+    assert out.index("item at 5.98") < out.index("item at 6.0")  # within the jitter: sorted
 
 
 def test_topic_selection_errors_name_the_choices(tmp_path: Path) -> None:

@@ -246,10 +246,24 @@ def test_truth_against_the_simulated_rtk_fixes(row_sim, tmp_path: Path) -> None:
 
     _, result = row_sim
     out = tmp_path / "eval"
-    run = CliRunner().invoke(app, ["evaluate", str(result.out_dir / "reference_tum.txt"), "--reference",
-                                   str(result.bag), "--align", "none", "--no-plots", "--out", str(out)])
+    run = CliRunner().invoke(
+        app,
+        [
+            "evaluate",
+            str(result.out_dir / "reference_tum.txt"),
+            "--reference",
+            str(result.bag),
+            "--align",
+            "none",
+            "--no-plots",
+            "--out",
+            str(out),
+        ],
+    )
     assert run.exit_code == 0, run.output
     assert "lever arm (-0.25, 0.0, 0.35)" in run.output
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["global_error"]["mean"] < 0.04
-    assert metrics["reference_excluded"].get("rtk_float", 0) > 0  # the corridor's float fixes are left out
+    assert (
+        metrics["reference_excluded"].get("rtk_float", 0) > 0
+    )  # the corridor's float fixes are left out
