@@ -8,6 +8,7 @@ import typer
 
 from slam import __version__
 from slam.cli import evaluate as evaluate_cmd
+from slam.cli import filters as filters_cmd
 from slam.cli import info as info_cmd
 from slam.cli import simulate as simulate_cmd
 from slam.cli.common import state
@@ -42,6 +43,9 @@ def _root(
 app.command("info")(info_cmd.info)
 app.command("simulate")(simulate_cmd.simulate)
 app.command("evaluate")(evaluate_cmd.evaluate)
+app.command("filters")(filters_cmd.filters)
+app.command("filter")(filters_cmd.filter_bag)
+app.command("score-filter")(filters_cmd.score_filter)
 
 
 def main() -> None:

@@ -1,0 +1,3 @@
+# The baseline: every point kept.
+filters:
+  - name: none

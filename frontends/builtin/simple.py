@@ -1,0 +1,112 @@
+"""The simple filters: none, crop, min_height, voxel, statistical_outlier."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydantic import Field, model_validator
+from scipy.spatial import cKDTree
+
+from frontends.base import Filter, FilterConfig
+from slam.io.records import Scan
+
+
+class NoFilter(Filter):
+    """Keeps everything: the baseline every variant is compared with."""
+
+    name = "none"
+
+    def keep(self, scan: Scan) -> np.ndarray:
+        return np.ones(len(scan), bool)
+
+
+class CropConfig(FilterConfig):
+    min_range: float = Field(0.0, ge=0, description="m: closer returns are dropped")
+    max_range: float = Field(200.0, gt=0, description="m: farther returns are dropped")
+    body_min: tuple[float, float, float] | None = Field(
+        None, description="vehicle box corner, sensor frame (m)"
+    )
+    body_max: tuple[float, float, float] | None = Field(None, description="opposite corner")
+
+    @model_validator(mode="after")
+    def _consistent(self) -> CropConfig:
+        if self.max_range <= self.min_range:
+            raise ValueError("max_range must exceed min_range")
+        if (self.body_min is None) != (self.body_max is None):
+            raise ValueError("body_min and body_max go together")
+        if self.body_min is not None and any(
+            a >= b for a, b in zip(self.body_min, self.body_max, strict=True)
+        ):
+            raise ValueError("body_min must be below body_max on every axis")
+        return self
+
+
+class Crop(Filter):
+    """Range limits, and a box around the vehicle body (its own returns)."""
+
+    name = "crop"
+    Config = CropConfig
+
+    def keep(self, scan: Scan) -> np.ndarray:
+        c: CropConfig = self.config
+        r = np.linalg.norm(scan.points, axis=1)
+        keep = (r >= c.min_range) & (r <= c.max_range)
+        if c.body_min is not None:
+            inside = np.all((scan.points >= c.body_min) & (scan.points <= c.body_max), axis=1)
+            keep &= ~inside
+        return keep
+
+
+class MinHeightConfig(FilterConfig):
+    height: float = Field(0.5, description="m above the ground under the sensor")
+    mount_height: float = Field(1.0, gt=0, description="m, sensor above the ground")
+
+
+class MinHeight(Filter):
+    """Drops points lower than `height` above the ground under the sensor."""
+
+    name = "min_height"
+    Config = MinHeightConfig
+
+    def keep(self, scan: Scan) -> np.ndarray:
+        c: MinHeightConfig = self.config
+        return scan.points[:, 2] + c.mount_height >= c.height
+
+
+class VoxelConfig(FilterConfig):
+    size: float = Field(0.2, gt=0, description="m, voxel edge")
+
+
+class Voxel(Filter):
+    """Downsampling: one point per voxel, the first in scan order."""
+
+    name = "voxel"
+    Config = VoxelConfig
+
+    def keep(self, scan: Scan) -> np.ndarray:
+        keys = np.floor(scan.points / self.config.size).astype(np.int64)
+        _, first = np.unique(keys, axis=0, return_index=True)
+        keep = np.zeros(len(scan), bool)
+        keep[first] = True
+        return keep
+
+
+class StatisticalOutlierConfig(FilterConfig):
+    neighbors: int = Field(20, ge=1, description="k nearest neighbours")
+    std_ratio: float = Field(
+        2.0, gt=0, description="drop if mean distance > mean + std_ratio * std"
+    )
+
+
+class StatisticalOutlier(Filter):
+    """Drops points whose mean distance to their k nearest neighbours is unusually large."""
+
+    name = "statistical_outlier"
+    Config = StatisticalOutlierConfig
+
+    def keep(self, scan: Scan) -> np.ndarray:
+        c: StatisticalOutlierConfig = self.config
+        if len(scan) <= c.neighbors:
+            return np.ones(len(scan), bool)
+        dist, _ = cKDTree(scan.points).query(scan.points, k=c.neighbors + 1)
+        mean = dist[:, 1:].mean(axis=1)
+        return mean <= mean.mean() + c.std_ratio * mean.std()
