@@ -37,7 +37,11 @@ class RansacGroundConfig(FilterConfig):
     @field_validator("zone_radii")
     @classmethod
     def _increasing(cls, radii: tuple[float, ...]) -> tuple[float, ...]:
-        if not radii or radii[0] != 0 or any(b <= a for a, b in zip(radii[:-1], radii[1:], strict=True)):
+        if (
+            not radii
+            or radii[0] != 0
+            or any(b <= a for a, b in zip(radii[:-1], radii[1:], strict=True))
+        ):
             raise ValueError("zone_radii must start at 0 and increase")
         return radii
 

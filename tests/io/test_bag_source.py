@@ -114,7 +114,9 @@ def test_reorder_merges_streams_and_holds_little() -> None:
     for item in reorder_by_stamp(feed(), 1.0, stats, ["imu", "cloud"], jitter=0.05):
         out.append(item)
         waiting = [i for _, _, i in held if i not in out]
-        assert len(waiting) <= 20 and sum(w.startswith("cloud") for w in waiting) <= 2  # not 1 s of data
+        assert (
+            len(waiting) <= 20 and sum(w.startswith("cloud") for w in waiting) <= 2
+        )  # not 1 s of data
     stamp = {i: t for _, t, i in arrivals}
     assert [stamp[i] for i in out] == sorted(stamp[i] for i in out) and stats.late == 0
     assert len(out) == len(arrivals)

@@ -1,0 +1,88 @@
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from slam.cli import app
+from slam.io import Scan, open_source
+from slam.io.bag_source import BagSource
+from slam.sim.config import SimConfig
+from slam.sim.simulation import simulate
+
+runner = CliRunner()
+
+
+@pytest.fixture(scope="module")
+def low_row(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A short low-vegetation row drive, beside the corridor's panels."""
+    config = SimConfig.model_validate(
+        {
+            "lidar": {"columns": 512},
+            "vegetation": {"level": "low"},
+            "drive": {"seconds": 3.0, "start_x": 3.0},
+        }
+    )
+    out = tmp_path_factory.mktemp("low_row")
+    return simulate(config, out).bag
+
+
+def raw(path: Path) -> list[tuple[str, int, bytes]]:
+    with BagSource([path]) as s:
+        return [(c.topic, t, bytes(d)) for c, t, d in s.raw_messages(list(s.reader.connections))]
+
+
+def test_filter_rewrites_only_the_clouds(low_row: Path, tmp_path: Path) -> None:
+    out = tmp_path / "ground_removed.bag"
+    result = runner.invoke(
+        app, ["filter", str(low_row), str(out), "--filter", "crop,ransac_ground"]
+    )
+    assert result.exit_code == 0, result.output
+    assert "ransac_ground" in result.output and "ms per scan" in result.output
+    before, after = raw(low_row), raw(out)
+    assert [(t, s) for t, s, _ in before] == [(t, s) for t, s, _ in after]
+    for (topic, _, a), (_, _, b) in zip(before, after, strict=True):
+        assert (a == b) == (topic != "/ouster/points")
+    with open_source([low_row]) as s_in, open_source([out]) as s_out:
+        pairs = zip(s_in.records(["scan"]), s_out.records(["scan"]), strict=True)
+        for a, b in pairs:
+            assert isinstance(a, Scan) and isinstance(b, Scan)
+            assert b.stamp == a.stamp and 0 < len(b) < len(a)
+            assert (
+                b.time is not None and b.ring is not None and b.intensity is not None
+            )  # all fields kept
+
+
+def test_score_filter_meets_the_ground_targets(low_row: Path) -> None:
+    result = runner.invoke(
+        app, ["score-filter", str(low_row), "--config", "ransac_ground", "--json"]
+    )
+    assert result.exit_code == 0, result.output
+    scores = json.loads(result.output[result.output.index("{") :])
+    classes = scores["classes"]
+    assert classes["ground"]["removed"] >= 0.97
+    assert classes["panel"]["kept"] >= 0.95
+    assert classes["pole"]["kept"] >= 0.85
+    assert scores["scans"] == 30 and scores["filters"][0]["filter"] == "ransac_ground"
+
+
+def test_filter_bad_input(low_row: Path, tmp_path: Path) -> None:
+    r = runner.invoke(app, ["filter", str(low_row), str(tmp_path / "o.bag"), "--filter", "ransak"])
+    assert r.exit_code == 2 and "unknown filter 'ransak'" in r.output
+    assert not (tmp_path / "o.bag").exists()
+    r = runner.invoke(app, ["filter", str(low_row), str(tmp_path / "o.bag")])
+    assert r.exit_code == 2 and "--filter" in r.output
+    r = runner.invoke(
+        app,
+        ["score-filter", str(low_row), "--filter", "none", "--labels", str(tmp_path / "nope.npz")],
+    )
+    assert r.exit_code == 2 and "nope.npz" in r.output
+
+
+def test_filters_lists_parameters() -> None:
+    r = runner.invoke(app, ["filters"])
+    assert r.exit_code == 0
+    for text in ("ransac_ground", "height_gate", "min_height", "presets"):
+        assert text in r.output

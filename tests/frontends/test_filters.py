@@ -1,0 +1,170 @@
+"""Each filter on hand-made clouds whose answer is known."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from frontends.base import Filter, subset_scan
+from frontends.chain import FilterChain, build_chain, chain_spec
+from frontends.registry import available, get_filter
+from slam.errors import SlamError
+from slam.io.records import Scan
+
+
+def scene(seed: int = 0) -> tuple[Scan, dict[str, np.ndarray]]:
+    """Sensor 1 m above gently sloped ground; a tilted panel; two poles; a few outliers."""
+    rng = np.random.default_rng(seed)
+    r, a = rng.uniform(1.5, 30, 20000), rng.uniform(-np.pi, np.pi, 20000)  # denser near, as a LiDAR
+    ground_xy = np.c_[r * np.cos(a), r * np.sin(a)]
+    ground = np.c_[ground_xy, -1.0 + 0.03 * ground_xy[:, 0] + rng.normal(0, 0.01, 20000)]
+    u, v = rng.uniform(0, 6, 600), rng.uniform(0, 2, 600)
+    tilt = np.deg2rad(25)
+    panel = np.c_[2 + u, 3 + v * np.cos(tilt), -1 + 0.8 + 0.06 + v * np.sin(tilt)]
+    a = rng.uniform(0, 2 * np.pi, 400)
+    h = rng.uniform(0.0, 1.0, 400)  # from the ground up to the panel
+    px = np.r_[np.full(200, 4.0), np.full(200, 7.0)]
+    poles = np.c_[px + 0.025 * np.cos(a), 3.5 + 0.025 * np.sin(a), -1.0 + 0.03 * px + h]
+    outliers = np.c_[rng.uniform(-20, 20, (20, 2)), rng.uniform(6, 15, 20)]
+    points = np.vstack([ground, panel, poles, outliers])
+    labels = {
+        "ground": np.arange(20000),
+        "panel": np.arange(20000, 20600),
+        "pole": np.arange(20600, 21000),
+        "outlier": np.arange(21000, 21020),
+    }
+    return Scan(
+        0.0,
+        points,
+        intensity=np.arange(len(points), dtype=np.float32),
+        source_index=np.arange(len(points)),
+    ), labels
+
+
+def test_none_and_crop() -> None:
+    scan, _ = scene()
+    assert get_filter("none")(scan).all()
+    keep = get_filter(
+        "crop",
+        {"min_range": 2.0, "max_range": 10.0, "body_min": (-1, -1, -2), "body_max": (1, 1, 2)},
+    )(scan)
+    r = np.linalg.norm(scan.points, axis=1)
+    np.testing.assert_array_equal(
+        keep, (r >= 2) & (r <= 10) & ~np.all(np.abs(scan.points[:, :2]) <= 1, axis=1)
+    )
+
+
+def test_min_height() -> None:
+    scan, lab = scene()
+    keep = get_filter("min_height", {"height": 0.5, "mount_height": 1.0})(scan)
+    np.testing.assert_array_equal(keep, scan.points[:, 2] >= -0.5)
+    assert not keep[lab["ground"][np.abs(scan.points[lab["ground"], 0]) < 10]].any()
+
+
+def test_ransac_ground_removes_sloped_ground_and_keeps_structure() -> None:
+    scan, lab = scene()
+    keep = get_filter("ransac_ground")(scan)
+    assert 1 - keep[lab["ground"]].mean() >= 0.97
+    assert keep[lab["panel"]].mean() >= 0.99
+    assert keep[lab["pole"]].mean() >= 0.85
+    # a single plane through the sensor's ground would miss the slope 25 m away: zones do not
+    far = lab["ground"][np.abs(scan.points[lab["ground"], 0]) > 20]
+    assert 1 - keep[far].mean() >= 0.97
+
+
+def test_voxel_keeps_one_point_per_voxel() -> None:
+    pts = np.array(
+        [[0.01, 0.01, 0.0], [0.02, 0.05, 0.0], [0.3, 0.0, 0.0], [0.31, 0.01, 0.0], [5, 5, 5]]
+    )
+    keep = get_filter("voxel", {"size": 0.2})(Scan(0.0, pts))
+    np.testing.assert_array_equal(keep, [True, False, True, False, True])
+
+
+def test_statistical_outlier_removes_isolated_points() -> None:
+    scan, lab = scene()
+    keep = get_filter("statistical_outlier", {"neighbors": 10, "std_ratio": 2.0})(scan)
+    assert not keep[lab["outlier"]].any() and keep[lab["panel"]].mean() > 0.95
+
+
+def test_chain_applies_in_order_and_maps_back() -> None:
+    scan, _ = scene()
+    chain = build_chain(["crop", "min_height"])
+    keep = chain(scan)
+    expected = get_filter("crop")(scan) & get_filter("min_height")(scan)
+    np.testing.assert_array_equal(keep, expected)
+    report = {r["filter"]: r for r in chain.report()}
+    assert report["crop"]["kept_fraction"] == pytest.approx(1.0)
+    assert report["min_height"]["kept_fraction"] == pytest.approx(expected.mean())
+    sub = subset_scan(scan, keep)
+    np.testing.assert_array_equal(sub.intensity, scan.intensity[keep])
+
+
+class FirstHalf(Filter):
+    """Order-sensitive on purpose: keeps the first half of whatever it is given."""
+
+    name = "first_half"
+
+    def keep(self, scan: Scan) -> np.ndarray:
+        return np.arange(len(scan)) < len(scan) // 2
+
+
+def test_chain_order_is_kept() -> None:
+    scan = Scan(0.0, np.c_[np.arange(10.0), np.zeros(10), np.zeros(10)])
+    crop = get_filter("crop", {"min_range": 4.5})
+    a = FilterChain([crop, FirstHalf()])(scan)  # 5..9 survive the crop, then the first half of them
+    b = FilterChain([FirstHalf(), crop])(scan)  # 0..4, then nothing is beyond 4.5
+    np.testing.assert_array_equal(np.flatnonzero(a), [5, 6])
+    assert not b.any()
+
+
+def test_bad_config_is_named(tmp_path: Path) -> None:
+    with pytest.raises(SlamError, match="filter 'ransac_ground': distanse: unknown key"):
+        get_filter("ransac_ground", {"distanse": 0.1})
+    with pytest.raises(
+        SlamError, match="filter 'ransac_ground': distance: Input should be greater than 0"
+    ):
+        get_filter("ransac_ground", {"distance": -0.1})
+    with pytest.raises(SlamError, match="unknown filter 'ransak'"):
+        get_filter("ransak")
+    bad = tmp_path / "f.yaml"
+    bad.write_text("filter:\n  - name: none\n")
+    with pytest.raises(SlamError, match="one key, 'filters'"):
+        chain_spec(bad)
+    bad.write_text("filters:\n  - height: 3\n")
+    with pytest.raises(SlamError, match=r"filters\[0\] needs a 'name'"):
+        chain_spec(bad)
+
+
+def test_presets_validate() -> None:
+    presets = sorted((Path(__file__).resolve().parents[2] / "configs" / "filters").glob("*.yaml"))
+    assert {p.stem for p in presets} >= {"none", "min_height", "ransac_ground"}
+    for p in presets:
+        assert build_chain(None, p).filters
+
+
+def test_third_party_filter_through_entry_points(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    pkg = tmp_path / "myfilters.py"
+    pkg.write_text(
+        "import numpy as np\n"
+        "from frontends.base import Filter, FilterConfig\n"
+        "class EveryOtherConfig(FilterConfig):\n    phase: int = 0\n"
+        "class EveryOther(Filter):\n    name = 'every_other'\n    Config = EveryOtherConfig\n"
+        "    def keep(self, scan):\n        return np.arange(len(scan)) % 2 == self.config.phase\n"
+    )
+    dist = tmp_path / "myfilters-1.0.dist-info"
+    dist.mkdir()
+    (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: myfilters\nVersion: 1.0\n")
+    (dist / "entry_points.txt").write_text(
+        "[solarslam.frontends]\nevery_other = myfilters:EveryOther\n"
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    assert "every_other" in available()
+    f = get_filter("every_other", {"phase": 1})
+    assert isinstance(f, Filter)
+    np.testing.assert_array_equal(f(Scan(0.0, np.zeros((4, 3)))), [False, True, False, True])
+    sys.modules.pop("myfilters", None)
