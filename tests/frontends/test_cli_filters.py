@@ -86,3 +86,28 @@ def test_filters_lists_parameters() -> None:
     assert r.exit_code == 0
     for text in ("ransac_ground", "height_gate", "min_height", "presets"):
         assert text in r.output
+
+
+@pytest.fixture(scope="module")
+def high_row(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    config = SimConfig.model_validate(
+        {
+            "lidar": {"columns": 512},
+            "vegetation": {"level": "high"},
+            "drive": {"seconds": 3.0, "start_x": 5.0},
+        }
+    )
+    return simulate(config, tmp_path_factory.mktemp("high_row")).bag
+
+
+def test_score_filter_meets_the_panel_pole_targets(high_row: Path) -> None:
+    result = runner.invoke(app, ["score-filter", str(high_row), "--config", "panel_pole", "--json"])
+    assert result.exit_code == 0, result.output
+    classes = json.loads(result.output[result.output.index("{") :])["classes"]
+    dropped = (
+        classes["vegetation"]["points"] * classes["vegetation"]["removed"]
+        + classes["ground"]["points"] * classes["ground"]["removed"]
+    )
+    assert dropped / (classes["vegetation"]["points"] + classes["ground"]["points"]) >= 0.97
+    assert classes["panel"]["kept"] >= 0.90
+    assert classes["pole"]["kept"] >= 0.80

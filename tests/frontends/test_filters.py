@@ -168,3 +168,44 @@ def test_third_party_filter_through_entry_points(
     assert isinstance(f, Filter)
     np.testing.assert_array_equal(f(Scan(0.0, np.zeros((4, 3)))), [False, True, False, True])
     sys.modules.pop("myfilters", None)
+
+
+def solar_rows(seed: int = 1) -> tuple[Scan, dict[str, np.ndarray]]:
+    """Two panel rows either side of the sensor, poles beneath them, vegetation and ground."""
+    rng = np.random.default_rng(seed)
+    tilt = np.deg2rad(25)
+    parts, names = [], []
+
+    def add(name: str, pts: np.ndarray) -> None:
+        parts.append(pts)
+        names.extend([name] * len(pts))
+
+    for y_low in (-3.15, 1.35):  # low edges of the rows south and north of the corridor
+        u, v = rng.uniform(-15, 15, 3000), rng.uniform(0, 2, 3000)
+        add("panel", np.c_[u, y_low + v * np.cos(tilt), -1 + 0.8 + v * np.sin(tilt)])
+        for x in np.arange(-14, 15, 4.0):
+            for y in (y_low + 0.36, y_low + 1.45):
+                a, h = rng.uniform(0, 2 * np.pi, 25), rng.uniform(0.0, 0.85, 25)
+                add("pole", np.c_[x + 0.025 * np.cos(a), y + 0.025 * np.sin(a), -1 + h])
+    r, a = rng.uniform(1.5, 25, 8000), rng.uniform(-np.pi, np.pi, 8000)
+    add("ground", np.c_[r * np.cos(a), r * np.sin(a), rng.normal(-1, 0.01, 8000)])
+    add("vegetation", np.c_[rng.uniform(-15, 15, (6000, 2)), -1 + rng.uniform(0, 1.1, 6000)])
+    points = np.vstack(parts)
+    labels = np.array(names)
+    return Scan(0.0, points), {n: np.flatnonzero(labels == n) for n in set(names)}
+
+
+def test_panel_pole_keeps_both_rows_and_their_poles() -> None:
+    scan, lab = solar_rows()
+    keep = get_filter("panel_pole")(scan)
+    panel = lab["panel"]
+    for side in (scan.points[panel, 1] < 0, scan.points[panel, 1] > 0):  # both rows, not one
+        assert keep[panel[side]].mean() >= 0.95
+    assert keep[lab["pole"]].mean() >= 0.8
+    dropped = np.r_[lab["ground"], lab["vegetation"]]
+    assert 1 - keep[dropped].mean() >= 0.97
+
+
+def test_panel_pole_config_is_checked() -> None:
+    with pytest.raises(SlamError, match="tilt_max_deg must exceed tilt_min_deg"):
+        get_filter("panel_pole", {"tilt_min_deg": 30, "tilt_max_deg": 20})

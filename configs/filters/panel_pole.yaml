@@ -1,0 +1,7 @@
+# Keep the solar structure: every panel row in view (RANSAC planes tilted 10-40 degrees), and the
+# poles beneath each panel (near-vertical lines, block by block); drop ground and vegetation.
+filters:
+  - name: panel_pole
+    height_gate: 1.0
+    panel_distance: 0.06
+    block: 1.0

@@ -1,0 +1,194 @@
+"""Keep the solar structure, drop the rest: every panel row in view by RANSAC under a tilt
+constraint, then the poles beneath each panel as near-vertical lines found block by block."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydantic import Field, model_validator
+
+from frontends.base import Filter, FilterConfig
+from slam.io.records import Scan
+
+
+class PanelPoleConfig(FilterConfig):
+    mount_height: float = Field(1.0, gt=0, description="m, sensor above the ground")
+    height_gate: float = Field(
+        1.0, description="m above ground: points that may seed a panel plane"
+    )
+    min_panel_height: float = Field(
+        0.6, description="m above ground: the lowest a panel point may be"
+    )
+    tilt_min_deg: float = Field(10.0, ge=0, description="least panel tilt")
+    tilt_max_deg: float = Field(40.0, le=80, description="largest panel tilt")
+    panel_distance: float = Field(0.06, gt=0, description="m from the plane: panel points")
+    min_panel_points: int = Field(
+        150, ge=3, description="a plane with fewer inliers is no panel row"
+    )
+    max_rows: int = Field(8, ge=1, description="panel rows looked for per scan")
+    iterations: int = Field(96, ge=1, description="RANSAC hypotheses per plane")
+    block: float = Field(1.0, gt=0, description="m, side of the blocks searched for poles")
+    pole_radius: float = Field(
+        0.06, gt=0, description="m from the axis: pole points (radius + noise)"
+    )
+    pole_tilt_deg: float = Field(10.0, gt=0, description="largest angle of a pole from vertical")
+    min_pole_points: int = Field(6, ge=2)
+    min_pole_height: float = Field(
+        0.0, ge=0, description="m above ground: lower points are not pole"
+    )
+    seed: int = 0
+
+    @model_validator(mode="after")
+    def _tilts(self) -> PanelPoleConfig:
+        if self.tilt_max_deg <= self.tilt_min_deg:
+            raise ValueError("tilt_max_deg must exceed tilt_min_deg")
+        return self
+
+
+def _tilted_planes(
+    points: np.ndarray, c: PanelPoleConfig, rng: np.random.Generator
+) -> list[tuple[np.ndarray, float]]:
+    """Sequential RANSAC: the best tilted plane, its inliers removed, again, up to `max_rows`."""
+    lo, hi = np.cos(np.deg2rad(c.tilt_max_deg)), np.cos(np.deg2rad(c.tilt_min_deg))
+    planes = []
+    remaining = points
+    for _ in range(c.max_rows):
+        if len(remaining) < c.min_panel_points:
+            break
+        sub = (
+            remaining
+            if len(remaining) <= 2000
+            else remaining[rng.choice(len(remaining), 2000, replace=False)]
+        )
+        idx = rng.integers(0, len(sub), (c.iterations, 3))
+        a, b, d = sub[idx[:, 0]], sub[idx[:, 1]], sub[idx[:, 2]]
+        normal = np.cross(b - a, d - a)
+        norm = np.linalg.norm(normal, axis=1)
+        ok = norm > 1e-9
+        normal = normal / np.where(ok, norm, 1.0)[:, None]
+        normal *= np.where(normal[:, 2] < 0, -1.0, 1.0)[:, None]
+        ok &= (normal[:, 2] >= lo) & (normal[:, 2] <= hi)
+        offset = -np.einsum("ij,ij->i", normal, a)
+        counts = (np.abs(sub @ normal.T + offset) < c.panel_distance).sum(axis=0)
+        counts[~ok] = 0
+        k = int(np.argmax(counts))
+        if counts[k] * len(remaining) / len(sub) < c.min_panel_points:
+            break
+        n, o = normal[k], float(offset[k])
+        inliers = np.abs(remaining @ n + o) < c.panel_distance
+        fit = remaining[inliers]
+        centroid = fit.mean(axis=0)
+        refined = np.linalg.svd(fit - centroid, full_matrices=False)[2][2]
+        refined *= 1.0 if refined[2] >= 0 else -1.0
+        if lo <= refined[2] <= hi:
+            n, o = refined, float(-refined @ centroid)
+            inliers = np.abs(remaining @ n + o) < c.panel_distance
+        planes.append((n, o))
+        remaining = remaining[~inliers]
+    return planes
+
+
+def find_poles(xyz: np.ndarray, c: PanelPoleConfig, shift: float = 0.0) -> np.ndarray:
+    """Mask of the points on a near-vertical line in their `block` × `block` cell.
+
+    All blocks at once: each block's hypothesis is the vertical line through its densest 5 cm
+    column of returns (where a pole piles them up); its inliers are the points within
+    `pole_radius`. A block has a pole if the line holds `min_pole_points`, spans 0.3 m in height,
+    and is several times denser than the block around it (vegetation is not).
+    """
+    if len(xyz) == 0:
+        return np.zeros(0, bool)
+    xy = xyz[:, :2] + shift
+    block_key = np.floor(xy / c.block).astype(np.int64)
+    _, block = np.unique(block_key[:, 0] * 2_000_003 + block_key[:, 1], return_inverse=True)
+    n_blocks = int(block.max()) + 1
+    fine = np.floor(xy / 0.05).astype(np.int64)
+    _, column, column_count = np.unique(
+        (block * 4_000_037 + fine[:, 0] * 2_003 + fine[:, 1]),
+        return_inverse=True,
+        return_counts=True,
+    )
+    # densest column of each block
+    column_block = np.zeros(column_count.size, np.int64)
+    column_block[column] = block
+    order = np.lexsort((-column_count, column_block))
+    first = order[np.r_[True, np.diff(column_block[order]) != 0]]
+    best_column = np.full(n_blocks, -1)
+    best_column[column_block[first]] = first
+    in_best = column == best_column[block]
+    sums = np.stack(
+        [np.bincount(block[in_best], weights=xy[in_best, k], minlength=n_blocks) for k in (0, 1)],
+        axis=1,
+    )
+    anchor = sums / np.maximum(np.bincount(block[in_best], minlength=n_blocks), 1)[:, None]
+    inlier = np.linalg.norm(xy - anchor[block], axis=1) < c.pole_radius
+    count = np.bincount(block[inlier], minlength=n_blocks)
+    z = xyz[:, 2]
+    top = np.full(n_blocks, -np.inf)
+    bottom = np.full(n_blocks, np.inf)
+    np.maximum.at(top, block[inlier], z[inlier])
+    np.minimum.at(bottom, block[inlier], z[inlier])
+    per_block = np.bincount(block, minlength=n_blocks)
+    expected = per_block * np.pi * c.pole_radius**2 / c.block**2
+    pole = (count >= c.min_pole_points) & (top - bottom >= 0.3) & (count >= 4 * expected)
+    return inlier & pole[block]
+
+
+def _dense_band(values: np.ndarray, width: float, floor: float = 0.1) -> tuple[float, float] | None:
+    """The contiguous run of `width` bins around the fullest one holding over `floor` of its count."""
+    if values.size == 0:
+        return None
+    lo = values.min()
+    counts = np.bincount(np.floor((values - lo) / width).astype(np.int64))
+    peak = int(np.argmax(counts))
+    full = counts >= floor * counts[peak]
+    a = peak
+    while a > 0 and full[a - 1]:
+        a -= 1
+    b = peak
+    while b < counts.size - 1 and full[b + 1]:
+        b += 1
+    return lo + a * width, lo + (b + 1) * width
+
+
+class PanelPole(Filter):
+    """Keeps panels (every row in view) and the poles beneath them; drops ground and vegetation."""
+
+    name = "panel_pole"
+    Config = PanelPoleConfig
+
+    def keep(self, scan: Scan) -> np.ndarray:
+        c: PanelPoleConfig = self.config
+        rng = np.random.default_rng(c.seed)
+        p = scan.points
+        keep = np.zeros(len(p), bool)
+        height = p[:, 2] + c.mount_height
+        planes = _tilted_planes(p[height > c.height_gate], c, rng)
+        if not planes:
+            return keep
+        high_enough = height > c.min_panel_height
+        below_any = np.zeros(len(p), bool)
+        for n, o in planes:
+            signed = p @ n + o
+            on_plane = (np.abs(signed) < c.panel_distance) & high_enough
+            # The panel is a band of the infinite plane: across the row (downslope coordinate u)
+            # its inliers pile up over the panel's width; stray inliers elsewhere are vegetation.
+            down = n[:2] / max(float(np.linalg.norm(n[:2])), 1e-9)
+            u = p[:, :2] @ down
+            v = p[:, :2] @ np.array([-down[1], down[0]])
+            band = _dense_band(u[on_plane], 0.1)
+            if band is None:
+                continue
+            panel = on_plane & (u >= band[0]) & (u <= band[1])
+            keep |= panel
+            v_lo, v_hi = v[panel].min(), v[panel].max()
+            below_any |= (
+                (u >= band[0])
+                & (u <= band[1])
+                & (v >= v_lo)
+                & (v <= v_hi)
+                & (signed < -c.panel_distance)
+            )
+        candidates = np.flatnonzero(below_any & ~keep & (height > c.min_pole_height))
+        for shift in (0.0, 0.5 * c.block):  # a second, offset grid catches poles on block edges
+            keep[candidates[find_poles(p[candidates], c, shift)]] = True
+        return keep
