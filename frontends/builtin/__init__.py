@@ -1,7 +1,19 @@
 """The filters that ship with solarslam."""
 
+from frontends.builtin.dbscan import Dbscan
 from frontends.builtin.panel_pole import PanelPole
+from frontends.builtin.patchwork import Patchwork
 from frontends.builtin.ransac_ground import RansacGround
 from frontends.builtin.simple import Crop, MinHeight, NoFilter, StatisticalOutlier, Voxel
 
-BUILTIN_FILTERS = (NoFilter, Crop, MinHeight, RansacGround, PanelPole, Voxel, StatisticalOutlier)
+BUILTIN_FILTERS = (
+    NoFilter,
+    Crop,
+    MinHeight,
+    RansacGround,
+    PanelPole,
+    Dbscan,
+    Voxel,
+    StatisticalOutlier,
+    Patchwork,
+)

@@ -7,6 +7,7 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from frontends.base import Filter, FilterConfig
+from frontends.builtin.ransac_ground import cross
 from slam.io.records import Scan
 
 
@@ -61,7 +62,7 @@ def _tilted_planes(
         )
         idx = rng.integers(0, len(sub), (c.iterations, 3))
         a, b, d = sub[idx[:, 0]], sub[idx[:, 1]], sub[idx[:, 2]]
-        normal = np.cross(b - a, d - a)
+        normal = cross(b - a, d - a)
         norm = np.linalg.norm(normal, axis=1)
         ok = norm > 1e-9
         normal = normal / np.where(ok, norm, 1.0)[:, None]

@@ -24,7 +24,7 @@ class RansacGroundConfig(FilterConfig):
         0.999, gt=0, lt=1, description="RANSAC confidence for the iteration count"
     )
     max_iterations: int = Field(256, ge=1)
-    sample: int = Field(600, ge=10, description="candidates a hypothesis is scored on, per zone")
+    sample: int = Field(400, ge=10, description="candidates a hypothesis is scored on, per zone")
     zone_radii: tuple[float, ...] = Field(
         (0.0, 5.0, 10.0, 20.0, 40.0), description="m, ring edges of the zones"
     )
@@ -44,6 +44,24 @@ class RansacGroundConfig(FilterConfig):
         ):
             raise ValueError("zone_radii must start at 0 and increase")
         return radii
+
+
+def cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Row-wise cross product (np.cross is slow on many short rows)."""
+    return np.stack(
+        [
+            u[:, 1] * v[:, 2] - u[:, 2] * v[:, 1],
+            u[:, 2] * v[:, 0] - u[:, 0] * v[:, 2],
+            u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0],
+        ],
+        axis=1,
+    )
+
+
+def low_level(z: np.ndarray, fraction: float = 0.05) -> float:
+    """The height below which `fraction` of the points lie (a cheap percentile)."""
+    k = int(fraction * (len(z) - 1))
+    return float(np.partition(z, k)[k])
 
 
 def fit_plane(
@@ -68,7 +86,7 @@ def fit_plane(
         batch = min(32, config.max_iterations - done)
         idx = rng.integers(0, len(sub), (batch, 3))
         a, b, c = sub[idx[:, 0]], sub[idx[:, 1]], sub[idx[:, 2]]
-        normal = np.cross(b - a, c - a)
+        normal = cross(b - a, c - a)
         norm = np.linalg.norm(normal, axis=1)
         ok = norm > 1e-9
         normal = normal / np.where(ok, norm, 1.0)[:, None]
@@ -92,7 +110,8 @@ def fit_plane(
     inliers = points[np.abs(points @ normal + offset) < config.distance]
     if len(inliers) >= 3:
         centroid = inliers.mean(axis=0)
-        refined = np.linalg.svd(inliers - centroid, full_matrices=False)[2][2]
+        centred = inliers - centroid
+        refined = np.linalg.eigh(centred.T @ centred)[1][:, 0]  # least-variance direction
         refined *= 1.0 if refined[2] >= 0 else -1.0
         if refined[2] >= min_nz:
             normal, offset = refined, float(-refined @ centroid)
@@ -128,7 +147,7 @@ class RansacGround(Filter):
             if members.size == 0:
                 continue
             zp = p[members]
-            low = np.percentile(zp[:, 2], 5)
+            low = low_level(zp[:, 2])
             candidates = zp[zp[:, 2] < low + c.height_gate]
             plane = fit_plane(candidates, c, rng) if len(candidates) >= c.min_points else None
             plane = plane or central
@@ -147,5 +166,5 @@ class RansacGround(Filter):
         near = p[radius < max(c.zone_radii[1], 1e-3) * 2]
         if len(near) < c.min_points:
             return None
-        low = np.percentile(near[:, 2], 5)
+        low = low_level(near[:, 2])
         return fit_plane(near[near[:, 2] < low + c.height_gate], c, rng)

@@ -1,0 +1,36 @@
+"""Density noise removal with DBSCAN semantics (the 2D-mapping study: eps 0.3 m, 10 samples)."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydantic import Field
+
+from frontends.base import Filter, FilterConfig
+from frontends.clustering import cluster_scores, dbscan_labels, dbscan_noise
+from slam.io.records import Scan
+
+
+class DbscanConfig(FilterConfig):
+    eps: float = Field(0.3, gt=0, description="m, neighbourhood radius")
+    min_samples: int = Field(
+        10, ge=1, description="points (itself included) that make a point core"
+    )
+    workers: int = Field(
+        -1, description="threads for labelling clusters in `scores` (-1: all cores)"
+    )
+
+
+class Dbscan(Filter):
+    """Drops DBSCAN's noise points (neither core nor within eps of a core point)."""
+
+    name = "dbscan"
+    Config = DbscanConfig
+
+    def keep(self, scan: Scan) -> np.ndarray:
+        c: DbscanConfig = self.config
+        return ~dbscan_noise(scan.points, c.eps, c.min_samples)
+
+    def scores(self, points: np.ndarray) -> dict[str, float | int]:
+        """Silhouette, Calinski-Harabasz and Davies-Bouldin of the clustering of a scan or a map."""
+        c: DbscanConfig = self.config
+        return cluster_scores(points, dbscan_labels(points, c.eps, c.min_samples, c.workers))

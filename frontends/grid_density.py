@@ -1,0 +1,118 @@
+"""Neighbour counting on a uniform grid of eps-sized cells, compiled with numba: a point is
+compared only with the points of its 27 surrounding cells, and counting stops at what is asked
+(`min_samples` neighbours, or one core point). This is what makes DBSCAN's noise test cheap."""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import config, njit, prange
+
+# TBB is often too old where it is installed at all; OpenMP or numba's own pool always work.
+config.THREADING_LAYER_PRIORITY = ["omp", "workqueue", "tbb"]
+
+
+@njit(cache=True, nogil=True)
+def _cell_keys(points, eps):  # pragma: no cover - compiled
+    """Linear cell index of every point in a grid of side eps over the points' bounding box."""
+    n = points.shape[0]
+    lo = np.empty(3)
+    hi = np.empty(3)
+    for d in range(3):
+        lo[d] = points[0, d]
+        hi[d] = points[0, d]
+    for i in range(n):
+        for d in range(3):
+            v = points[i, d]
+            if v < lo[d]:
+                lo[d] = v
+            if v > hi[d]:
+                hi[d] = v
+    inv = 1.0 / eps
+    nx = int((hi[0] - lo[0]) * inv) + 1
+    ny = int((hi[1] - lo[1]) * inv) + 1
+    nz = int((hi[2] - lo[2]) * inv) + 1
+    keys = np.empty(n, np.int64)
+    for i in range(n):
+        ix = int((points[i, 0] - lo[0]) * inv)
+        iy = int((points[i, 1] - lo[1]) * inv)
+        iz = int((points[i, 2] - lo[2]) * inv)
+        keys[i] = ix + nx * (iy + ny * iz)
+    return keys, nx, ny, nz
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _neighbour_cells(keys, nx, ny, nz):  # pragma: no cover - compiled
+    n = keys.size
+    table = np.full((n, 27), -1, np.int64)
+    for c in prange(n):
+        k = keys[c]
+        ix, iy, iz = k % nx, (k // nx) % ny, k // (nx * ny)
+        m = 0
+        for dz in (-1, 0, 1):
+            for dy in (-1, 0, 1):
+                jy, jz = iy + dy, iz + dz
+                if 0 <= jy < ny and 0 <= jz < nz:
+                    row = nx * (jy + ny * jz)
+                    # one search per row of cells; its x-neighbours follow in sorted order
+                    pos = np.searchsorted(keys, row + max(ix - 1, 0))
+                    while pos < n and keys[pos] <= row + min(ix + 1, nx - 1):
+                        table[c, m + keys[pos] - row - ix + 1] = pos
+                        pos += 1
+                m += 3
+    return table
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _count_at_least(p, cell, starts, table, eps2, wanted, candidate):  # pragma: no cover - compiled
+    """For each point: are there `wanted` points j with candidate[j] within eps?"""
+    n = p.shape[0]
+    out = np.zeros(n, np.bool_)
+    for i in prange(n):
+        count = 0
+        c = cell[i]
+        for m in range(27):
+            nb = table[c, m]
+            if nb < 0:
+                continue
+            for j in range(starts[nb], starts[nb + 1]):
+                if not candidate[j]:
+                    continue
+                d0 = p[i, 0] - p[j, 0]
+                d1 = p[i, 1] - p[j, 1]
+                d2 = p[i, 2] - p[j, 2]
+                if d0 * d0 + d1 * d1 + d2 * d2 <= eps2:
+                    count += 1
+                    if count >= wanted:
+                        break
+            if count >= wanted:
+                break
+        out[i] = count >= wanted
+    return out
+
+
+class EpsGrid:
+    """Points sorted into cells of side `eps`, with each cell's 27 neighbours."""
+
+    def __init__(self, points: np.ndarray, eps: float) -> None:
+        key, nx, ny, nz = _cell_keys(np.ascontiguousarray(points, dtype=np.float64), float(eps))
+        self.order = np.argsort(key, kind="stable")
+        sorted_key = key[self.order]
+        new_cell = np.r_[True, sorted_key[1:] != sorted_key[:-1]]
+        first = np.flatnonzero(new_cell)
+        self.keys = sorted_key[first]
+        self.starts = np.r_[first, len(points)].astype(np.int64)
+        self.cell = np.cumsum(new_cell) - 1
+        self.points = np.ascontiguousarray(points[self.order], dtype=np.float64)
+        self.table = _neighbour_cells(self.keys, nx, ny, nz)
+        self.eps2 = eps * eps * (1 + 1e-12)
+
+    def has_neighbours(self, wanted: int, among: np.ndarray | None = None) -> np.ndarray:
+        """Per point (original order): at least `wanted` points of `among` (mask, original order;
+        default all) within eps, the point itself included."""
+        candidate = np.ones(len(self.order), np.bool_) if among is None else among[self.order]
+        sorted_result = _count_at_least(
+            self.points, self.cell, self.starts, self.table, self.eps2, wanted, candidate
+        )
+        out = np.empty_like(sorted_result)
+        out[self.order] = sorted_result
+        return out
