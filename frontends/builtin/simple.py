@@ -83,8 +83,13 @@ class Voxel(Filter):
     Config = VoxelConfig
 
     def keep(self, scan: Scan) -> np.ndarray:
-        keys = np.floor(scan.points / self.config.size).astype(np.int64)
-        _, first = np.unique(keys, axis=0, return_index=True)
+        ijk = np.floor(scan.points / self.config.size).astype(np.int64)
+        if len(ijk) == 0:
+            return np.zeros(0, bool)
+        ijk -= ijk.min(axis=0)
+        span = ijk.max(axis=0) + 1
+        keys = ijk[:, 0] + span[0] * (ijk[:, 1] + span[1] * ijk[:, 2])  # one integer per voxel
+        _, first = np.unique(keys, return_index=True)
         keep = np.zeros(len(scan), bool)
         keep[first] = True
         return keep
@@ -107,6 +112,6 @@ class StatisticalOutlier(Filter):
         c: StatisticalOutlierConfig = self.config
         if len(scan) <= c.neighbors:
             return np.ones(len(scan), bool)
-        dist, _ = cKDTree(scan.points).query(scan.points, k=c.neighbors + 1)
+        dist, _ = cKDTree(scan.points).query(scan.points, k=c.neighbors + 1, workers=-1)
         mean = dist[:, 1:].mean(axis=1)
         return mean <= mean.mean() + c.std_ratio * mean.std()
