@@ -61,4 +61,5 @@ def subset_scan(scan: Scan, keep: np.ndarray) -> Scan:
         sweep_start=scan.sweep_start,
         topic=scan.topic,
         source_index=pick(scan.source_index),
+        gravity=scan.gravity,
     )

@@ -62,14 +62,16 @@ class MinHeightConfig(FilterConfig):
 
 
 class MinHeight(Filter):
-    """Drops points lower than `height` above the ground under the sensor."""
+    """Drops points lower than `height` above the ground under the sensor; measured along
+    gravity where the scan carries it (from the IMU), else along the sensor's z axis."""
 
     name = "min_height"
     Config = MinHeightConfig
 
     def keep(self, scan: Scan) -> np.ndarray:
         c: MinHeightConfig = self.config
-        return scan.points[:, 2] + c.mount_height >= c.height
+        up = np.array([0.0, 0.0, 1.0]) if scan.gravity is None else -np.asarray(scan.gravity)
+        return scan.points @ up + c.mount_height >= c.height
 
 
 class VoxelConfig(FilterConfig):

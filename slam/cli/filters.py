@@ -19,6 +19,7 @@ from slam.cli.progress import progress_bar
 from slam.config.input import InputConfig
 from slam.errors import SlamError
 from slam.io.bag_source import BagSource
+from slam.io.gravity import attach_gravity
 from slam.io.kitti import KittiSource
 from slam.io.open_source import open_source
 from slam.io.pointcloud2 import subset_cloud
@@ -174,15 +175,14 @@ def score_filter(
                     raise SlamError(f"{path}: labels for {len(table)} scans, the bag has more")
                 return table[k][scan.source_index]
 
-        total = next(
-            t.count
-            for t in source.topics()
-            if t.name == (source.resolve_topic("scan") if isinstance(source, BagSource) else t.name)
+        scan_topic = (
+            source.resolve_topic("scan") if isinstance(source, BagSource) else "velodyne_points"
         )
+        total = next(t.count for t in source.topics() if t.name == scan_topic)
+        records = source.records(["scan", "imu"])  # the IMU, where there is one, levels filters
+        scans = (r for r in attach_gravity(records, source.config) if isinstance(r, Scan))
         with progress_bar("scoring") as update:
-            result = score(
-                source.records(["scan"]), labels_of, class_names, chain, lambda n: update(n, total)
-            )
+            result = score(scans, labels_of, class_names, chain, lambda n: update(n, total))
     if as_json:
         typer.echo(json.dumps(result, indent=2))
         return

@@ -46,6 +46,13 @@ class InputConfig(BaseModel):
         ge=0,
         description="s: how far out of stamp order one topic's own messages may be recorded",
     )
+    imu_rotation: tuple[float, float, float, float] = Field(
+        default=(0.0, 0.0, 0.0, 1.0),
+        description="IMU frame to LiDAR frame rotation, quaternion x, y, z, w",
+    )
+    gravity_window: float = Field(
+        default=0.5, gt=0, description="s of accelerometer readings averaged for a scan's gravity"
+    )
     kitti_azimuth_time: bool = Field(
         default=True, description="KITTI: derive per-point time from the azimuth of the sweep"
     )

@@ -37,6 +37,9 @@ class Scan:
     sweep_start: float | None = None
     topic: str = ""
     source_index: np.ndarray | None = None  # index of each point in the original message
+    gravity: np.ndarray | None = (
+        None  # unit vector of gravity in the scan's frame, where an IMU gave it
+    )
 
     def __post_init__(self) -> None:
         if self.sweep_start is None:

@@ -209,3 +209,29 @@ def test_panel_pole_keeps_both_rows_and_their_poles() -> None:
 def test_panel_pole_config_is_checked() -> None:
     with pytest.raises(SlamError, match="tilt_max_deg must exceed tilt_min_deg"):
         get_filter("panel_pole", {"tilt_min_deg": 30, "tilt_max_deg": 20})
+
+
+def test_min_height_levels_itself_with_gravity() -> None:
+    """The sensor pitched 8 degrees on flat ground: without gravity, far ground looks high (or
+    low); with the IMU's gravity, the height threshold holds everywhere."""
+    from scipy.spatial.transform import Rotation
+
+    from slam.config.input import InputConfig
+    from slam.io.gravity import attach_gravity
+    from slam.io.records import ImuSample
+
+    rng = np.random.default_rng(5)
+    world = np.c_[rng.uniform(-20, 20, (4000, 2)), np.full(4000, -1.0)]  # ground, sensor at 1 m
+    world = np.vstack([world, np.c_[rng.uniform(-20, 20, (500, 2)), np.full(500, 0.0)]])  # 1 m high
+    tilt = Rotation.from_euler("y", 8, degrees=True)  # sensor-to-world
+    scan = Scan(10.0, tilt.inv().apply(world))
+    imu = [
+        ImuSample(9.8 + 0.01 * k, np.zeros(3), tilt.inv().apply([0, 0, 9.81])) for k in range(20)
+    ]
+    records = list(attach_gravity([*imu, scan], InputConfig()))
+    np.testing.assert_allclose(records[-1].gravity, tilt.inv().apply([0, 0, -1]), atol=1e-9)
+    f = get_filter("min_height", {"height": 0.5, "mount_height": 1.0})
+    truth = np.r_[np.zeros(4000, bool), np.ones(500, bool)]
+    assert np.array_equal(f(records[-1]), truth)
+    scan.gravity = None
+    assert not np.array_equal(f(scan), truth)  # unlevelled, the tilt misleads it
