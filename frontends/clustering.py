@@ -20,7 +20,7 @@ def dbscan_noise(points: np.ndarray, eps: float, min_samples: int) -> np.ndarray
         return np.zeros(0, bool)
     grid = EpsGrid(points, eps)
     core = grid.has_neighbours(min_samples)
-    return ~core & ~grid.has_neighbours(1, among=core)
+    return ~core & ~grid.has_neighbours(1, among=core, only=~core)
 
 
 def dbscan_labels(

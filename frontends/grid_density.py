@@ -63,11 +63,15 @@ def _neighbour_cells(keys, nx, ny, nz):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True, parallel=True)
-def _count_at_least(p, cell, starts, table, eps2, wanted, candidate):  # pragma: no cover - compiled
-    """For each point: are there `wanted` points j with candidate[j] within eps?"""
+def _count_at_least(
+    p, cell, starts, table, eps2, wanted, candidate, query
+):  # pragma: no cover - compiled
+    """For each point i with query[i]: are there `wanted` points j with candidate[j] within eps?"""
     n = p.shape[0]
     out = np.zeros(n, np.bool_)
     for i in prange(n):
+        if not query[i]:
+            continue
         count = 0
         c = cell[i]
         for m in range(27):
@@ -106,12 +110,17 @@ class EpsGrid:
         self.table = _neighbour_cells(self.keys, nx, ny, nz)
         self.eps2 = eps * eps * (1 + 1e-12)
 
-    def has_neighbours(self, wanted: int, among: np.ndarray | None = None) -> np.ndarray:
+    def has_neighbours(
+        self, wanted: int, among: np.ndarray | None = None, only: np.ndarray | None = None
+    ) -> np.ndarray:
         """Per point (original order): at least `wanted` points of `among` (mask, original order;
-        default all) within eps, the point itself included."""
-        candidate = np.ones(len(self.order), np.bool_) if among is None else among[self.order]
+        default all) within eps, the point itself included; asked only for the points in `only`
+        (mask; default all), False for the others."""
+        every = np.ones(len(self.order), np.bool_)
+        candidate = every if among is None else among[self.order]
+        query = every if only is None else only[self.order]
         sorted_result = _count_at_least(
-            self.points, self.cell, self.starts, self.table, self.eps2, wanted, candidate
+            self.points, self.cell, self.starts, self.table, self.eps2, wanted, candidate, query
         )
         out = np.empty_like(sorted_result)
         out[self.order] = sorted_result

@@ -9,24 +9,21 @@ from typer.testing import CliRunner
 from slam.cli import app
 from slam.io import Scan, open_source
 from slam.io.bag_source import BagSource
-from slam.sim.config import SimConfig
 from slam.sim.simulation import simulate
+from tests.sim.conftest import small_config
 
 runner = CliRunner()
 
 
+def short_row(factory: pytest.TempPathFactory, level: str, start_x: float) -> Path:
+    """A 3 s row drive at 512 columns, started beside the corridor's panels."""
+    config = small_config(vegetation={"level": level}, drive={"seconds": 3.0, "start_x": start_x})
+    return simulate(config, factory.mktemp(f"{level}_row")).bag
+
+
 @pytest.fixture(scope="module")
 def low_row(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A short low-vegetation row drive, beside the corridor's panels."""
-    config = SimConfig.model_validate(
-        {
-            "lidar": {"columns": 512},
-            "vegetation": {"level": "low"},
-            "drive": {"seconds": 3.0, "start_x": 3.0},
-        }
-    )
-    out = tmp_path_factory.mktemp("low_row")
-    return simulate(config, out).bag
+    return short_row(tmp_path_factory, "low", 3.0)
 
 
 def raw(path: Path) -> list[tuple[str, int, bytes]]:
@@ -90,14 +87,7 @@ def test_filters_lists_parameters() -> None:
 
 @pytest.fixture(scope="module")
 def high_row(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    config = SimConfig.model_validate(
-        {
-            "lidar": {"columns": 512},
-            "vegetation": {"level": "high"},
-            "drive": {"seconds": 3.0, "start_x": 5.0},
-        }
-    )
-    return simulate(config, tmp_path_factory.mktemp("high_row")).bag
+    return short_row(tmp_path_factory, "high", 5.0)
 
 
 def test_score_filter_meets_the_panel_pole_targets(high_row: Path) -> None:
