@@ -22,7 +22,9 @@ from evaluation.reference import GnssEpochs  # noqa: E402
 from evaluation.trajectory import QUALITIES, Trajectory  # noqa: E402
 
 
-def hour_of_driving(seconds: float, rate: float, seed: int = 0) -> tuple[Trajectory, Trajectory, GnssEpochs]:
+def hour_of_driving(
+    seconds: float, rate: float, seed: int = 0
+) -> tuple[Trajectory, Trajectory, GnssEpochs]:
     rng = np.random.default_rng(seed)
     t = 1.7e9 + np.arange(0, seconds, 1 / rate)
     s = 0.9 * (t - t[0])
@@ -37,7 +39,9 @@ def hour_of_driving(seconds: float, rate: float, seed: int = 0) -> tuple[Traject
     quality = np.full(len(t), QUALITIES.index("rtk_fixed"))
     quality[(s % 270) > 200] = QUALITIES.index("no_fix")  # outages at one end of every lap
     fixed = quality == QUALITIES.index("rtk_fixed")
-    ref = Trajectory(t[fixed], truth[fixed] + rng.normal(0, 0.015, (fixed.sum(), 3)), None, quality[fixed], "RTK")
+    ref = Trajectory(
+        t[fixed], truth[fixed] + rng.normal(0, 0.015, (fixed.sum(), 3)), None, quality[fixed], "RTK"
+    )
     return est, ref, GnssEpochs(t, quality)
 
 
@@ -74,12 +78,18 @@ def main() -> None:
             times.append(time.perf_counter() - t0)
         rows.append((label, min(times), result))
     baseline = min(evo_baseline(est, ref) for _ in range(args.repeats))
-    print(f"{len(est)} estimate poses, {len(ref)} reference epochs ({args.seconds:.0f} s at {args.rate:g} Hz)")
-    print(f"{'run':32} {'time (s)':>9} {'vs evo APE':>11} {'mean err':>9} {'per-s total':>11} {'offset':>8}")
+    print(
+        f"{len(est)} estimate poses, {len(ref)} reference epochs ({args.seconds:.0f} s at {args.rate:g} Hz)"
+    )
+    print(
+        f"{'run':32} {'time (s)':>9} {'vs evo APE':>11} {'mean err':>9} {'per-s total':>11} {'offset':>8}"
+    )
     for label, seconds, result in rows:
         s = result.summary()
-        print(f"{label:32} {seconds:9.3f} {seconds / baseline:10.2f}x {s['global_error']['mean']:9.3f} "
-              f"{s['per_second']['total']:11.4f} {result.time_offset:8.4f}")
+        print(
+            f"{label:32} {seconds:9.3f} {seconds / baseline:10.2f}x {s['global_error']['mean']:9.3f} "
+            f"{s['per_second']['total']:11.4f} {result.time_offset:8.4f}"
+        )
     print(f"{'evo: associate + align + APE':32} {baseline:9.3f} {1.0:10.2f}x")
     ok = all(seconds < 2.0 for _, seconds, _ in rows)
     print(f"goal: all metrics under 2 s: {'met' if ok else 'NOT met'}")

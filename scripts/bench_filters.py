@@ -48,7 +48,9 @@ def o3d_cloud(scan: Scan) -> o3d.geometry.PointCloud:
 
 def simulated_scans(n: int, level: str) -> list[Scan]:
     with tempfile.TemporaryDirectory() as tmp:
-        cfg = SimConfig.model_validate({"vegetation": {"level": level}, "drive": {"seconds": n / 10 + 0.05, "start_x": 5.0}})
+        cfg = SimConfig.model_validate(
+            {"vegetation": {"level": level}, "drive": {"seconds": n / 10 + 0.05, "start_x": 5.0}}
+        )
         result = simulate(cfg, Path(tmp))
         with open_source([result.bag]) as source:
             return [s for s in source.records(["scan"]) if isinstance(s, Scan)]
@@ -69,48 +71,96 @@ def kitti_scans(n: int) -> list[Scan]:
 def bench(name: str, scans: list[Scan], mount_height: float) -> dict[str, float]:
     rows: dict[str, float] = {}
     o3d_clouds = {id(s): o3d_cloud(s) for s in scans}
-    rows["o3d segment_plane(0.1, 3, 1000)"] = ms_per_scan(lambda s: o3d_clouds[id(s)].segment_plane(0.1, 3, 1000), scans)
-    rows["o3d cluster_dbscan(0.3, 10)"] = ms_per_scan(lambda s: o3d_clouds[id(s)].cluster_dbscan(0.3, 10), scans)
-    rows["o3d remove_statistical_outlier(20, 2)"] = ms_per_scan(lambda s: o3d_clouds[id(s)].remove_statistical_outlier(20, 2.0), scans)
+    rows["o3d segment_plane(0.1, 3, 1000)"] = ms_per_scan(
+        lambda s: o3d_clouds[id(s)].segment_plane(0.1, 3, 1000), scans
+    )
+    rows["o3d cluster_dbscan(0.3, 10)"] = ms_per_scan(
+        lambda s: o3d_clouds[id(s)].cluster_dbscan(0.3, 10), scans
+    )
+    rows["o3d remove_statistical_outlier(20, 2)"] = ms_per_scan(
+        lambda s: o3d_clouds[id(s)].remove_statistical_outlier(20, 2.0), scans
+    )
     pw = get_filter("patchwork", {"sensor_height": mount_height})
     rows["patchwork++"] = ms_per_scan(pw, scans)
     for f in ("none", "crop", "min_height", "voxel", "statistical_outlier", "dbscan"):
         rows[f] = ms_per_scan(get_filter(f), scans)
     rows["ransac_ground"] = ms_per_scan(get_filter("ransac_ground"), scans)
-    rows["panel_pole"] = ms_per_scan(get_filter("panel_pole", {"mount_height": mount_height}), scans)
+    rows["panel_pole"] = ms_per_scan(
+        get_filter("panel_pole", {"mount_height": mount_height}), scans
+    )
     chain = build_chain(None, ROOT / "configs" / "filters" / "panel_pole.yaml")
     rows["panel_pole preset chain"] = ms_per_scan(chain, scans)
-    agree = [np.mean(dbscan_noise(s.points, 0.3, 10) == (np.asarray(o3d_clouds[id(s)].cluster_dbscan(0.3, 10)) < 0)) for s in scans[:5]]
+    ground_ours = [~get_filter("ransac_ground")(s) for s in scans]
+    ground_pw = [~pw(s) for s in scans]
+    rows["ransac_ground vs patchwork++ ground F1 (%)"] = 100 * float(
+        np.mean(
+            [
+                2 * (a & b).sum() / max(a.sum() + b.sum(), 1)
+                for a, b in zip(ground_ours, ground_pw, strict=True)
+            ]
+        )
+    )
+    agree = [
+        np.mean(
+            dbscan_noise(s.points, 0.3, 10)
+            == (np.asarray(o3d_clouds[id(s)].cluster_dbscan(0.3, 10)) < 0)
+        )
+        for s in scans[:5]
+    ]
     rows["dbscan noise agreement with o3d (%)"] = 100 * float(np.min(agree))
     print(f"\n{name}: {len(scans)} scans, {np.mean([len(s) for s in scans]):.0f} points each")
     for k, v in rows.items():
-        print(f"  {k:40} {v:9.2f}" + ("" if "agreement" in k else " ms"))
+        print(f"  {k:42} {v:9.2f}" + ("" if "(%)" in k else " ms"))
     return rows
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--scans", type=int, default=20)
     args = parser.parse_args()
-    results = {"simulated (low vegetation, 64×1024)": bench("simulated (low vegetation, 64×1024)", simulated_scans(args.scans, "low"), 1.0)}
-    results["simulated (high vegetation, 64×1024)"] = bench("simulated (high vegetation, 64×1024)", simulated_scans(args.scans, "high"), 1.0)
+    results = {
+        "simulated (low vegetation, 64×1024)": bench(
+            "simulated (low vegetation, 64×1024)", simulated_scans(args.scans, "low"), 1.0
+        )
+    }
+    results["simulated (high vegetation, 64×1024)"] = bench(
+        "simulated (high vegetation, 64×1024)", simulated_scans(args.scans, "high"), 1.0
+    )
     kitti = kitti_scans(args.scans)
     if kitti:
-        results["KITTI 2011_09_26_drive_0005"] = bench("KITTI 2011_09_26_drive_0005 (HDL-64E)", kitti, 1.73)
+        results["KITTI 2011_09_26_drive_0005"] = bench(
+            "KITTI 2011_09_26_drive_0005 (HDL-64E)", kitti, 1.73
+        )
     print("\ngoals")
     for name, r in results.items():
         sim = "simulated" in name
         checks = [
-            (f"ransac_ground {r['o3d segment_plane(0.1, 3, 1000)'] / r['ransac_ground']:.1f}x faster than segment_plane (>= 10)",
-             r["o3d segment_plane(0.1, 3, 1000)"] / r["ransac_ground"] >= 10),
-            (f"ransac_ground {r['ransac_ground'] / r['patchwork++']:.2f}x Patchwork++'s time (<= 2)", r["ransac_ground"] <= 2 * r["patchwork++"]),
-            (f"dbscan {r['o3d cluster_dbscan(0.3, 10)'] / r['dbscan']:.1f}x faster than Open3D (>= 10)", r["o3d cluster_dbscan(0.3, 10)"] / r["dbscan"] >= 10),
-            (f"dbscan noise agreement {r['dbscan noise agreement with o3d (%)']:.2f}% (>= 99)", r["dbscan noise agreement with o3d (%)"] >= 99),
+            (
+                f"ransac_ground {r['o3d segment_plane(0.1, 3, 1000)'] / r['ransac_ground']:.1f}x faster than segment_plane (>= 10)",
+                r["o3d segment_plane(0.1, 3, 1000)"] / r["ransac_ground"] >= 10,
+            ),
+            (
+                f"ransac_ground {r['ransac_ground'] / r['patchwork++']:.2f}x Patchwork++'s time (<= 2)",
+                r["ransac_ground"] <= 2 * r["patchwork++"],
+            ),
+            (
+                f"dbscan {r['o3d cluster_dbscan(0.3, 10)'] / r['dbscan']:.1f}x faster than Open3D (>= 10)",
+                r["o3d cluster_dbscan(0.3, 10)"] / r["dbscan"] >= 10,
+            ),
+            (
+                f"dbscan noise agreement {r['dbscan noise agreement with o3d (%)']:.2f}% (>= 99)",
+                r["dbscan noise agreement with o3d (%)"] >= 99,
+            ),
         ]
         if sim:
             checks += [
                 (f"panel_pole {r['panel_pole']:.1f} ms (< 25)", r["panel_pole"] < 25),
-                (f"panel_pole chain {r['panel_pole preset chain']:.1f} ms (< 100, the 10 Hz sensor)", r["panel_pole preset chain"] < 100),
+                (
+                    f"panel_pole chain {r['panel_pole preset chain']:.1f} ms (< 100, the 10 Hz sensor)",
+                    r["panel_pole preset chain"] < 100,
+                ),
             ]
         for text, ok in checks:
             print(f"  [{name}] {text}: {'met' if ok else 'NOT met'}")
