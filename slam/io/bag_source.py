@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Iterable, Iterator
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -28,6 +30,8 @@ KIND_TYPES: dict[RecordKind, tuple[str, ...]] = {
     "imu": (IMU,),
     "gnss": (NAVSATFIX,),
 }
+DECODE_AHEAD = 2  # messages decoded ahead of the consumer
+
 KIND_FLAGS: dict[RecordKind, str] = {
     "scan": "--scan-topic",
     "imu": "--imu-topic",
@@ -218,25 +222,37 @@ class BagSource:
         topics = [self.resolve_topic(k, required=(k == "scan")) for k in kinds]
         conns = [c for t in topics if t for c in self.connections(t)]
 
-        def by_header_stamp() -> Iterator[tuple[str, float, tuple[Connection, Any]]]:
-            # Deserializing is cheap (the cloud's data stays a view on the raw bytes); decoding waits
-            # until the record leaves the reorder buffer, so that few decoded scans are alive at once.
-            for connection, _, rawdata in self.raw_messages(conns):
-                msg = self.reader.deserialize(rawdata, connection.msgtype)
-                yield connection.topic, stamp_to_sec(msg.header.stamp), (connection, msg)
+        # Clouds are decoded on a worker thread as soon as they are read (the compiled compaction
+        # releases the GIL), so decoding overlaps with reading the next messages.
+        with ThreadPoolExecutor(max_workers=1, thread_name_prefix="slam-decode") as pool:
 
-        streams = {c.topic for c in conns if c.msgcount > 0}
-        reordered = reorder_by_stamp(
-            by_header_stamp(),
-            self.config.reorder_window,
-            self.stats,
-            streams,
-            self.config.reorder_jitter,
-        )
-        for connection, msg in reordered:
-            record = self.decode_message(connection, msg)
-            self.stats.count(type(record).__name__)
-            yield record
+            def by_header_stamp() -> Iterator[tuple[str, float, Future]]:
+                for connection, _, rawdata in self.raw_messages(conns):
+                    msg = self.reader.deserialize(rawdata, connection.msgtype)
+                    decoded = pool.submit(self.decode_message, connection, msg)
+                    yield connection.topic, stamp_to_sec(msg.header.stamp), decoded
+
+            streams = {c.topic for c in conns if c.msgcount > 0}
+            reordered = reorder_by_stamp(
+                by_header_stamp(),
+                self.config.reorder_window,
+                self.stats,
+                streams,
+                self.config.reorder_jitter,
+            )
+            ahead: deque[Future] = (
+                deque()
+            )  # a little slack, so that decoding never waits on reading
+            for decoded in reordered:
+                ahead.append(decoded)
+                if len(ahead) > DECODE_AHEAD:
+                    yield self._counted(ahead.popleft().result())
+            while ahead:
+                yield self._counted(ahead.popleft().result())
+
+    def _counted(self, record: Record) -> Record:
+        self.stats.count(type(record).__name__)
+        return record
 
 
 def _format_of(reader: AnyReader) -> str:

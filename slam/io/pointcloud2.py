@@ -5,6 +5,7 @@ Works on the message objects that `rosbags` deserializes (ROS1 and ROS2 alike); 
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Any
 
@@ -38,22 +39,28 @@ def cloud_fields(msg: Any) -> list[CloudField]:
 
 def cloud_dtype(fields: list[CloudField], point_step: int, where: str) -> np.dtype:
     """A structured dtype with the fields at their offsets and `itemsize == point_step`."""
+    try:
+        return _cloud_dtype(tuple(fields), point_step)
+    except ValueError as exc:
+        raise SlamError(f"{where}: {exc}") from None
+
+
+@functools.lru_cache(maxsize=64)
+def _cloud_dtype(fields: tuple[CloudField, ...], point_step: int) -> np.dtype:
+    """Cached: every cloud of a topic has the same layout."""
     names: list[str] = []
     formats: list[Any] = []
     offsets: list[int] = []
     for f in fields:
         if f.datatype not in DATATYPES:
-            raise SlamError(
-                f"{where}: field '{f.name}' has unknown PointField datatype {f.datatype}"
-            )
+            raise ValueError(f"field '{f.name}' has unknown PointField datatype {f.datatype}")
         if f.name in names:
             continue  # a repeated name cannot be addressed; the first one wins
         code = "<" + DATATYPES[f.datatype]
         size = np.dtype(code).itemsize * max(f.count, 1)
         if f.offset < 0 or f.offset + size > point_step:
-            raise SlamError(
-                f"{where}: field '{f.name}' (offset {f.offset}, {size} bytes) "
-                f"does not fit in point_step {point_step}"
+            raise ValueError(
+                f"field '{f.name}' (offset {f.offset}, {size} bytes) does not fit in point_step {point_step}"
             )
         names.append(f.name)
         formats.append(code if f.count <= 1 else (code, (f.count,)))
