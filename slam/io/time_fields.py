@@ -68,6 +68,9 @@ def sweep_times(
     if absolute:
         start = stamp if stamp_marks == "start" else float(values.min())
         return values - start, start
+    earliest = float(values.min())
+    if earliest < 0:  # offsets before the stamp (drivers that stamp the sweep end): from the stamp
+        return values - earliest, stamp + earliest
     # Offsets from the sweep start: only the start instant depends on what the stamp marks.
     start = stamp if stamp_marks == "start" else stamp - float(values.max())
     return values, start

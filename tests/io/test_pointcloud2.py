@@ -130,3 +130,15 @@ def test_laserscan_to_points() -> None:
     np.testing.assert_allclose(scan.time, [0.0, 0.002])
     np.testing.assert_array_equal(scan.intensity, [0, 2])
     assert stamp_to_sec(msg.header.stamp) == scan.stamp == 3.0
+
+
+def test_negative_offsets_are_taken_from_the_stamp() -> None:
+    """Drivers that stamp the sweep end give per-point times before it (negative)."""
+    pts = np.zeros(3, dtype=[("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("time", "<f4")])
+    pts["x"] = 1
+    pts["time"] = [-0.1, -0.05, 0.0]
+    msg = make_pointcloud2(TS, header(TS, 50.0, "l"), pts)
+    for marks in ("start", "end"):
+        scan = decode_pointcloud2(msg, InputConfig(stamp_marks=marks), "t")
+        assert scan.sweep_start == pytest.approx(49.9, abs=1e-6)
+        np.testing.assert_allclose(scan.time, [0.0, 0.05, 0.1], atol=1e-6)
