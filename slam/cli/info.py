@@ -45,6 +45,9 @@ def _render(info: dict[str, Any]) -> None:
         cloud = t.get("cloud")
         if not cloud:
             continue
+        if cloud["sampled"] == 0:
+            console.print(f"[bold]{t['topic']}[/]: no messages to sample")
+            continue
         console.print(f"[bold]{t['topic']}[/] ({cloud['sampled']} scans sampled)")
         if cloud.get("fields"):
             fields = ", ".join(

@@ -91,6 +91,12 @@ def bag_paths(paths: list[Path]) -> list[Path]:
         and (paths[0].parent / "metadata.yaml").exists()
     ):
         return [paths[0].parent]
+    if len(paths) == 1 and paths[0].is_dir() and not (paths[0] / "metadata.yaml").exists():
+        mcaps = sorted(paths[0].glob("*.mcap"))
+        if len(mcaps) == 1:  # an MCAP recording in a folder without ROS2 metadata
+            return mcaps
+        if len(mcaps) > 1:
+            raise SlamError(f"{paths[0]}: {len(mcaps)} .mcap files and no metadata.yaml; name one")
     if len(paths) > 1 and any(p.is_dir() or p.suffix != ".bag" for p in paths):
         raise SlamError(f"{paths[1]}: only ROS1 .bag files can be combined (split bags)")
     return paths
@@ -146,7 +152,10 @@ class BagSource:
         return [TopicInfo(t, m, n) for (t, m), n in sorted(counts.items())]
 
     def duration(self) -> float:
-        return self.reader.duration * 1e-9 if self.reader.message_count else 0.0
+        """Seconds from the first to the last message (0 for fewer than two)."""
+        if self.reader.message_count < 2:
+            return 0.0
+        return (self.reader.end_time - self.reader.start_time) * 1e-9
 
     def connections(self, topic: str) -> list[Connection]:
         found = [c for c in self.reader.connections if c.topic == topic]

@@ -92,7 +92,7 @@ def describe(source: Source, samples: int = 20) -> dict[str, Any]:
             "topic": t.name,
             "type": t.msgtype,
             "count": t.count,
-            "rate_hz": round(t.count / duration, 3) if duration > 0 else None,
+            "rate_hz": round((t.count - 1) / duration, 3) if duration > 0 and t.count > 1 else None,
         }
         if isinstance(source, BagSource) and t.msgtype in (POINTCLOUD2, LASERSCAN):
             entry["cloud"] = _sample_bag_clouds(source, t.name, samples)
