@@ -31,7 +31,6 @@ class PanelPoleConfig(FilterConfig):
     pole_radius: float = Field(
         0.06, gt=0, description="m from the axis: pole points (radius + noise)"
     )
-    pole_tilt_deg: float = Field(10.0, gt=0, description="largest angle of a pole from vertical")
     min_pole_points: int = Field(6, ge=2)
     min_pole_height: float = Field(
         0.0, ge=0, description="m above ground: lower points are not pole"

@@ -189,12 +189,8 @@ class BagSource:
         return None
 
     # -- streaming -------------------------------------------------------------------------------
-    def decode(self, connection: Connection, rawdata: bytes) -> Record:
-        """One raw message to its record, with errors naming the bag and topic."""
-        return self.decode_message(connection, self.reader.deserialize(rawdata, connection.msgtype))
-
     def decode_message(self, connection: Connection, msg: Any) -> Record:
-        """A deserialized message to its record."""
+        """A deserialized message to its record, with errors naming the bag and topic."""
         where = f"{self.path}: topic '{connection.topic}'"
         if connection.msgtype == POINTCLOUD2:
             record: Record = decode_pointcloud2(msg, self.config, where)

@@ -11,10 +11,6 @@ def stamp_to_sec(stamp: Any) -> float:
     return int(stamp.sec) + int(stamp.nanosec) * 1e-9
 
 
-def stamp_to_ns(stamp: Any) -> int:
-    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
-
-
 def sec_to_ns(seconds: float) -> int:
     """Float seconds to integer ns without the ~100 ns loss of `seconds * 1e9` at epoch scale."""
     whole = math.floor(seconds)
