@@ -49,7 +49,9 @@ def test_info_reports_topics_and_cloud_layout(
     assert cloud["cloud"]["sampled"] == 8
     assert info["duration_s"] == pytest.approx(3.05, abs=1e-6)  # first IMU to last fix
     imu = next(t for t in info["topics"] if t["topic"] == "/imu")
-    assert imu["rate_hz"] == pytest.approx(79 / info["duration_s"], rel=1e-3)  # intervals per second
+    assert imu["rate_hz"] == pytest.approx(
+        79 / info["duration_s"], rel=1e-3
+    )  # intervals per second
 
 
 def test_info_human_output(tmp_path: Path) -> None:

@@ -18,8 +18,8 @@ from slam.cli.common import ScanTopicOption, console, reports_errors
 from slam.cli.progress import progress_bar
 from slam.config.input import InputConfig
 from slam.errors import SlamError
-from slam.io.bag_source import BagSource
-from slam.io.gravity import attach_gravity
+from slam.io.bag_source import BagSource, decode_imu
+from slam.io.gravity import GravityTracker, attach_gravity
 from slam.io.kitti import KittiSource
 from slam.io.open_source import open_source
 from slam.io.pointcloud2 import subset_cloud
@@ -105,8 +105,13 @@ def filter_bag(
         typestore = source.typestore
         where = f"{bag_in}: topic '{topic}'"
 
+        gravity = GravityTracker(input_config)
+        imu_topic = source.resolve_topic("imu", required=False)
+        observe = {imu_topic: lambda m: gravity.add(decode_imu(m))} if imu_topic else {}
+
         def replace(msg: Any) -> Any:
             scan = decode_pointcloud2(msg, input_config, where)
+            scan.gravity = gravity.at(scan.stamp)
             keep = chain(scan)
             return subset_cloud(typestore, msg, scan.source_index[keep], where)
 
@@ -119,7 +124,7 @@ def filter_bag(
                 if done[0] % 50 == 0 or done[0] == total:
                     update(done[0], total)
 
-            stats = rewrite_bag(source, bag_out, topic, replace, advance)
+            stats = rewrite_bag(source, bag_out, topic, replace, advance, observe)
     console.print(
         f"wrote {bag_out}: {stats.messages} messages, {stats.replaced} clouds filtered",
         highlight=False,

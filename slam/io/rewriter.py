@@ -60,8 +60,14 @@ def rewrite_bag(
     topic: str,
     replace: CloudCallback,
     progress: Callable[[], None] | None = None,
+    observe: dict[str, Callable[[Any], None]] | None = None,
 ) -> RewriteStats:
-    """Write `out` in the source's format; only messages on `topic` may be replaced."""
+    """Write `out` in the source's format; only messages on `topic` may be replaced.
+
+    `observe` maps other topics to callbacks that see their deserialized messages, in bag order,
+    before the clouds that follow them (e.g. the IMU, to level a filter).
+    """
+    observe = observe or {}
     conns = source.connections(topic)
     if conns[0].msgtype != POINTCLOUD2:
         raise SlamError(f"{source.path}: topic '{topic}' is {conns[0].msgtype}, not {POINTCLOUD2}")
@@ -78,6 +84,8 @@ def rewrite_bag(
                 if key not in mapped:
                     mapped[key] = _add_connection(writer, conn, source.format, typestore)
                 data = rawdata
+                if conn.topic in observe:
+                    observe[conn.topic](source.reader.deserialize(rawdata, conn.msgtype))
                 if conn.topic == topic:
                     msg = source.reader.deserialize(rawdata, conn.msgtype)
                     new = replace(msg)

@@ -101,3 +101,43 @@ def test_score_filter_meets_the_panel_pole_targets(high_row: Path) -> None:
     assert dropped / (classes["vegetation"]["points"] + classes["ground"]["points"]) >= 0.97
     assert classes["panel"]["kept"] >= 0.90
     assert classes["pole"]["kept"] >= 0.80
+
+
+def test_filter_levels_min_height_with_the_bags_imu(tmp_path: Path) -> None:
+    import numpy as np
+    from scipy.spatial.transform import Rotation
+
+    from slam.io.pointcloud2 import make_pointcloud2
+    from tests.bagmaker import RawBag, header, imu_msg
+
+    rng = np.random.default_rng(0)
+    world = np.vstack(
+        [
+            np.c_[rng.uniform(-20, 20, (3000, 2)), np.full(3000, -1.0)],
+            np.c_[rng.uniform(-20, 20, (300, 2)), np.zeros(300)],
+        ]
+    )
+    tilt = Rotation.from_euler("y", 8, degrees=True)
+    local = tilt.inv().apply(world)
+    pts = np.zeros(len(local), dtype=[("x", "<f4"), ("y", "<f4"), ("z", "<f4")])
+    pts["x"], pts["y"], pts["z"] = local.T
+    bag_in, bag_out = tmp_path / "tilted.bag", tmp_path / "levelled.bag"
+    with RawBag(bag_in, "ros1") as bag:
+        for k in range(10):
+            bag.write(
+                "/imu",
+                "sensor_msgs/msg/Imu",
+                imu_msg(bag.ts, 9.8 + 0.02 * k, np.zeros(3), tilt.inv().apply([0, 0, 9.81])),
+                9.8 + 0.02 * k,
+            )
+        bag.write(
+            "/points",
+            "sensor_msgs/msg/PointCloud2",
+            make_pointcloud2(bag.ts, header(bag.ts, 10.0, "lidar"), pts),
+            10.1,
+        )
+    result = runner.invoke(app, ["filter", str(bag_in), str(bag_out), "--filter", "min_height"])
+    assert result.exit_code == 0, result.output
+    with open_source([bag_out]) as s:
+        (scan,) = list(s.records(["scan"]))
+    assert len(scan) == 300  # exactly the points 1 m above the ground, found along gravity

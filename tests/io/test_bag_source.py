@@ -157,7 +157,9 @@ def test_mcap_folder_without_metadata_and_empty_topics(tmp_path: Path) -> None:
     with RawBag(folder, "ros2-mcap") as bag:
         msg, _ = make_cloud(bag.ts, "ouster", 1.0, np.random.default_rng(0), width=8)
         bag.write("/points", "sensor_msgs/msg/PointCloud2", msg, 1.1)
-        bag.conns["/empty"] = bag.writer.add_connection("/empty", "sensor_msgs/msg/Imu", typestore=bag.ts)
+        bag.conns["/empty"] = bag.writer.add_connection(
+            "/empty", "sensor_msgs/msg/Imu", typestore=bag.ts
+        )
     (folder / "metadata.yaml").unlink()  # as some tools export MCAP
     with open_source([folder]) as source:
         assert source.format == "ros2-mcap" and source.duration() == 0.0
