@@ -37,6 +37,10 @@ class GroundConfig(_Section):
     slope_y: float = Field(0.02, description="mean gradient along y")
     undulation: float = Field(0.25, ge=0, description="m, amplitude of the gentle undulation")
     wavelength: float = Field(25.0, gt=2, description="m, its typical wavelength")
+    roughness: float = Field(
+        0.03, ge=0, description="m, std of the small-scale roughness (ruts, clods)"
+    )
+    roughness_scale: float = Field(0.4, gt=0.05, description="m, the roughness' correlation length")
 
 
 class VegetationConfig(_Section):

@@ -120,23 +120,36 @@ def _ground(
     h0: np.ndarray,
     g0: np.ndarray,
 ) -> None:
-    """Newton's method on z(t) - h(x(t), y(t)), started from the tangent plane under the origin."""
+    """Newton's method on z(t) - h(x(t), y(t)) over the smooth terrain, started from the tangent
+    plane under the origin; then the small-scale roughness by chord steps (the smooth slope as
+    derivative, steps clipped), which stay stable for grazing rays where Newton on the rough
+    surface would jump between bumps. Rays whose rough hit does not settle keep the smooth one."""
     drop = np.einsum("ij,ij->i", g0, D[:, :2]) - D[:, 2]  # how fast the ray nears the tangent plane
     down = np.flatnonzero(drop > 1e-4)
     o, d = O[down], D[down]
     t = np.minimum((o[:, 2] - h0[down]) / drop[down], max_range)
     for _ in range(3):
-        h, grad = scene.height_and_gradient(o[:, :2] + t[:, None] * d[:, :2])
+        h, grad = scene.height_and_gradient(o[:, :2] + t[:, None] * d[:, :2], rough=False)
         f = o[:, 2] + t * d[:, 2] - h
         df = d[:, 2] - np.einsum("ij,ij->i", grad, d[:, :2])
         t = t - f / np.where(np.abs(df) > _EPS, df, -_EPS)
-    h, grad = scene.height_and_gradient(o[:, :2] + t[:, None] * d[:, :2])
+    h, grad = scene.height_and_gradient(o[:, :2] + t[:, None] * d[:, :2], rough=False)
     ok = (np.abs(o[:, 2] + t * d[:, 2] - h) < 1e-3) & (t > 0) & (t <= max_range)
-    grad = grad[ok]
+    down, o, d, t, grad = down[ok], o[ok], d[ok], t[ok], grad[ok]
+    slope = np.minimum(d[:, 2] - np.einsum("ij,ij->i", grad, d[:, :2]), -1e-3)  # < 0: descending
+    rough_t = t.copy()
+    for _ in range(3):
+        f = o[:, 2] + rough_t * d[:, 2] - scene.height(o[:, :2] + rough_t[:, None] * d[:, :2])
+        rough_t = rough_t - np.clip(f / slope, -0.5, 0.5)
+    h, grad_r = scene.height_and_gradient(o[:, :2] + rough_t[:, None] * d[:, :2])
+    settled = np.abs(o[:, 2] + rough_t * d[:, 2] - h) < 5e-3
+    t = np.where(settled, rough_t, t)
+    grad = np.where(settled[:, None], grad_r, grad)
     normal = np.c_[-grad, np.ones(len(grad))]
     normal /= np.linalg.norm(normal, axis=1, keepdims=True)
-    cos_inc = np.abs(np.einsum("ij,ij->i", normal, d[ok]))
-    hits.take(down[ok], t[ok], GROUND, cos_inc)
+    cos_inc = np.abs(np.einsum("ij,ij->i", normal, d))
+    keep = (t > 0) & (t <= max_range)
+    hits.take(down[keep], t[keep], GROUND, cos_inc[keep])
 
 
 def _band(O: np.ndarray, D: np.ndarray, y0: float, y1: float, t_best: np.ndarray) -> np.ndarray:

@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.ndimage import gaussian_filter
 
 from slam.sim.config import SimConfig
 
@@ -58,6 +59,7 @@ class Scene:
         self._veg_k = rng.uniform(2 * np.pi / 6, 2 * np.pi / 2, (6, 1)) * _unit_vectors(rng, 6)
         self._veg_phase = rng.uniform(0, 2 * np.pi, 6)
 
+        self._build_roughness(rng)
         self.tilt = np.deg2rad(park.tilt_deg)
         half = park.panel_width * np.cos(self.tilt) / 2
         self.panel_rise = park.panel_width * np.sin(self.tilt)
@@ -90,6 +92,36 @@ class Scene:
         self.veg_height, self.veg_density, self.veg_shade = level
         self._build_vegetation_grid()
 
+    def _build_roughness(self, rng: np.random.Generator, cell: float = 0.1) -> None:
+        """Small-scale ground texture over the fenced area: smoothed noise on a grid, with its
+        gradient, looked up bilinearly. Persistent, so that a scan matcher can lock onto it."""
+        park, ground = self.config.park, self.config.ground
+        self._rough = None
+        if ground.roughness == 0:
+            return
+        m = park.fence_margin + 3.0
+        x0, x1 = -m, park.row_length + m
+        y0, y1 = -m - park.row_spacing, (park.rows - 1) * park.row_spacing + m + park.row_spacing
+        nx, ny = int(np.ceil((x1 - x0) / cell)) + 2, int(np.ceil((y1 - y0) / cell)) + 2
+        field = gaussian_filter(rng.normal(size=(nx, ny)), sigma=ground.roughness_scale / cell)
+        field *= ground.roughness / max(float(field.std()), 1e-12)
+        gx, gy = np.gradient(field, cell)
+        self._rough = (x0, y0, cell, np.stack([field, gx, gy], axis=-1))
+
+    def _roughness(self, xy: np.ndarray) -> np.ndarray:
+        """(height, d/dx, d/dy) of the roughness at points (..., 2), bilinear."""
+        x0, y0, cell, grid = self._rough
+        u = np.clip((xy[..., 0] - x0) / cell, 0, grid.shape[0] - 1.001)
+        v = np.clip((xy[..., 1] - y0) / cell, 0, grid.shape[1] - 1.001)
+        i, j = u.astype(np.intp), v.astype(np.intp)
+        fu, fv = (u - i)[..., None], (v - j)[..., None]
+        return (
+            grid[i, j] * (1 - fu) * (1 - fv)
+            + grid[i + 1, j] * fu * (1 - fv)
+            + grid[i, j + 1] * (1 - fu) * fv
+            + grid[i + 1, j + 1] * fu * fv
+        )
+
     def _build_vegetation_grid(self, cell: float = 0.2) -> None:
         """Canopy height and density on a grid over the fenced area: lookups are cheap per ray."""
         m = self.config.park.fence_margin + 1.0
@@ -114,24 +146,29 @@ class Scene:
         return np.clip(ij[..., 0], 0, shape[0] - 1), np.clip(ij[..., 1], 0, shape[1] - 1)
 
     # -- terrain ---------------------------------------------------------------------------------
-    def height(self, xy: np.ndarray) -> np.ndarray:
-        """Ground height at points (..., 2)."""
-        g = self.config.ground
-        phase = xy @ self._wave_k.T + self._wave_phase
-        return g.slope_x * xy[..., 0] + g.slope_y * xy[..., 1] + np.sin(phase) @ self._wave_a
+    def height(self, xy: np.ndarray, rough: bool = True) -> np.ndarray:
+        """Ground height at points (..., 2); `rough=False`: without the small-scale roughness
+        (what a vehicle's wheels and suspension follow)."""
+        return self.height_and_gradient(xy, rough)[0]
 
-    def gradient(self, xy: np.ndarray) -> np.ndarray:
+    def gradient(self, xy: np.ndarray, rough: bool = True) -> np.ndarray:
         """d height / d(x, y) at points (..., 2)."""
-        return self.height_and_gradient(xy)[1]
+        return self.height_and_gradient(xy, rough)[1]
 
-    def height_and_gradient(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Both at once, sharing the wave phases (what Newton's method needs)."""
+    def height_and_gradient(
+        self, xy: np.ndarray, rough: bool = True
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Both at once (what Newton's method needs): slope, long waves and the roughness."""
         g = self.config.ground
         phase = xy @ self._wave_k.T + self._wave_phase
         height = g.slope_x * xy[..., 0] + g.slope_y * xy[..., 1] + np.sin(phase) @ self._wave_a
         grad = (np.cos(phase) * self._wave_a) @ self._wave_k
         grad[..., 0] += g.slope_x
         grad[..., 1] += g.slope_y
+        if rough and self._rough is not None:
+            r = self._roughness(xy)
+            height = height + r[..., 0]
+            grad = grad + r[..., 1:]
         return height, grad
 
     # -- panels ----------------------------------------------------------------------------------

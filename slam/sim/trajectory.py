@@ -84,7 +84,7 @@ class Trajectory:
         side = np.c_[-np.sin(yaw), np.cos(yaw)]
         normals = np.zeros((t.size, 3))
         for a, b in ((0.5, 0.3), (0.5, -0.3), (-0.5, 0.3), (-0.5, -0.3)):
-            g = scene.gradient(xy + a * forward + b * side)
+            g = scene.gradient(xy + a * forward + b * side, rough=False)
             normals += np.c_[-g, np.ones(t.size)]
         normals /= np.linalg.norm(normals, axis=1, keepdims=True)
         f3 = np.c_[forward, np.zeros(t.size)]
@@ -92,7 +92,7 @@ class Trajectory:
         x_axis /= np.linalg.norm(x_axis, axis=1, keepdims=True)
         y_axis = np.cross(normals, x_axis)
         rot = np.stack([x_axis, y_axis, normals], axis=-1)  # columns = body axes in the world
-        ground = scene.height(xy)
+        ground = scene.height(xy, rough=False)
         pos = np.c_[xy, ground] + config.lidar.mount_height * normals
         self.times = t
         self._pos = CubicSpline(t, pos, axis=0)
