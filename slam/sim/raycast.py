@@ -51,7 +51,7 @@ def cast(
     m = D.shape[0]
     O = origins[origin_of]
     hits = Hits(np.full(m, np.inf), np.full(m, NONE, np.uint8), np.zeros(m))
-    h0, g0 = scene.height_and_gradient(origins[:, :2])
+    h0, g0 = scene.height_and_gradient(origins[:, :2], rough=False)
     ground_at_origin = h0[origin_of]
     _ground(scene, O, D, hits, max_range, ground_at_origin, g0[origin_of])
     # Each ray can only meet the rows its path crosses before the ground stops it or it climbs above
@@ -137,14 +137,18 @@ def _ground(
     ok = (np.abs(o[:, 2] + t * d[:, 2] - h) < 1e-3) & (t > 0) & (t <= max_range)
     down, o, d, t, grad = down[ok], o[ok], d[ok], t[ok], grad[ok]
     slope = np.minimum(d[:, 2] - np.einsum("ij,ij->i", grad, d[:, :2]), -1e-3)  # < 0: descending
-    rough_t = t.copy()
-    for _ in range(3):
-        f = o[:, 2] + rough_t * d[:, 2] - scene.height(o[:, :2] + rough_t[:, None] * d[:, :2])
-        rough_t = rough_t - np.clip(f / slope, -0.5, 0.5)
-    h, grad_r = scene.height_and_gradient(o[:, :2] + rough_t[:, None] * d[:, :2])
-    settled = np.abs(o[:, 2] + rough_t * d[:, 2] - h) < 5e-3
-    t = np.where(settled, rough_t, t)
-    grad = np.where(settled[:, None], grad_r, grad)
+    if scene.has_roughness:
+        # Over the short way (at most 1.5 m) the roughness moves a hit, the smooth terrain is linear.
+        h_smooth, along = h[ok], np.einsum("ij,ij->i", grad, d[:, :2])
+        rough_t = t.copy()
+        for step in range(4):
+            r_height, r_grad = scene.roughness(o[:, :2] + rough_t[:, None] * d[:, :2])
+            f = o[:, 2] + rough_t * d[:, 2] - (h_smooth + along * (rough_t - t)) - r_height
+            if step < 3:
+                rough_t = rough_t - np.clip(f / slope, -0.5, 0.5)
+        settled = np.abs(f) < 5e-3
+        t = np.where(settled, rough_t, t)
+        grad = grad + np.where(settled[:, None], r_grad, 0.0)
     normal = np.c_[-grad, np.ones(len(grad))]
     normal /= np.linalg.norm(normal, axis=1, keepdims=True)
     cos_inc = np.abs(np.einsum("ij,ij->i", normal, d))
@@ -274,7 +278,7 @@ def _fence(
         p = O[idx] + t[:, None] * D[idx]
         other = 1 - axis
         lo, hi = (y0, y1) if axis == 0 else (x0, x1)
-        z_rel = p[:, 2] - scene.height(p[:, :2])
+        z_rel = p[:, 2] - scene.height(p[:, :2], rough=False)
         ok = (p[:, other] >= lo) & (p[:, other] <= hi) & (z_rel >= 0) & (z_rel <= park.fence_height)
         ok &= rng.random(t.size) < 0.35
         hits.take(idx[ok], t[ok], FENCE, np.abs(dd[idx[ok]]))
@@ -306,7 +310,7 @@ def _vegetation(
     near = np.flatnonzero((hits.cls != GROUND) & (z_end < np.max(ground0) + tallest + 1.0))
     a1 = np.full(end.size, np.inf)
     a1[hits.cls == GROUND] = 0.0
-    a1[near] = z_end[near] - scene.height(O[near, :2] + end[near, None] * D[near, :2])
+    a1[near] = z_end[near] - scene.height(O[near, :2] + end[near, None] * D[near, :2], rough=False)
     cand = np.flatnonzero(inside0 | (a1 <= tallest))
     if cand.size == 0:
         return

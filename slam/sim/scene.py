@@ -93,8 +93,8 @@ class Scene:
         self._build_vegetation_grid()
 
     def _build_roughness(self, rng: np.random.Generator, cell: float = 0.1) -> None:
-        """Small-scale ground texture over the fenced area: smoothed noise on a grid, with its
-        gradient, looked up bilinearly. Persistent, so that a scan matcher can lock onto it."""
+        """Small-scale ground texture over the fenced area: smoothed noise on a grid, looked up
+        bilinearly. Persistent, so that a scan matcher can lock onto it."""
         park, ground = self.config.park, self.config.ground
         self._rough = None
         if ground.roughness == 0:
@@ -105,22 +105,27 @@ class Scene:
         nx, ny = int(np.ceil((x1 - x0) / cell)) + 2, int(np.ceil((y1 - y0) / cell)) + 2
         field = gaussian_filter(rng.normal(size=(nx, ny)), sigma=ground.roughness_scale / cell)
         field *= ground.roughness / max(float(field.std()), 1e-12)
-        gx, gy = np.gradient(field, cell)
-        self._rough = (x0, y0, cell, np.stack([field, gx, gy], axis=-1))
+        self._rough = (x0, y0, cell, field)
 
-    def _roughness(self, xy: np.ndarray) -> np.ndarray:
-        """(height, d/dx, d/dy) of the roughness at points (..., 2), bilinear."""
+    @property
+    def has_roughness(self) -> bool:
+        return self._rough is not None
+
+    def roughness(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Height and gradient (..., 2) of the roughness at points (..., 2): the bilinear patch
+        of the cell each point falls in."""
         x0, y0, cell, grid = self._rough
         u = np.clip((xy[..., 0] - x0) / cell, 0, grid.shape[0] - 1.001)
         v = np.clip((xy[..., 1] - y0) / cell, 0, grid.shape[1] - 1.001)
         i, j = u.astype(np.intp), v.astype(np.intp)
-        fu, fv = (u - i)[..., None], (v - j)[..., None]
-        return (
-            grid[i, j] * (1 - fu) * (1 - fv)
-            + grid[i + 1, j] * fu * (1 - fv)
-            + grid[i, j + 1] * (1 - fu) * fv
-            + grid[i + 1, j + 1] * fu * fv
-        )
+        fu, fv = u - i, v - j
+        h00, h10, h01, h11 = grid[i, j], grid[i + 1, j], grid[i, j + 1], grid[i + 1, j + 1]
+        bottom = h00 + (h10 - h00) * fu
+        top = h01 + (h11 - h01) * fu
+        height = bottom + (top - bottom) * fv
+        dx = ((h10 - h00) * (1 - fv) + (h11 - h01) * fv) / cell
+        dy = (top - bottom) / cell
+        return height, np.stack([dx, dy], axis=-1)
 
     def _build_vegetation_grid(self, cell: float = 0.2) -> None:
         """Canopy height and density on a grid over the fenced area: lookups are cheap per ray."""
@@ -166,9 +171,9 @@ class Scene:
         grad[..., 0] += g.slope_x
         grad[..., 1] += g.slope_y
         if rough and self._rough is not None:
-            r = self._roughness(xy)
-            height = height + r[..., 0]
-            grad = grad + r[..., 1:]
+            r_height, r_grad = self.roughness(xy)
+            height = height + r_height
+            grad = grad + r_grad
         return height, grad
 
     # -- panels ----------------------------------------------------------------------------------
