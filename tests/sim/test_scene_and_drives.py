@@ -36,7 +36,7 @@ def test_ground_is_not_one_plane() -> None:
 
 def test_gradient_matches_height() -> None:
     scene = Scene(SimConfig())
-    xy = np.array([[10.0, 3.0], [55.0, 12.0]])
+    xy = np.array([[10.03, 3.07], [55.04, 12.01]])  # inside roughness cells (0.1 m), not on edges
     h = 1e-5
     numeric = np.stack(
         [
