@@ -18,9 +18,7 @@ def dbscan_noise(points: np.ndarray, eps: float, min_samples: int) -> np.ndarray
     """
     if len(points) == 0:
         return np.zeros(0, bool)
-    grid = EpsGrid(points, eps)
-    core = grid.has_neighbours(min_samples)
-    return ~core & ~grid.has_neighbours(1, among=core, only=~core)
+    return EpsGrid(points, eps).noise(min_samples)
 
 
 def dbscan_labels(

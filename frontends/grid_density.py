@@ -40,25 +40,33 @@ def _cell_keys(points, eps):  # pragma: no cover - compiled
     return keys, nx, ny, nz
 
 
-@njit(cache=True, nogil=True, parallel=True)
+@njit(cache=True, nogil=True)
 def _neighbour_cells(keys, nx, ny, nz):  # pragma: no cover - compiled
+    """Index of each cell's 27 neighbours (-1 where empty), by one merge-like sweep over the
+    sorted keys per (dy, dz) offset: the wanted keys grow with the cell's own."""
     n = keys.size
     table = np.full((n, 27), -1, np.int64)
-    for c in prange(n):
-        k = keys[c]
-        ix, iy, iz = k % nx, (k // nx) % ny, k // (nx * ny)
-        m = 0
-        for dz in (-1, 0, 1):
-            for dy in (-1, 0, 1):
+    m = 0
+    for dz in (-1, 0, 1):
+        for dy in (-1, 0, 1):
+            delta = nx * (dy + ny * dz)
+            ptr = 0
+            for c in range(n):
+                k = keys[c]
+                ix, iy, iz = k % nx, (k // nx) % ny, k // (nx * ny)
                 jy, jz = iy + dy, iz + dz
-                if 0 <= jy < ny and 0 <= jz < nz:
-                    row = nx * (jy + ny * jz)
-                    # one search per row of cells; its x-neighbours follow in sorted order
-                    pos = np.searchsorted(keys, row + max(ix - 1, 0))
-                    while pos < n and keys[pos] <= row + min(ix + 1, nx - 1):
-                        table[c, m + keys[pos] - row - ix + 1] = pos
-                        pos += 1
-                m += 3
+                if jy < 0 or jy >= ny or jz < 0 or jz >= nz:
+                    continue
+                centre = k + delta
+                while ptr < n and keys[ptr] < centre - 1:
+                    ptr += 1
+                q = ptr
+                while q < n and keys[q] <= centre + 1:
+                    dx = keys[q] - centre
+                    if 0 <= ix + dx < nx:  # not wrapped into the next or previous row
+                        table[c, m + dx + 1] = q
+                    q += 1
+            m += 3
     return table
 
 
@@ -94,6 +102,19 @@ def _count_at_least(
     return out
 
 
+@njit(cache=True, nogil=True, parallel=True)
+def _noise(p, cell, starts, table, eps2, min_samples):  # pragma: no cover - compiled
+    """DBSCAN noise in one call: core points first, then non-core points with no core in reach."""
+    n = p.shape[0]
+    everyone = np.ones(n, np.bool_)
+    core = _count_at_least(p, cell, starts, table, eps2, min_samples, everyone, everyone)
+    border = _count_at_least(p, cell, starts, table, eps2, 1, core, ~core)
+    noise = np.empty(n, np.bool_)
+    for i in prange(n):
+        noise[i] = not core[i] and not border[i]
+    return noise
+
+
 class EpsGrid:
     """Points sorted into cells of side `eps`, with each cell's 27 neighbours."""
 
@@ -109,6 +130,15 @@ class EpsGrid:
         self.points = np.ascontiguousarray(points[self.order], dtype=np.float64)
         self.table = _neighbour_cells(self.keys, nx, ny, nz)
         self.eps2 = eps * eps * (1 + 1e-12)
+
+    def noise(self, min_samples: int) -> np.ndarray:
+        """DBSCAN's noise points (original order)."""
+        sorted_noise = _noise(
+            self.points, self.cell, self.starts, self.table, self.eps2, min_samples
+        )
+        out = np.empty_like(sorted_noise)
+        out[self.order] = sorted_noise
+        return out
 
     def has_neighbours(
         self, wanted: int, among: np.ndarray | None = None, only: np.ndarray | None = None
