@@ -29,7 +29,7 @@ def dbscan_labels(
     labels = np.full(len(points), -1, np.int64)
     if len(points) == 0:
         return labels
-    core = EpsGrid(points, eps).has_neighbours(min_samples)
+    core = EpsGrid(points, eps).core(min_samples)
     core_idx = np.flatnonzero(core)
     if core_idx.size == 0:
         return labels

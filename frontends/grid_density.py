@@ -140,18 +140,12 @@ class EpsGrid:
         out[self.order] = sorted_noise
         return out
 
-    def has_neighbours(
-        self, wanted: int, among: np.ndarray | None = None, only: np.ndarray | None = None
-    ) -> np.ndarray:
-        """Per point (original order): at least `wanted` points of `among` (mask, original order;
-        default all) within eps, the point itself included; asked only for the points in `only`
-        (mask; default all), False for the others."""
+    def core(self, min_samples: int) -> np.ndarray:
+        """Per point (original order): at least `min_samples` points within eps, itself included."""
         every = np.ones(len(self.order), np.bool_)
-        candidate = every if among is None else among[self.order]
-        query = every if only is None else only[self.order]
-        sorted_result = _count_at_least(
-            self.points, self.cell, self.starts, self.table, self.eps2, wanted, candidate, query
+        sorted_core = _count_at_least(
+            self.points, self.cell, self.starts, self.table, self.eps2, min_samples, every, every
         )
-        out = np.empty_like(sorted_result)
-        out[self.order] = sorted_result
+        out = np.empty_like(sorted_core)
+        out[self.order] = sorted_core
         return out

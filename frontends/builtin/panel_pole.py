@@ -7,7 +7,6 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from frontends.base import Filter, FilterConfig
-from frontends.builtin.ransac_ground import cross
 from slam.io.records import Scan
 
 
@@ -42,6 +41,18 @@ class PanelPoleConfig(FilterConfig):
         if self.tilt_max_deg <= self.tilt_min_deg:
             raise ValueError("tilt_max_deg must exceed tilt_min_deg")
         return self
+
+
+def cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Row-wise cross product (np.cross is slow on many short rows)."""
+    return np.stack(
+        [
+            u[:, 1] * v[:, 2] - u[:, 2] * v[:, 1],
+            u[:, 2] * v[:, 0] - u[:, 0] * v[:, 2],
+            u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0],
+        ],
+        axis=1,
+    )
 
 
 def _tilted_planes(

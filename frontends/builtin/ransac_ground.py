@@ -47,18 +47,6 @@ class RansacGroundConfig(FilterConfig):
         return radii
 
 
-def cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Row-wise cross product (np.cross is slow on many short rows)."""
-    return np.stack(
-        [
-            u[:, 1] * v[:, 2] - u[:, 2] * v[:, 1],
-            u[:, 2] * v[:, 0] - u[:, 0] * v[:, 2],
-            u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0],
-        ],
-        axis=1,
-    )
-
-
 class RansacGround(Filter):
     """Removes the ground: per polar zone (rings × sectors), a RANSAC plane under a tilt limit is
     fitted to the candidates near the zone's lowest returns; points close to or below it go."""

@@ -99,9 +99,7 @@ def filter_bag(
     chain = _chain(names, config)
     input_config = InputConfig(scan_topic=scan_topic)
     with BagSource([bag_in], input_config) as source:
-        topic = source.resolve_topic("scan")
-        if source.connections(topic)[0].msgtype != "sensor_msgs/msg/PointCloud2":
-            raise SlamError(f"{bag_in}: topic '{topic}' is not a PointCloud2 topic")
+        topic = source.resolve_topic("scan")  # rewrite_bag insists on a PointCloud2 topic
         typestore = source.typestore
         where = f"{bag_in}: topic '{topic}'"
 

@@ -245,9 +245,8 @@ class BagSource:
                 streams,
                 self.config.reorder_jitter,
             )
-            ahead: deque[Future] = (
-                deque()
-            )  # a little slack, so that decoding never waits on reading
+            # a little slack, so that decoding never waits on reading
+            ahead: deque[Future] = deque()
             for decoded in reordered:
                 ahead.append(decoded)
                 if len(ahead) > DECODE_AHEAD:
