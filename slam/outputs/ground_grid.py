@@ -1,0 +1,147 @@
+"""Mean value per cell of a grid on the ground plane and its picture from above, grey on black with
+the trajectory over it: the drawing behind both the simulator's `topdown.png` and the mapper's
+`map_topdown.png` (the thesis' Fig. 4.1)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from mpl_toolkits.axes_grid1.anchored_artists import AnchoredSizeBar  # noqa: E402
+
+from slam.io.atomic import atomic_path  # noqa: E402
+
+# Line styles of comparison tracks by name; other names get matplotlib's next colour, dotted.
+_TRACK_STYLES = {
+    "reference": {"color": "cyan", "linestyle": "-"},
+    "odometry": {"color": "violet", "linestyle": "--"},
+}
+
+
+class GroundGrid:
+    """Sum and count of a per-point value in square cells over a fixed x, y range; points outside
+    the range are ignored, so that the grid can be filled piece by piece."""
+
+    def __init__(
+        self, x_range: tuple[float, float], y_range: tuple[float, float], cell: float = 0.1
+    ) -> None:
+        self.x0, self.y0, self.cell = x_range[0], y_range[0], cell
+        self.nx = int(np.ceil((x_range[1] - x_range[0]) / cell))
+        self.ny = int(np.ceil((y_range[1] - y_range[0]) / cell))
+        self.total = np.zeros(self.nx * self.ny)
+        self.count = np.zeros(self.nx * self.ny)
+
+    def add(self, xy: np.ndarray, values: np.ndarray) -> None:
+        """Accumulate `values` (N,) at the ground positions `xy` (N, 2)."""
+        ix = np.floor((xy[:, 0] - self.x0) / self.cell).astype(np.int64)
+        iy = np.floor((xy[:, 1] - self.y0) / self.cell).astype(np.int64)
+        ok = (ix >= 0) & (ix < self.nx) & (iy >= 0) & (iy < self.ny)
+        flat = ix[ok] * self.ny + iy[ok]
+        size = self.nx * self.ny
+        weights = np.asarray(values, dtype=np.float64)[ok]
+        self.total += np.bincount(flat, weights=weights, minlength=size)
+        self.count += np.bincount(flat, minlength=size)
+
+    def save_picture(
+        self,
+        path: Path,
+        track: np.ndarray,
+        *,
+        title: str,
+        track_label: str,
+        value_range: tuple[float, float] | None = None,
+        extra_tracks: dict[str, np.ndarray] | None = None,
+    ) -> None:
+        """Write the PNG: the mean per cell, cropped to the bulk of the returns, in grey from
+        `value_range` (default: the 2nd to 98th percentile of the cells shown), `track` (M, 2+) in
+        orange from a green start to a red end, `extra_tracks` under it, a scale bar in metres."""
+        count = self.count.reshape(self.nx, self.ny)
+        (i0, i1), (j0, j1) = _bulk(count.sum(axis=1)), _bulk(count.sum(axis=0))
+        count = count[i0 : i1 + 1, j0 : j1 + 1]
+        total = self.total.reshape(self.nx, self.ny)[i0 : i1 + 1, j0 : j1 + 1]
+        mean = np.where(count > 0, total / np.maximum(count, 1), np.nan)
+        vmin, vmax = value_range or _robust_range(mean)
+        c = self.cell
+        extent = (
+            self.x0 + i0 * c,
+            self.x0 + (i1 + 1) * c,
+            self.y0 + j0 * c,
+            self.y0 + (j1 + 1) * c,
+        )
+        width, height = extent[1] - extent[0], extent[3] - extent[2]
+        fig, ax = plt.subplots(figsize=_figure_size(width, height))
+        ax.set_facecolor("black")
+        ax.imshow(
+            mean.T,
+            origin="lower",
+            extent=extent,
+            cmap="gray",
+            vmin=vmin,
+            vmax=vmax,
+            interpolation="nearest",
+        )
+        ax.plot(track[:, 0], track[:, 1], color="orange", lw=1, label=track_label)
+        if len(track):
+            ax.plot(*track[0, :2], "o", color="lime", ms=8, label="start")
+            ax.plot(*track[-1, :2], "s", color="red", ms=8, label="end")
+        for name, xy in (extra_tracks or {}).items():  # drawn under the trajectory
+            style = _TRACK_STYLES.get(name, {"linestyle": ":"})
+            ax.plot(xy[:, 0], xy[:, 1], lw=1, label=name, zorder=1.9, **style)
+        bar = _round_length(max(width, height) / 8)
+        scale = AnchoredSizeBar(
+            ax.transData,
+            bar,
+            f"{bar:g} m",
+            "lower left",
+            color="white",
+            size_vertical=max(width, height) / 400,
+            label_top=True,
+            pad=0.5,
+            sep=4,
+        )
+        scale.patch.set(facecolor="black", edgecolor="none", alpha=0.6)  # legible on bright cells
+        ax.add_artist(scale)
+        ax.set(xlabel="east (m)", ylabel="north (m)", title=title)
+        ax.legend(loc="upper right", fontsize=8)
+        ax.set_aspect("equal")
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, dpi=110, bbox_inches="tight", format="png")
+        plt.close(fig)
+
+
+def _bulk(mass: np.ndarray, keep: float = 0.995) -> tuple[int, int]:
+    """Index range holding the central `keep` of the returns (far stray hits are cropped); all of
+    it when there are none."""
+    if mass.sum() == 0:
+        return 0, mass.size - 1
+    cdf = np.cumsum(mass) / float(mass.sum())
+    tail = (1 - keep) / 2
+    return int(np.searchsorted(cdf, tail)), int(min(np.searchsorted(cdf, 1 - tail), mass.size - 1))
+
+
+def _robust_range(mean: np.ndarray) -> tuple[float, float]:
+    """Grey scale from the cells' own spread: Ouster intensity, reflectivity and KITTI reflectance
+    differ by orders of magnitude, and a few retro-reflectors would otherwise turn the rest black."""
+    shown = mean[np.isfinite(mean)]
+    if shown.size == 0:
+        return 0.0, 1.0
+    lo, hi = np.percentile(shown, [2, 98])
+    return float(lo), float(max(hi, lo + 1e-9))
+
+
+def _figure_size(width: float, height: float) -> tuple[float, float]:
+    """Inches: 12 along the longer side, the other in proportion plus room for labels."""
+    if width >= height:
+        return 12.0, max(3.0, 12 * height / width + 1.5)
+    return max(4.0, 12 * width / height + 1.5), 12.0
+
+
+def _round_length(most: float) -> float:
+    """The longest of 1, 2, 5 × 10^k metres not over `most`."""
+    unit = 10.0 ** math.floor(math.log10(most))
+    return max((m * unit for m in (1, 2, 5) if m * unit <= most), default=unit)
