@@ -98,8 +98,20 @@ def build_chain(names: list[str] | None = None, config: Path | None = None) -> F
     else:
         by_name = {e["name"]: e for e in spec}
         entries = [by_name.get(n, {"name": n}) for n in names]
-    filters = []
-    for entry in entries:
-        params = {k: v for k, v in entry.items() if k != "name"}
-        filters.append(get_filter(entry["name"], params))
-    return FilterChain(filters)
+    return _chain_of(entries)
+
+
+def _chain_of(entries: list[dict[str, Any]]) -> FilterChain:
+    return FilterChain(
+        [get_filter(e["name"], {k: v for k, v in e.items() if k != "name"}) for e in entries]
+    )
+
+
+def chain_from_names(names: list[str]) -> FilterChain:
+    """Filters named on a command line: a preset name (configs/filters/) stands for its whole
+    list with its parameters, any other name for that filter with its defaults."""
+    known = set(presets())
+    entries: list[dict[str, Any]] = []
+    for name in names:
+        entries.extend(chain_spec(Path(name)) if name in known else [{"name": name}])
+    return _chain_of(entries)

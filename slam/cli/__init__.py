@@ -10,6 +10,7 @@ from slam import __version__
 from slam.cli import evaluate as evaluate_cmd
 from slam.cli import filters as filters_cmd
 from slam.cli import info as info_cmd
+from slam.cli import run as run_cmd
 from slam.cli import simulate as simulate_cmd
 from slam.cli.common import state
 
@@ -40,6 +41,7 @@ def _root(
     state.debug = debug
 
 
+app.command("run")(run_cmd.run)
 app.command("info")(info_cmd.info)
 app.command("simulate")(simulate_cmd.simulate)
 app.command("evaluate")(evaluate_cmd.evaluate)

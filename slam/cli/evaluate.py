@@ -18,11 +18,13 @@ from evaluation.report import markdown, write_metrics, write_report
 from evaluation.trajectory import QUALITIES
 from slam.cli.common import console, reports_errors
 from slam.errors import SlamError
+from slam.sim.meta import meta_origin, simulator_meta
 
 EXAMPLES = """
 [bold]Examples[/]
 
   slam evaluate out/trajectory_tum.txt --reference sim/reference_tum.txt --out eval/
+  slam evaluate runs/park/                       [dim]# a `slam run` folder: its own reference[/]
   slam evaluate out/ --reference run.bag --align none --lever-arm -0.25,0,0.35 --out eval/
   slam evaluate a.txt b.txt c.txt --reference gt.txt --align se3 --out compare/   [dim]# one table[/]
   slam evaluate est.txt --reference gt.txt --estimate-offset --dropout 30-90 --out eval/
@@ -62,22 +64,41 @@ def _estimate_file(path: Path) -> Path:
     return path
 
 
+def default_reference(estimate: Path) -> list[Path]:
+    """The reference of a `slam run` folder: the simulator's truth beside the bag, else the bag."""
+    report = estimate / "run.json"
+    if not estimate.is_dir() or not report.exists():
+        raise SlamError(f"{estimate}: give --reference (only a `slam run` folder has a default)")
+    try:
+        bags = [Path(p) for p in json.loads(report.read_text())["input"]["paths"]]
+    except (ValueError, KeyError, TypeError) as exc:
+        raise SlamError(f"{report}: not a slam run report ({exc.__class__.__name__})") from exc
+    truth = bags[0].parent / "reference_tum.txt"
+    if truth.exists():
+        console.print(f"reference {truth}", highlight=False)
+        return [truth]
+    console.print(f"reference: GNSS of {bags[0]}", highlight=False)
+    return bags
+
+
 @reports_errors
 def evaluate(
     estimates: Annotated[
         list[Path], typer.Argument(help="TUM or KITTI trajectories, or `slam run` output folders.")
     ],
-    reference: Annotated[
-        list[Path],
-        typer.Option(
-            "--reference",
-            "-r",
-            help="TUM/KITTI file, or a bag whose GNSS topic is the reference (several files for a split bag).",
-        ),
-    ],
     out: Annotated[
         Path, typer.Option("--out", "-o", help="Folder for metrics.json, report.md and the plots.")
     ],
+    reference: Annotated[
+        list[Path] | None,
+        typer.Option(
+            "--reference",
+            "-r",
+            help="TUM/KITTI file, or a bag whose GNSS topic is the reference (several files for a "
+            "split bag). Default for a `slam run` folder: reference_tum.txt beside its bag, else "
+            "the bag's GNSS.",
+        ),
+    ] = None,
     align: Annotated[
         str, typer.Option(help="none | start (start pose known) | se3 | 4dof.")
     ] = "start",
@@ -134,14 +155,15 @@ def evaluate(
         raise SlamError(f"--qualities {qualities}: choose from rtk_fixed, rtk_float, single")
     lever = _floats(lever_arm, 3, "--lever-arm")
     origin_lla = _floats(origin, 3, "--origin")
-    meta = reference[0].parent / "meta.json"  # beside a simulator's run.bag or run/ folder
-    if meta.exists() and reference[0].suffix != ".txt":
-        info = json.loads(meta.read_text())
+    reference = reference or default_reference(estimates[0])
+    info = simulator_meta(reference[0]) if reference[0].suffix != ".txt" else None
+    if info is not None:
+        meta = reference[0].parent / "meta.json"
         if lever is None and "lever_arm" in info:
             lever = tuple(info["lever_arm"])
             console.print(f"lever arm {lever} from {meta}", highlight=False)
-        if origin_lla is None and "origin" in info:
-            origin_lla = (info["origin"]["lat"], info["origin"]["lon"], info["origin"]["alt"])
+        if origin_lla is None:
+            origin_lla = meta_origin(info)
             console.print(f"ENU origin {origin_lla} from {meta}", highlight=False)
     gnss_cfg = GnssReferenceConfig(
         gnss_topic, origin_lla, wanted, fixed_std, lever or (0.0, 0.0, 0.0)

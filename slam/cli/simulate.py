@@ -83,7 +83,7 @@ def simulate(
     out_dir: Annotated[
         Path,
         typer.Argument(
-            help="Folder for run.bag (or run/), reference_tum.txt, labels.npz, gnss_truth.csv, meta.json."
+            help="Folder for run.bag (or run/), reference_tum.txt, labels.npz, gnss_truth.csv, meta.json, rows.geojson."
         ),
     ],
     scenario: Annotated[
@@ -122,7 +122,7 @@ def simulate(
 
     The bag holds Ouster-style PointCloud2 (x, y, z, intensity, t, reflectivity, ring, ambient, range),
     IMU and NavSatFix messages; beside it the LiDAR's true pose (TUM), the class of every point, the
-    true antenna position and simulated fix quality of every epoch, and meta.json.
+    true antenna position and simulated fix quality of every epoch, meta.json, and rows.geojson (the rows as a WGS84 polygon, for `--gnss-dropout region:`).
     """
     if bag_format is not None and bag_format not in FORMATS:
         raise SlamError(f"--format {bag_format}: choose ros1, ros2 or ros2-mcap")

@@ -7,10 +7,25 @@ from pathlib import Path
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
+from slam.config.gnss import GnssConfig
+from slam.config.graph import GraphConfig, SubmapConfig
 from slam.config.input import InputConfig, TimeFieldConfig
+from slam.config.odometry import OdometryConfig
+from slam.config.output import OutputConfig
 from slam.errors import SlamError
 
-__all__ = ["InputConfig", "SlamConfig", "TimeFieldConfig", "load_config", "write_config"]
+__all__ = [
+    "GnssConfig",
+    "GraphConfig",
+    "InputConfig",
+    "OdometryConfig",
+    "OutputConfig",
+    "SlamConfig",
+    "SubmapConfig",
+    "TimeFieldConfig",
+    "load_config",
+    "write_config",
+]
 
 
 class SlamConfig(BaseModel):
@@ -19,6 +34,11 @@ class SlamConfig(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     input: InputConfig = Field(default_factory=InputConfig)
+    odometry: OdometryConfig = Field(default_factory=OdometryConfig)
+    submaps: SubmapConfig = Field(default_factory=SubmapConfig)
+    graph: GraphConfig = Field(default_factory=GraphConfig)
+    gnss: GnssConfig = Field(default_factory=GnssConfig)
+    output: OutputConfig = Field(default_factory=OutputConfig)
 
 
 def _describe(error: ValidationError, path: Path | None) -> str:

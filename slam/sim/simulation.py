@@ -19,6 +19,7 @@ from slam.sim.gnss import QUALITIES, GnssReceiver
 from slam.sim.imu import Imu
 from slam.sim.lidar import Lidar
 from slam.sim.scene import CLASS_NAMES, Scene
+from slam.sim.regions import write_rows_region
 from slam.sim.sweeps import sweeps
 from slam.sim.topdown import TopDownMap
 from slam.sim.trajectory import Trajectory
@@ -187,6 +188,7 @@ def simulate(
         out_dir, bag, n_scans, imu_times.size, len(epochs), n_scans * period, stats, quality_counts
     )
     _write_meta(out_dir / "meta.json", config, scene, trajectory, result)
+    write_rows_region(out_dir / "meta.json", out_dir / "rows.geojson")
     return result
 
 

@@ -40,6 +40,7 @@ def test_simulate_writes_everything_and_prints_stats(tmp_path: Path) -> None:
         "labels.npz",
         "gnss_truth.csv",
         "meta.json",
+        "rows.geojson",
         "topdown.png",
     }
     assert "vegetation" in result.output and "returns by class and range" in result.output

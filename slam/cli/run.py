@@ -1,0 +1,134 @@
+"""`slam run`: a bag or KITTI folder in; trajectory, map, graph and report out."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
+from frontends.chain import FilterChain, chain_from_names
+from slam.cli.common import ConfigOption, console, reports_errors
+from slam.cli.progress import progress_bar
+from slam.config import SlamConfig, load_config
+from slam.gnss_dropout import GnssDropout
+from slam.io.open_source import open_source
+from slam.mapper import Mapper, MapperResult
+from slam.run_outputs import write_outputs
+from slam.sim.meta import meta_origin, simulator_meta
+
+EXAMPLES = """
+[bold]Examples[/]
+
+  slam run park.bag --out runs/park/
+  slam run park.bag --out runs/ransac/ --filter ransac_ground --no-gnss
+  slam run sim/run.bag --out runs/ends/ --gnss-dropout region:sim/rows.geojson
+  slam run park.bag --out runs/outage/ --gnss-dropout time:60-120 --gnss-dropout periodic:90/30
+  slam run kitti/2011_09_26/2011_09_26_drive_0005_sync --out runs/kitti/ --config my.yaml
+"""
+
+
+@reports_errors
+def run(
+    paths: Annotated[
+        list[Path], typer.Argument(help="Bag (ROS1, ROS2 folder, MCAP; several for a split bag) or KITTI folder.")
+    ],
+    out: Annotated[Path, typer.Option("--out", "-o", help="Folder for the results.")],
+    config: ConfigOption = None,
+    filters: Annotated[
+        str | None,
+        typer.Option(
+            "--filter", "-f", help="Pre-filters in order, comma-separated: presets or filter names."
+        ),
+    ] = None,
+    gnss: Annotated[
+        bool | None,
+        typer.Option("--gnss/--no-gnss", help="Use the bag's GNSS fixes (default: config, on)."),
+    ] = None,
+    gnss_dropout: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--gnss-dropout",
+            help="GNSS outage for studies, repeatable: time:A-B, region:F.geojson, keep:F.geojson, periodic:P/D.",
+        ),
+    ] = None,
+) -> None:
+    """Map a recording: KISS-ICP odometry, a GTSAM pose graph with GNSS factors, a map.
+
+    Writes trajectory_tum.txt (optimized), odometry_tum.txt, map.ply, map.json, map_topdown.png,
+    graph.g2o, config.yaml (the effective config) and run.json (counts, GNSS use by reason, time per
+    stage, real-time factor). Evaluate with `slam evaluate OUT`.
+    """
+    started = time.perf_counter()
+    cfg = load_config(config)
+    if gnss is not None:
+        cfg.gnss.enabled = gnss
+    if gnss_dropout:
+        cfg.gnss.dropout = [*cfg.gnss.dropout, *gnss_dropout]
+    dropout = GnssDropout.from_specs(cfg.gnss.dropout)
+    chain = chain_from_names([n.strip() for n in filters.split(",") if n.strip()]) if filters else None
+    meta = simulator_meta(paths[0])
+    if cfg.gnss.lever_arm is None:
+        cfg.gnss.lever_arm = tuple(meta["lever_arm"]) if meta and "lever_arm" in meta else (0.0, 0.0, 0.0)
+    if cfg.gnss.origin is None and meta is not None:
+        cfg.gnss.origin = meta_origin(meta)
+    mapper = Mapper(cfg, chain, dropout, cfg.gnss.lever_arm)
+    with open_source(paths, cfg.input) as source, progress_bar("mapping") as update:
+        result = mapper.run(source, update)
+        fmt = source.format
+    report = run_report(paths, fmt, cfg, result, chain, dropout, time.perf_counter() - started)
+    write_outputs(result, cfg, out, report)
+    _print_summary(result, report, out)
+
+
+def run_report(
+    paths: list[Path],
+    fmt: str,
+    config: SlamConfig,
+    result: MapperResult,
+    chain: FilterChain | None,
+    dropout: GnssDropout,
+    wall: float,
+) -> dict[str, Any]:
+    duration = float(result.stamps[-1] - result.stamps[0])
+    return {
+        "input": {"paths": [str(p.resolve()) for p in paths], "format": fmt},
+        "frame": result.frame,
+        "origin": result.origin,
+        "counts": result.counts,
+        "filters": chain.report() if chain is not None else [],
+        "gnss": {
+            "enabled": config.gnss.enabled,
+            "lever_arm": list(config.gnss.lever_arm or (0.0, 0.0, 0.0)),
+            "dropout": dropout.specs,
+            **(result.gnss.summary() if result.gnss is not None else {"fixes": 0, "used": 0, "by_reason": {}}),
+        },
+        "graph": {
+            "optimizer": config.graph.optimizer,
+            "nodes": result.graph.nodes,
+            "factors": len(result.graph.factors),
+            "initial_error": result.solution.initial_error,
+            "final_error": result.solution.final_error,
+            "iterations": result.solution.iterations,
+        },
+        "submaps": len(result.submaps),
+        "seconds": {**result.seconds, "wall_before_outputs": wall},
+        "data_seconds": duration,
+        "real_time_factor": wall / duration if duration > 0 else None,
+        "scans_per_second": result.counts["nodes"] / wall if wall > 0 else None,
+    }
+
+
+def _print_summary(result: MapperResult, report: dict[str, Any], out: Path) -> None:
+    g = report["gnss"]
+    console.print(
+        f"mapped {result.counts['nodes']} scans in {report['seconds']['wall_before_outputs']:.1f} s "
+        f"({report['scans_per_second']:.1f} scans/s, real-time factor {report['real_time_factor']:.2f}); "
+        f"frame {result.frame}; GNSS fixes used {g['used']} of {g['fixes']}; {len(result.submaps)} submaps",
+        highlight=False,
+    )
+    console.print(f"wrote {out}/ (trajectory_tum.txt, map.ply, map_topdown.png, run.json, ...)", highlight=False)
+
+
+run.__doc__ = (run.__doc__ or "") + "\n\n" + EXAMPLES

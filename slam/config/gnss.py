@@ -1,0 +1,50 @@
+"""Config section for GNSS factors: which fixes are used, how they are weighted and placed."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+
+class GnssConfig(BaseModel):
+    """NavSatFix to local ENU factors: gates, weights, robust kernel, lever arm."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    enabled: bool = Field(default=True, description="use GNSS fixes when the input has them")
+    origin: tuple[float, float, float] | None = Field(
+        default=None, description="ENU origin lat, lon, alt; null = the first good fix"
+    )
+    lever_arm: tuple[float, float, float] | None = Field(
+        default=None,
+        description="m: antenna in the LiDAR frame; null = from a simulator's meta.json, else 0",
+    )
+    min_status: int = Field(
+        default=0, ge=-1, le=2, description="lowest NavSatStatus used: 0 fix, 1 SBAS, 2 GBAS/RTK"
+    )
+    max_std: float = Field(
+        default=0.5, gt=0, description="m: fixes with a larger horizontal std are rejected"
+    )
+    default_std: float = Field(
+        default=1.0, gt=0, description="m: std used when a fix reports no covariance"
+    )
+    min_std: float = Field(
+        default=0.005, gt=0, description="m: floor on the reported std (receivers are optimistic)"
+    )
+    kernel: Literal["huber", "cauchy", "none"] = Field(default="cauchy")
+    kernel_width: float = Field(
+        default=2.0, gt=0, description="robust kernel width in standard deviations"
+    )
+    heading_distance: float = Field(
+        default=10.0, gt=0, description="m of good fixes that set the map-to-ENU yaw"
+    )
+    snap_time: float = Field(
+        default=0.001, ge=0, description="s: a fix this close to a scan is put on that node"
+    )
+    max_gap: float = Field(
+        default=0.5, gt=0, description="s: a fix farther than this from any scan is rejected"
+    )
+    dropout: list[str] = Field(
+        default_factory=list, description="outage specs, e.g. time:30-90, region:rows.geojson"
+    )

@@ -1,0 +1,43 @@
+"""Config section for scan-matching odometry (KISS-ICP) and the noise we assign to its steps."""
+
+from __future__ import annotations
+
+from pydantic import BaseModel, ConfigDict, Field
+
+
+class OdometryConfig(BaseModel):
+    """KISS-ICP's parameters, and the odometry factor's noise (per step, grown with motion)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    min_range: float = Field(
+        default=1.5, ge=0, description="m: closer returns are dropped (the mower itself)"
+    )
+    max_range: float = Field(default=80.0, gt=0, description="m: farther returns are dropped")
+    voxel_size: float | None = Field(
+        default=None, gt=0, description="m: KISS-ICP map voxel; null = max_range / 100"
+    )
+    max_points_per_voxel: int = Field(default=20, ge=1)
+    initial_threshold: float = Field(
+        default=2.0, gt=0, description="m: correspondence threshold before motion is known"
+    )
+    min_motion: float = Field(
+        default=0.1, ge=0, description="m: motion below which the threshold is not adapted"
+    )
+    deskew: bool = Field(default=True, description="motion-compensate with per-point times")
+    threads: int = Field(default=0, ge=0, description="registration threads; 0 = all cores")
+    sigma_translation: float = Field(
+        default=0.01, gt=0, description="m: odometry step noise floor, per axis"
+    )
+    sigma_translation_per_m: float = Field(
+        default=0.01, ge=0, description="added translation noise per metre of the step"
+    )
+    sigma_rotation: float = Field(
+        default=0.001, gt=0, description="rad: odometry step rotation noise floor, per axis"
+    )
+    sigma_rotation_per_rad: float = Field(
+        default=0.02, ge=0, description="added rotation noise per radian of the step"
+    )
+
+    def effective_voxel_size(self) -> float:
+        return self.voxel_size if self.voxel_size is not None else self.max_range / 100.0

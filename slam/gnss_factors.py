@@ -1,0 +1,123 @@
+"""GNSS fixes as graph measurements: gated, placed in a local ENU frame, weighted by their own
+covariance, and attached at their exact time between the two scan nodes around them."""
+
+from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import pymap3d
+
+from slam.config.gnss import GnssConfig
+from slam.gnss_dropout import GnssDropout
+from slam.io.records import COVARIANCE_TYPE_UNKNOWN, GnssFix
+
+
+@dataclass
+class GnssMeasurement:
+    """One accepted fix: antenna position in ENU (m), its 3x3 covariance (m^2), and where it
+    falls between scan nodes: `index` and `index + 1`, a fraction `alpha` of the way."""
+
+    stamp: float
+    enu: np.ndarray
+    covariance: np.ndarray
+    index: int
+    alpha: float
+
+
+@dataclass
+class GnssSelection:
+    measurements: list[GnssMeasurement]
+    origin: tuple[float, float, float] | None
+    reasons: Counter = field(default_factory=Counter)  # every fix, used or not, by reason
+
+    def summary(self) -> dict:
+        return {
+            "origin": None if self.origin is None else dict(zip(("latitude", "longitude", "altitude"), self.origin, strict=True)),
+            "fixes": int(sum(self.reasons.values())),
+            "used": len(self.measurements),
+            "by_reason": dict(sorted(self.reasons.items())),
+        }
+
+
+def fix_covariance(fix: GnssFix, config: GnssConfig) -> np.ndarray:
+    """The fix's ENU position covariance (variances, as NavSatFix reports them), with a floor;
+    `default_std` where the receiver reports none."""
+    if fix.covariance_type == COVARIANCE_TYPE_UNKNOWN or not np.all(np.isfinite(fix.covariance)):
+        cov = np.eye(3) * config.default_std**2
+    else:
+        cov = np.asarray(fix.covariance, dtype=np.float64).reshape(3, 3)
+        cov = 0.5 * (cov + cov.T)
+    floor = config.min_std**2
+    w, v = np.linalg.eigh(cov)
+    return (v * np.maximum(w, floor)) @ v.T
+
+
+def _gate(fix: GnssFix, config: GnssConfig) -> str | None:
+    """Why a fix cannot be used, or None."""
+    if not fix.has_position:
+        return "no position"
+    if fix.status < config.min_status:
+        return f"status {fix.status} below {config.min_status}"
+    std = fix.horizontal_std
+    if np.isfinite(std) and std > config.max_std:
+        return f"std above {config.max_std:g} m"
+    return None
+
+
+def select_fixes(
+    fixes: Sequence[GnssFix],
+    scan_stamps: np.ndarray,
+    config: GnssConfig,
+    dropout: GnssDropout | None = None,
+) -> GnssSelection:
+    """Gate every fix, convert the accepted ones to ENU and find their place between scan nodes.
+
+    The origin is the first fix that passes the quality gates, whatever the dropout, so that the
+    variants of a study share one frame.
+    """
+    reasons: Counter = Counter()
+    if not fixes or scan_stamps.size == 0:
+        return GnssSelection([], config.origin, reasons)
+    stamps = np.array([f.stamp for f in fixes])
+    lat = np.array([f.latitude for f in fixes])
+    lon = np.array([f.longitude for f in fixes])
+    gate = [_gate(f, config) for f in fixes]
+    origin = config.origin
+    if origin is None:
+        first = next((f for f, g in zip(fixes, gate, strict=True) if g is None), None)
+        origin = None if first is None else (first.latitude, first.longitude, first.altitude)
+    dropped = (
+        dropout.reasons(stamps - scan_stamps[0], lat, lon)
+        if dropout
+        else [None] * len(fixes)
+    )
+    out: list[GnssMeasurement] = []
+    for fix, why, drop in zip(fixes, gate, dropped, strict=True):
+        if why is None and drop is not None:
+            why = f"dropout {drop}"
+        if why is None:
+            why, index, alpha = _place(fix.stamp, scan_stamps, config.max_gap)
+        if why is not None:
+            reasons[why] += 1
+            continue
+        enu = np.array(pymap3d.geodetic2enu(fix.latitude, fix.longitude, fix.altitude, *origin))
+        out.append(GnssMeasurement(fix.stamp, enu, fix_covariance(fix, config), index, alpha))
+        reasons["used"] += 1
+    return GnssSelection(out, origin, reasons)
+
+
+def _place(stamp: float, scan_stamps: np.ndarray, max_gap: float) -> tuple[str | None, int, float]:
+    """The scan interval holding `stamp`: (None, i, alpha) with stamp = t_i + alpha (t_i+1 - t_i)."""
+    if stamp < scan_stamps[0] - 1e-9 or stamp > scan_stamps[-1] + 1e-9:
+        return "outside the scans' time", -1, 0.0
+    i = int(np.clip(np.searchsorted(scan_stamps, stamp, side="right") - 1, 0, scan_stamps.size - 1))
+    if i == scan_stamps.size - 1:
+        return None, i, 0.0
+    span = scan_stamps[i + 1] - scan_stamps[i]
+    alpha = float((stamp - scan_stamps[i]) / span)
+    if min(alpha, 1 - alpha) * span > max_gap:
+        return f"more than {max_gap:g} s from a scan", -1, 0.0
+    return None, i, alpha

@@ -1,0 +1,87 @@
+"""Scan-matching odometry: KISS-ICP with deskew from per-point times, stamped at the instant its
+pose describes.
+
+KISS-ICP deskews every sweep to the time of its latest point and estimates the sensor pose at that
+instant, so our pose stamp is `sweep_start + max(time)`, not `header.stamp` (which marks the start
+of an Ouster sweep): stamping with `header.stamp` would put the whole trajectory ~0.1 s late.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from kiss_icp.config import KISSConfig
+from kiss_icp.kiss_icp import KissICP
+
+from slam.config.odometry import OdometryConfig
+from slam.io.records import Scan
+
+
+@dataclass
+class OdometryStep:
+    """One registered scan: the sensor pose (odometry frame) at `stamp`, and the sweep deskewed
+    into the sensor frame at that instant."""
+
+    stamp: float
+    pose: np.ndarray  # 4x4, sensor to odometry frame
+    points: np.ndarray  # (N, 3) deskewed, sensor frame at `stamp`
+    intensity: np.ndarray | None
+
+
+def kiss_config(config: OdometryConfig) -> KISSConfig:
+    """KISS-ICP's own config. Range cropping is ours (so deskewed points keep their intensity);
+    KISS-ICP gets an open range so that it drops nothing and keeps the point order."""
+    kiss = KISSConfig()
+    kiss.data.max_range = 1e9
+    kiss.data.min_range = 0.0
+    kiss.data.deskew = config.deskew
+    kiss.mapping.voxel_size = config.effective_voxel_size()
+    kiss.mapping.max_points_per_voxel = config.max_points_per_voxel
+    kiss.adaptive_threshold.initial_threshold = config.initial_threshold
+    kiss.adaptive_threshold.min_motion_th = config.min_motion
+    kiss.registration.max_num_threads = config.threads
+    return kiss
+
+
+class Odometry:
+    """Registers scans one after another; `pose_stamp` says which instant each pose describes."""
+
+    def __init__(self, config: OdometryConfig, sweep_period: float = 0.1) -> None:
+        self.config = config
+        self.sweep_period = sweep_period
+        self.icp = KissICP(kiss_config(config))
+        self.steps = 0
+
+    def pose_stamp(self, scan: Scan) -> float:
+        """The instant the registered pose describes: the latest point when points are timed
+        (KISS-ICP deskews to it), else the middle of the sweep."""
+        if scan.time is not None and scan.time.size and self.config.deskew:
+            return float(scan.sweep_start + scan.time.max())
+        return float(scan.sweep_start + 0.5 * self.sweep_period)
+
+    def register(self, scan: Scan) -> OdometryStep:
+        points, intensity, times = self._cropped(scan)
+        if times is None or not self.config.deskew:
+            times = np.zeros(points.shape[0])
+        deskewed, _ = self.icp.register_frame(points, times)
+        if deskewed.shape[0] != points.shape[0]:  # a point deskewed onto the origin
+            intensity = None
+        self.steps += 1
+        return OdometryStep(self.pose_stamp(scan), self.icp.last_pose.copy(), deskewed, intensity)
+
+    def _cropped(self, scan: Scan) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
+        r = np.linalg.norm(scan.points, axis=1)
+        keep = (r >= self.config.min_range) & (r <= self.config.max_range)
+        pick = lambda a: None if a is None else a[keep]  # noqa: E731
+        return scan.points[keep], pick(scan.intensity), pick(scan.time)
+
+
+def step_sigmas(relative: np.ndarray, config: OdometryConfig) -> np.ndarray:
+    """Per-axis standard deviations (rotation rad x3, translation m x3, GTSAM's Pose3 order) of
+    one odometry step: a floor plus a part proportional to the motion."""
+    distance = float(np.linalg.norm(relative[:3, 3]))
+    angle = float(np.arccos(np.clip((np.trace(relative[:3, :3]) - 1) / 2, -1.0, 1.0)))
+    rot = config.sigma_rotation + config.sigma_rotation_per_rad * angle
+    trans = config.sigma_translation + config.sigma_translation_per_m * distance
+    return np.array([rot, rot, rot, trans, trans, trans])

@@ -1,0 +1,57 @@
+"""Where the map starts: levelled by gravity, and, with GNSS, turned and moved onto ENU by the
+first metres of good fixes (no initial heading is needed)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from evaluation.alignment import yaw_translation
+from slam.gnss_factors import GnssMeasurement
+
+
+def level_transform(gravity: np.ndarray | None) -> np.ndarray:
+    """The 4x4 rotation taking the first sensor frame to one whose z is up (identity without
+    gravity); yaw is left as the sensor's."""
+    out = np.eye(4)
+    if gravity is None:
+        return out
+    down = np.asarray(gravity, dtype=np.float64)
+    rot, _ = Rotation.align_vectors([[0.0, 0.0, -1.0]], [down / np.linalg.norm(down)])
+    out[:3, :3] = rot.as_matrix()
+    return out
+
+
+def antenna_positions(
+    poses: np.ndarray, lever: np.ndarray, measurements: Sequence[GnssMeasurement]
+) -> np.ndarray:
+    """Antenna positions of the trajectory at each measurement's time (blended as the factor does)."""
+    i = np.array([m.index for m in measurements])
+    j = np.minimum(i + 1, poses.shape[0] - 1)
+    a = np.array([m.alpha for m in measurements])[:, None]
+    at = lambda k: np.einsum("nij,j->ni", poses[k, :3, :3], lever) + poses[k, :3, 3]  # noqa: E731
+    return (1 - a) * at(i) + a * at(j)
+
+
+def enu_alignment(
+    poses: np.ndarray,
+    lever: np.ndarray,
+    measurements: Sequence[GnssMeasurement],
+    distance: float,
+) -> np.ndarray | None:
+    """Yaw and translation that put the trajectory's antenna on the fixes of its first `distance`
+    metres of fixes (all fixes when they span less); None with fewer than two fixes apart."""
+    if len(measurements) < 2:
+        return None
+    enu = np.array([m.enu for m in measurements])
+    along = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(enu[:, :2], axis=0), axis=1))]
+    use = along <= distance
+    use[: int(np.searchsorted(along, distance)) + 1] = True  # the first fix past it too
+    if along[use][-1] < 0.5:
+        return None  # standing still: no heading to be had
+    rot, trans = yaw_translation(antenna_positions(poses, lever, measurements)[use], enu[use])
+    out = np.eye(4)
+    out[:3, :3], out[:3, 3] = rot.as_matrix(), trans
+    return out

@@ -1,0 +1,102 @@
+"""Everything `slam run` writes, each file atomically, run.json last (its presence says the run
+finished): trajectories (TUM), the map (PLY + JSON + top-down picture), the graph (g2o), the
+effective config and the run report."""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from evaluation.files import write_tum
+from evaluation.trajectory import Trajectory
+from slam.config import SlamConfig, write_config
+from slam.io.atomic import atomic_path
+from slam.mapper import MapperResult
+from slam.outputs.map_json import write_map_json
+from slam.outputs.ply import write_map_ply
+from slam.outputs.topdown import render_topdown
+from slam.outputs.voxel import voxel_downsample
+
+FILES = (
+    "trajectory_tum.txt",
+    "odometry_tum.txt",
+    "map.ply",
+    "map.json",
+    "map_topdown.png",
+    "graph.g2o",
+    "config.yaml",
+    "run.json",
+)
+
+
+def trajectory(stamps: np.ndarray, poses: np.ndarray, name: str) -> Trajectory:
+    return Trajectory(stamps, poses[:, :3, 3], Rotation.from_matrix(poses[:, :3, :3]), None, name)
+
+
+def assemble_map(
+    result: MapperResult, voxel: float
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """Every submap placed by its optimized anchor, downsampled once more as a whole."""
+    parts = [s.in_frame(result.poses[s.anchor]) for s in result.submaps]
+    if not parts:
+        return np.zeros((0, 3)), None
+    points = np.concatenate(parts)
+    with_intensity = all(s.intensity is not None for s in result.submaps)
+    intensity = np.concatenate([s.intensity for s in result.submaps]) if with_intensity else None
+    return voxel_downsample(points, voxel, intensity)
+
+
+def write_outputs(
+    result: MapperResult, config: SlamConfig, out: Path, report: dict[str, Any]
+) -> dict[str, float]:
+    """Write the run's files into `out`; returns seconds spent per output."""
+    out.mkdir(parents=True, exist_ok=True)
+    seconds: dict[str, float] = {}
+    t0 = time.perf_counter()
+    write_tum(trajectory(result.stamps, result.poses, "slam"), out / "trajectory_tum.txt")
+    write_tum(trajectory(result.stamps, result.odometry, "odometry"), out / "odometry_tum.txt")
+    result.graph.write_g2o(out / "graph.g2o", result.poses)
+    write_config(config, out / "config.yaml")
+    seconds["trajectories"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    points, intensity = assemble_map(result, config.output.map_voxel_size)
+    write_map_ply(out / "map.ply", points, intensity)
+    write_map_json(
+        out / "map.json",
+        frame=result.frame,
+        origin=result.origin,
+        voxel_size=config.output.map_voxel_size,
+        points=points,
+        extra={"submaps": len(result.submaps), "trajectory": "trajectory_tum.txt"},
+    )
+    seconds["map"] = time.perf_counter() - t0
+    if config.output.plots:
+        t0 = time.perf_counter()
+        render_topdown(
+            out / "map_topdown.png",
+            points,
+            intensity,
+            result.poses[:, :2, 3],
+            title=f"Map from above ({result.frame} frame, optimized trajectory)",
+            cell=config.output.topdown_cell,
+            extra_tracks={"odometry": result.odometry[:, :2, 3]},
+        )
+        seconds["topdown"] = time.perf_counter() - t0
+    report = dict(report)
+    report["seconds"] = {**report.get("seconds", {}), **{f"write_{k}": v for k, v in seconds.items()}}
+    with atomic_path(out / "run.json") as tmp:
+        tmp.write_text(json.dumps(report, indent=2, default=_jsonable))
+    return seconds
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    raise TypeError(f"{type(value).__name__} is not JSON serializable")
