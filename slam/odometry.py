@@ -15,7 +15,11 @@ from kiss_icp.config import KISSConfig
 from kiss_icp.kiss_icp import KissICP
 
 from slam.config.odometry import OdometryConfig
+from slam.gaussian_map import GaussianMap
 from slam.io.records import Scan
+
+
+_RANGE_MARGIN = 2.0  # m: more than deskewing moves a point
 
 
 @dataclass
@@ -31,9 +35,10 @@ class OdometryStep:
 
 def kiss_config(config: OdometryConfig) -> KISSConfig:
     """KISS-ICP's own config. Range cropping is ours (so deskewed points keep their intensity);
-    KISS-ICP gets an open range so that it drops nothing and keeps the point order."""
+    KISS-ICP gets a range a little wider, so that it drops nothing and keeps the point order.
+    (Its adaptive threshold scales rotation error by max_range, so that must stay realistic.)"""
     kiss = KISSConfig()
-    kiss.data.max_range = 1e9
+    kiss.data.max_range = config.max_range + _RANGE_MARGIN
     kiss.data.min_range = 0.0
     kiss.data.deskew = config.deskew
     kiss.mapping.voxel_size = config.effective_voxel_size()
@@ -51,6 +56,9 @@ class Odometry:
         self.config = config
         self.sweep_period = sweep_period
         self.icp = KissICP(kiss_config(config))
+        self.gaussians = GaussianMap(config.refine_voxel, config.refine_radius)
+        self.pose = np.eye(4)
+        self._kiss_previous = np.eye(4)
         self.steps = 0
 
     def pose_stamp(self, scan: Scan) -> float:
@@ -67,8 +75,17 @@ class Odometry:
         deskewed, _ = self.icp.register_frame(points, times)
         if deskewed.shape[0] != points.shape[0]:  # a point deskewed onto the origin
             intensity = None
+        kiss = self.icp.last_pose
+        self.pose = self.pose @ np.linalg.inv(self._kiss_previous) @ kiss  # KISS-ICP's step
+        self._kiss_previous = kiss.copy()
+        if self.config.refine:
+            if len(self.gaussians):
+                sample = self.gaussians.sample(deskewed, self.config.refine_sample)
+                self.pose = self.gaussians.align(sample, self.pose).pose
+            world = deskewed @ self.pose[:3, :3].T + self.pose[:3, 3]
+            self.gaussians.insert(world, self.pose[:3, 3])
         self.steps += 1
-        return OdometryStep(self.pose_stamp(scan), self.icp.last_pose.copy(), deskewed, intensity)
+        return OdometryStep(self.pose_stamp(scan), self.pose.copy(), deskewed, intensity)
 
     def _cropped(self, scan: Scan) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
         r = np.linalg.norm(scan.points, axis=1)

@@ -26,6 +26,16 @@ class OdometryConfig(BaseModel):
     )
     deskew: bool = Field(default=True, description="motion-compensate with per-point times")
     threads: int = Field(default=0, ge=0, description="registration threads; 0 = all cores")
+    refine: bool = Field(
+        default=True, description="refine each KISS-ICP pose against a map of voxel Gaussians"
+    )
+    refine_voxel: float = Field(default=0.5, gt=0, description="m: Gaussian map voxel")
+    refine_sample: float = Field(
+        default=0.25, gt=0, description="m: spacing of the scan points used to refine"
+    )
+    refine_radius: float = Field(
+        default=60.0, gt=0, description="m: Gaussian map voxels kept around the sensor"
+    )
     sigma_translation: float = Field(
         default=0.01, gt=0, description="m: odometry step noise floor, per axis"
     )
