@@ -19,28 +19,11 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-_EMPTY = np.int64(-1)
-_OFFSET = 1 << 20  # voxel indices are packed as three 21-bit fields
+from slam.voxel_hash import EMPTY as _EMPTY
+from slam.voxel_hash import key as _key
+from slam.voxel_hash import probe as _probe
 
-
-@njit(cache=True, nogil=True)
-def _key(x, y, z, inv):  # pragma: no cover - compiled
-    ix = np.int64(np.floor(x * inv)) + _OFFSET
-    iy = np.int64(np.floor(y * inv)) + _OFFSET
-    iz = np.int64(np.floor(z * inv)) + _OFFSET
-    return (ix << 42) | (iy << 21) | iz
-
-
-@njit(cache=True, nogil=True)
-def _probe(keys, key):  # pragma: no cover - compiled
-    """Table position holding `key`, or the empty position where it would go."""
-    mask = keys.shape[0] - 1
-    h = (key * np.int64(-7046029254386353131)) >> 20  # multiplicative hash
-    i = h & mask
-    while keys[i] != _EMPTY and keys[i] != key:
-        i = (i + 1) & mask
-    return i
-
+_FREE = 1.0  # m^-2: the information along a voxel's extended axes
 
 @njit(cache=True, nogil=True)
 def _accumulate(keys, slots, count, s1, s2, stamp, scan, touched, points, inv, n_used):
@@ -75,8 +58,11 @@ def _accumulate(keys, slots, count, s1, s2, stamp, scan, touched, points, inv, n
 
 
 @njit(cache=True, nogil=True)
-def _refresh(count, s1, s2, mean, info, touched, n_touched, min_points, floor, ratio):
-    """Mean and information (regularized inverse covariance) of the touched voxels."""  # noqa: D401
+def _refresh(count, s1, s2, mean, info, touched, n_touched, min_points, floor, thin):
+    """Mean and information of the touched voxels: along each principal axis thinner than
+    `thin` (a plane's normal, a pole's cross-section) the inverse variance, with a `floor`;
+    along the others (a plane's extent, a cloud of leaves) almost nothing, so that a point is
+    not pulled towards its voxel's centre along a surface."""  # noqa: D401
     cov = np.empty((3, 3))
     for k in range(n_touched):
         s = touched[k]
@@ -93,51 +79,28 @@ def _refresh(count, s1, s2, mean, info, touched, n_touched, min_points, floor, r
         cov[2, 2] = s2[s, 5] / n - m2 * m2
         cov[1, 0], cov[2, 0], cov[2, 1] = cov[0, 1], cov[0, 2], cov[1, 2]
         w, v = np.linalg.eigh(cov)
-        low = max(floor, ratio * w[2])
+        for e in range(3):
+            w[e] = 1.0 / max(w[e], floor) if w[e] < thin else _FREE
         for a in range(3):
             for b in range(3):
                 acc = 0.0
                 for e in range(3):
-                    acc += v[a, e] * v[b, e] / max(w[e], low)
+                    acc += v[a, e] * v[b, e] * w[e]
                 info[s, a, b] = acc
 
 
 @njit(cache=True, nogil=True)
-def _subsample(points, inv, keys):  # pragma: no cover - compiled
-    """Indices of the first point in each voxel (keys: a scratch table, all empty)."""
-    out = np.empty(points.shape[0], np.int64)
-    m = 0
-    for p in range(points.shape[0]):
-        key = _key(points[p, 0], points[p, 1], points[p, 2], inv)
-        i = _probe(keys, key)
-        if keys[i] == _EMPTY:
-            keys[i] = key
-            out[m] = p
-            m += 1
-    return out[:m]
-
-
-@njit(cache=True, nogil=True)
-def _skew_mul(r, p):  # pragma: no cover - compiled
-    """R [p]x as a 3x3 matrix."""
-    out = np.empty((3, 3))
-    for a in range(3):
-        out[a, 0] = r[a, 1] * p[2] - r[a, 2] * p[1]
-        out[a, 1] = r[a, 2] * p[0] - r[a, 0] * p[2]
-        out[a, 2] = r[a, 0] * p[1] - r[a, 1] * p[0]
-    return out
-
-
-@njit(cache=True, nogil=True)
 def _normal_equations(points, rot, trans, keys, slots, count, mean, info, inv, min_points, c2):
-    """Gauss-Newton system for a right perturbation (rotation, translation) of the pose."""  # noqa
+    """Gauss-Newton system for a left perturbation (rotation, translation) in the map frame:
+    q = exp(d) (R p + t), so dq/d(rotation) = -[q]x and dq/d(translation) = I."""  # noqa: D401
     h = np.zeros((6, 6))
     g = np.zeros(6)
-    cost = 0.0
     used = 0
-    j = np.empty((3, 6))
+    b = np.empty((3, 3))  # -[q]x
+    ob = np.empty((3, 3))  # info @ b
     q = np.empty(3)
     r = np.empty(3)
+    orr = np.empty(3)
     for p in range(points.shape[0]):
         for a in range(3):
             q[a] = rot[a, 0] * points[p, 0] + rot[a, 1] * points[p, 1] + rot[a, 2] * points[p, 2]
@@ -150,23 +113,31 @@ def _normal_equations(points, rot, trans, keys, slots, count, mean, info, inv, m
             continue
         for a in range(3):
             r[a] = q[a] - mean[s, a]
-        om = info[s]
         d2 = 0.0
         for a in range(3):
-            for b in range(3):
-                d2 += r[a] * om[a, b] * r[b]
+            acc = 0.0
+            for c in range(3):
+                acc += info[s, a, c] * r[c]
+            orr[a] = acc
+            d2 += r[a] * acc
         w = 1.0 / (1.0 + d2 / c2)  # Cauchy: far points barely pull
-        rs = _skew_mul(rot, points[p])
+        b[0, 0], b[0, 1], b[0, 2] = 0.0, q[2], -q[1]
+        b[1, 0], b[1, 1], b[1, 2] = -q[2], 0.0, q[0]
+        b[2, 0], b[2, 1], b[2, 2] = q[1], -q[0], 0.0
         for a in range(3):
-            for b in range(3):
-                j[a, b] = -rs[a, b]
-                j[a, 3 + b] = rot[a, b]
-        oj = om @ j
-        h += w * (j.T @ oj)
-        g += w * (oj.T @ r)
-        cost += c2 * np.log1p(d2 / c2)
+            for c in range(3):
+                ob[a, c] = info[s, a, 0] * b[0, c] + info[s, a, 1] * b[1, c] + info[s, a, 2] * b[2, c]
+        for a in range(3):
+            for c in range(3):
+                btob = b[0, a] * ob[0, c] + b[1, a] * ob[1, c] + b[2, a] * ob[2, c]
+                h[a, c] += w * btob
+                h[a, 3 + c] += w * ob[c, a]
+                h[3 + a, c] += w * ob[a, c]
+                h[3 + a, 3 + c] += w * info[s, a, c]
+            g[a] += w * (b[0, a] * orr[0] + b[1, a] * orr[1] + b[2, a] * orr[2])
+            g[3 + a] += w * orr[a]
         used += 1
-    return h, g, cost, used
+    return h, g, used
 
 
 def _exp(delta: np.ndarray) -> np.ndarray:
@@ -182,7 +153,7 @@ def _exp(delta: np.ndarray) -> np.ndarray:
 @dataclass
 class Alignment:
     pose: np.ndarray  # 4x4
-    information: np.ndarray  # 6x6 Gauss-Newton Hessian at the solution (rotation, translation)
+    information: np.ndarray  # 6x6 Gauss-Newton Hessian (map-frame rotation, translation)
     used: int  # points with a voxel Gaussian
     iterations: int
 
@@ -196,7 +167,7 @@ class GaussianMap:
         radius: float = 60.0,
         min_points: int = 6,
         noise: float = 0.02,
-        flatness: float = 0.002,
+        thin: float = 1 / 32,
         capacity: int = 1 << 16,
     ) -> None:
         self.voxel = voxel
@@ -204,7 +175,7 @@ class GaussianMap:
         self.radius = radius
         self.min_points = min_points
         self.floor = noise**2
-        self.ratio = flatness
+        self.thin = thin * voxel**2  # of the voxel's squared size
         self._allocate(capacity)
         self.scans = 0
 
@@ -233,7 +204,7 @@ class GaussianMap:
         )  # fmt: skip
         _refresh(
             self.count, self.s1, self.s2, self.mean, self.info, touched, n,
-            self.min_points, self.floor, self.ratio,
+            self.min_points, self.floor, self.thin,
         )  # fmt: skip
         self.scans += 1
         if self.scans % 50 == 0:
@@ -258,11 +229,6 @@ class GaussianMap:
         _reinsert(self.keys, self.slots, key_of[keep])
         self.used = m
 
-    def sample(self, points: np.ndarray, voxel: float) -> np.ndarray:
-        """The first point of each `voxel`-sized cell: an even spread for registration."""
-        scratch = np.full(1 << int(np.ceil(np.log2(2 * max(points.shape[0], 1) + 1))), _EMPTY)
-        return points[_subsample(np.ascontiguousarray(points, np.float64), 1.0 / voxel, scratch)]
-
     def align(
         self, points: np.ndarray, guess: np.ndarray, iterations: int = 15, kernel: float = 3.0
     ) -> Alignment:
@@ -273,7 +239,7 @@ class GaussianMap:
         used = 0
         it = 0
         for it in range(1, iterations + 1):
-            h, g, _, used = _normal_equations(
+            h, g, used = _normal_equations(
                 pts, np.ascontiguousarray(pose[:3, :3]), pose[:3, 3].copy(), self.keys,
                 self.slots, self.count, self.mean, self.info, self.inv, self.min_points,
                 kernel**2,
@@ -281,8 +247,8 @@ class GaussianMap:
             if used < 6:
                 break
             delta = np.linalg.solve(h + 1e-9 * np.eye(6), -g)
-            pose = pose @ _exp(delta)
-            if np.linalg.norm(delta[:3]) < 1e-6 and np.linalg.norm(delta[3:]) < 1e-5:
+            pose = _exp(delta) @ pose
+            if np.linalg.norm(delta[:3]) < 1e-5 and np.linalg.norm(delta[3:]) < 1e-4:
                 break
         return Alignment(pose, h, used, it)
 

@@ -16,6 +16,7 @@ from kiss_icp.kiss_icp import KissICP
 
 from slam.config.odometry import OdometryConfig
 from slam.gaussian_map import GaussianMap
+from slam.voxel_hash import first_in_voxel
 from slam.io.records import Scan
 
 
@@ -80,10 +81,12 @@ class Odometry:
         self._kiss_previous = kiss.copy()
         if self.config.refine:
             if len(self.gaussians):
-                sample = self.gaussians.sample(deskewed, self.config.refine_sample)
-                self.pose = self.gaussians.align(sample, self.pose).pose
-            world = deskewed @ self.pose[:3, :3].T + self.pose[:3, 3]
-            self.gaussians.insert(world, self.pose[:3, 3])
+                sample = deskewed[first_in_voxel(deskewed, self.config.refine_sample)]
+                self.pose = self.gaussians.align(
+                    sample, self.pose, self.config.refine_iterations, self.config.refine_kernel
+                ).pose
+            dense = deskewed[first_in_voxel(deskewed, self.config.refine_voxel / 5)]
+            self.gaussians.insert(dense @ self.pose[:3, :3].T + self.pose[:3, 3], self.pose[:3, 3])
         self.steps += 1
         return OdometryStep(self.pose_stamp(scan), self.pose.copy(), deskewed, intensity)
 

@@ -9,6 +9,7 @@ import numpy as np
 
 from slam.config.graph import SubmapConfig
 from slam.outputs.voxel import voxel_downsample
+from slam.voxel_hash import first_in_voxel
 
 # Accumulated points of an open submap are downsampled again once they pass this count.
 _COMPACT_AT = 2_000_000
@@ -50,7 +51,8 @@ class SubmapBuilder:
             self._anchor, self._anchor_inv, self._travelled = index, np.linalg.inv(pose), 0.0
         relative = self._anchor_inv @ pose
         local = points @ relative[:3, :3].T + relative[:3, 3]
-        self._append(*voxel_downsample(local, self.config.voxel_size, intensity))
+        keep = first_in_voxel(local, self.config.voxel_size)
+        self._append(local[keep], None if intensity is None else intensity[keep])
         self._last = index
 
     def _append(self, points: np.ndarray, intensity: np.ndarray | None) -> None:

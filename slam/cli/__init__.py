@@ -7,6 +7,7 @@ from typing import Annotated
 import typer
 
 from slam import __version__
+from slam.cli import demo as demo_cmd
 from slam.cli import evaluate as evaluate_cmd
 from slam.cli import filters as filters_cmd
 from slam.cli import info as info_cmd
@@ -42,6 +43,7 @@ def _root(
 
 
 app.command("run")(run_cmd.run)
+app.command("demo")(demo_cmd.demo)
 app.command("info")(info_cmd.info)
 app.command("simulate")(simulate_cmd.simulate)
 app.command("evaluate")(evaluate_cmd.evaluate)

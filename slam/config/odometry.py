@@ -15,14 +15,16 @@ class OdometryConfig(BaseModel):
     )
     max_range: float = Field(default=80.0, gt=0, description="m: farther returns are dropped")
     voxel_size: float | None = Field(
-        default=None, gt=0, description="m: KISS-ICP map voxel; null = max_range / 100"
+        default=1.0, gt=0, description="m: KISS-ICP map voxel; null = max_range / 100"
     )
     max_points_per_voxel: int = Field(default=20, ge=1)
     initial_threshold: float = Field(
-        default=2.0, gt=0, description="m: correspondence threshold before motion is known"
+        default=0.5, gt=0, description="m: correspondence threshold before motion is known"
     )
     min_motion: float = Field(
-        default=0.1, ge=0, description="m: motion below which the threshold is not adapted"
+        default=0.01,
+        ge=0,
+        description="m per scan below which the threshold is not adapted (a mower is slow)",
     )
     deskew: bool = Field(default=True, description="motion-compensate with per-point times")
     threads: int = Field(default=0, ge=0, description="registration threads; 0 = all cores")
@@ -33,6 +35,10 @@ class OdometryConfig(BaseModel):
     refine_sample: float = Field(
         default=0.25, gt=0, description="m: spacing of the scan points used to refine"
     )
+    refine_kernel: float = Field(
+        default=3.0, gt=0, description="Cauchy kernel width, in voxel standard deviations"
+    )
+    refine_iterations: int = Field(default=12, ge=1, description="Gauss-Newton steps per scan")
     refine_radius: float = Field(
         default=60.0, gt=0, description="m: Gaussian map voxels kept around the sensor"
     )

@@ -1,0 +1,53 @@
+"""Voxel keys and an open-addressing hash table on numpy arrays, compiled with numba: what the
+Gaussian map and the per-scan voxel sampling share."""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+EMPTY = np.int64(-1)
+OFFSET = 1 << 20  # voxel indices are packed as three 21-bit fields
+
+
+@njit(cache=True, nogil=True)
+def key(x, y, z, inv):  # pragma: no cover - compiled
+    ix = np.int64(np.floor(x * inv)) + OFFSET
+    iy = np.int64(np.floor(y * inv)) + OFFSET
+    iz = np.int64(np.floor(z * inv)) + OFFSET
+    return (ix << 42) | (iy << 21) | iz
+
+
+@njit(cache=True, nogil=True)
+def probe(keys, key):  # pragma: no cover - compiled
+    """Table position holding `key`, or the empty position where it would go."""
+    mask = keys.shape[0] - 1
+    h = (key * np.int64(-7046029254386353131)) >> 20  # multiplicative hash
+    i = h & mask
+    while keys[i] != EMPTY and keys[i] != key:
+        i = (i + 1) & mask
+    return i
+
+
+@njit(cache=True, nogil=True)
+def _first_in_voxel(points, inv, keys):  # pragma: no cover - compiled
+    """Indices of the first point in each voxel (keys: a scratch table, all empty)."""
+    out = np.empty(points.shape[0], np.int64)
+    m = 0
+    for p in range(points.shape[0]):
+        k = key(points[p, 0], points[p, 1], points[p, 2], inv)
+        i = probe(keys, k)
+        if keys[i] == EMPTY:
+            keys[i] = k
+            out[m] = p
+            m += 1
+    return out[:m]
+
+
+
+def first_in_voxel(points: np.ndarray, voxel: float) -> np.ndarray:
+    """Indices of the first point of each `voxel`-sized cell, in point order: an even spread of
+    a scan at the cost of one pass (no averaging, so every kept point is a real return)."""
+    size = 1 << int(np.ceil(np.log2(2 * max(points.shape[0], 1) + 1)))
+    scratch = np.full(size, EMPTY, np.int64)
+    return _first_in_voxel(np.ascontiguousarray(points, np.float64), 1.0 / voxel, scratch)

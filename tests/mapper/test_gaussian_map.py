@@ -1,0 +1,111 @@
+"""The voxel-Gaussian refinement on synthetic structure: a known offset is recovered, porous
+clutter weighs little, a corridor leaves its own axis unconstrained, far voxels are dropped."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from slam.gaussian_map import GaussianMap
+from slam.voxel_hash import first_in_voxel
+
+RNG = np.random.default_rng(7)
+
+
+def plane(n: int, origin, u, v, size_u: float, size_v: float, noise: float = 0.01) -> np.ndarray:
+    a = RNG.uniform(0, size_u, (n, 1))
+    b = RNG.uniform(0, size_v, (n, 1))
+    normal = np.cross(u, v)
+    return np.asarray(origin) + a * np.asarray(u) + b * np.asarray(v) + RNG.normal(0, noise, (n, 1)) * normal
+
+
+def box_scene() -> np.ndarray:
+    """Ground, two walls along x, an end wall, and a few poles: every direction constrained."""
+    parts = [
+        plane(20000, (-10, -5, -1.5), (1, 0, 0), (0, 1, 0), 20, 10),
+        plane(8000, (-10, -5, -1.5), (1, 0, 0), (0, 0, 1), 20, 3),
+        plane(8000, (-10, 5, -1.5), (1, 0, 0), (0, 0, 1), 20, 3),
+        plane(4000, (10, -5, -1.5), (0, 1, 0), (0, 0, 1), 10, 3),
+    ]
+    for x, y in ((-6, 2), (-2, -3), (3, 3), (6, -2)):
+        h = RNG.uniform(-1.5, 1.5, (600, 1))
+        a = RNG.uniform(0, 2 * np.pi, (600, 1))
+        parts.append(np.c_[x + 0.05 * np.cos(a), y + 0.05 * np.sin(a), h])
+    return np.concatenate(parts)
+
+
+def corridor() -> np.ndarray:
+    """Ground and two long walls along x: nothing fixes the position along x."""
+    return np.concatenate(
+        [
+            plane(20000, (-30, -3, -1.5), (1, 0, 0), (0, 1, 0), 60, 6),
+            plane(8000, (-30, -3, -1.5), (1, 0, 0), (0, 0, 1), 60, 3),
+            plane(8000, (-30, 3, -1.5), (1, 0, 0), (0, 0, 1), 60, 3),
+        ]
+    )
+
+
+def moved(points: np.ndarray, rotvec, translation) -> tuple[np.ndarray, np.ndarray]:
+    """The points as a sensor at pose T sees them, and T."""
+    pose = np.eye(4)
+    pose[:3, :3] = Rotation.from_rotvec(rotvec).as_matrix()
+    pose[:3, 3] = translation
+    local = (points - pose[:3, 3]) @ pose[:3, :3]
+    return local, pose
+
+
+def test_known_offset_is_recovered() -> None:
+    world = box_scene()
+    gmap = GaussianMap(voxel=0.5)
+    gmap.insert(world, np.zeros(3))
+    scan, truth = moved(box_scene(), [0.0, 0.0, 0.02], [0.12, -0.08, 0.03])
+    sample = scan[first_in_voxel(scan, 0.25)]
+    result = gmap.align(sample, np.eye(4), iterations=30)
+    assert np.linalg.norm(result.pose[:3, 3] - truth[:3, 3]) < 0.01
+    angle = Rotation.from_matrix(result.pose[:3, :3].T @ truth[:3, :3]).magnitude()
+    assert np.degrees(angle) < 0.05
+    assert result.used > 0.8 * sample.shape[0]
+
+
+def test_porous_clutter_weighs_far_less_than_a_plane() -> None:
+    gmap = GaussianMap(voxel=0.5)
+    flat = plane(4000, (0, 0, 0), (1, 0, 0), (0, 1, 0), 2, 2, noise=0.01)
+    fog = RNG.uniform([10, 10, 0], [12, 12, 2], (32000, 3))  # a cloud, like vegetation
+    gmap.insert(np.concatenate([flat, fog]), np.zeros(3))
+    at_plane = gmap.align(flat[:200] + [0, 0, 0.01], np.eye(4), iterations=1).information
+    at_fog = gmap.align(fog[:200] + [0, 0, 0.01], np.eye(4), iterations=1).information
+    assert at_plane[5, 5] > 20 * at_fog[5, 5]  # z information: the plane's normal
+
+
+def test_corridor_leaves_its_axis_unconstrained() -> None:
+    gmap = GaussianMap(voxel=0.5)
+    gmap.insert(corridor(), np.zeros(3))
+    info = gmap.align(corridor()[::4], np.eye(4), iterations=1).information
+    translation = info[3:, 3:]
+    w, v = np.linalg.eigh(translation)
+    assert abs(v[0, 0]) > 0.95  # the weakest direction is x, along the corridor
+    assert w[0] < 0.2 * w[1]  # only the voxels' own extent holds it
+
+
+def test_far_voxels_are_dropped_and_near_ones_kept() -> None:
+    gmap = GaussianMap(voxel=0.5, radius=20.0, capacity=1 << 10)
+    for step in range(60):  # drive 60 m along x, inserting a patch of ground under the sensor
+        x = float(step)
+        gmap.insert(plane(400, (x - 2, -2, -1.5), (1, 0, 0), (0, 1, 0), 4, 4), np.array([x, 0, 0]))
+    centres = gmap.s1[: len(gmap)] / gmap.count[: len(gmap), None]
+    assert centres[:, 0].min() > 59 - 20 - 50  # pruned at least once in 60 scans
+    assert np.linalg.norm(centres - [59, 0, -1.5], axis=1).max() < 20 + 50 + 3
+    near = plane(200, (57, -2, -1.5), (1, 0, 0), (0, 1, 0), 4, 4) + [0, 0, 0.02]
+    result = gmap.align(near, np.eye(4), iterations=10)
+    placed = near @ result.pose[:3, :3].T + result.pose[:3, 3]
+    assert placed[:, 2].mean() == pytest.approx(-1.5, abs=0.005)  # back on the kept ground
+
+
+def test_first_in_voxel_keeps_one_real_point_per_cell() -> None:
+    points = RNG.uniform(0, 2, (5000, 3))
+    keep = first_in_voxel(points, 0.5)
+    assert len(keep) == 64
+    cells = np.floor(points[keep] / 0.5).astype(int)
+    assert len({tuple(c) for c in cells}) == 64
+    assert np.all(np.diff(keep) > 0)
