@@ -60,6 +60,7 @@ class Odometry:
         self.gaussians = GaussianMap(config.refine_voxel, config.refine_radius)
         self.pose = np.eye(4)
         self._kiss_previous = np.eye(4)
+        self._step = np.eye(4)
         self.steps = 0
 
     def pose_stamp(self, scan: Scan) -> float:
@@ -73,10 +74,13 @@ class Odometry:
         points, intensity, times = self._cropped(scan)
         if times is None or not self.config.deskew:
             times = np.zeros(points.shape[0])
+        if self.config.refine and self.steps >= 2:
+            self.icp.last_delta = self._step  # deskew and predict with the refined motion
         deskewed, _ = self.icp.register_frame(points, times)
         if deskewed.shape[0] != points.shape[0]:  # a point deskewed onto the origin
             intensity = None
         kiss = self.icp.last_pose
+        previous = self.pose
         self.pose = self.pose @ np.linalg.inv(self._kiss_previous) @ kiss  # KISS-ICP's step
         self._kiss_previous = kiss.copy()
         if self.config.refine:
@@ -87,6 +91,7 @@ class Odometry:
                 ).pose
             dense = deskewed[first_in_voxel(deskewed, self.config.refine_voxel / 5)]
             self.gaussians.insert(dense @ self.pose[:3, :3].T + self.pose[:3, 3], self.pose[:3, 3])
+            self._step = np.linalg.inv(previous) @ self.pose
         self.steps += 1
         return OdometryStep(self.pose_stamp(scan), self.pose.copy(), deskewed, intensity)
 
