@@ -25,6 +25,7 @@ from slam.voxel_hash import probe as _probe
 
 _FREE = 1.0  # m^-2: the information along a voxel's extended axes
 
+
 @njit(cache=True, nogil=True)
 def _accumulate(keys, slots, count, s1, s2, stamp, scan, touched, points, inv, n_used):
     """Add world points to their voxels; returns the new voxel count and the touched count."""  # noqa
@@ -126,7 +127,9 @@ def _normal_equations(points, rot, trans, keys, slots, count, mean, info, inv, m
         b[2, 0], b[2, 1], b[2, 2] = q[1], -q[0], 0.0
         for a in range(3):
             for c in range(3):
-                ob[a, c] = info[s, a, 0] * b[0, c] + info[s, a, 1] * b[1, c] + info[s, a, 2] * b[2, c]
+                ob[a, c] = (
+                    info[s, a, 0] * b[0, c] + info[s, a, 1] * b[1, c] + info[s, a, 2] * b[2, c]
+                )
         for a in range(3):
             for c in range(3):
                 btob = b[0, a] * ob[0, c] + b[1, a] * ob[1, c] + b[2, a] * ob[2, c]
@@ -236,9 +239,9 @@ class GaussianMap:
         pose = np.array(guess, dtype=np.float64)
         pts = np.ascontiguousarray(points, dtype=np.float64)
         h = np.zeros((6, 6))
-        used = 0
-        it = 0
-        for it in range(1, iterations + 1):
+        used = done = 0
+        while done < iterations:
+            done += 1
             h, g, used = _normal_equations(
                 pts, np.ascontiguousarray(pose[:3, :3]), pose[:3, 3].copy(), self.keys,
                 self.slots, self.count, self.mean, self.info, self.inv, self.min_points,
@@ -250,7 +253,7 @@ class GaussianMap:
             pose = _exp(delta) @ pose
             if np.linalg.norm(delta[:3]) < 1e-5 and np.linalg.norm(delta[3:]) < 1e-4:
                 break
-        return Alignment(pose, h, used, it)
+        return Alignment(pose, h, used, done)
 
 
 @njit(cache=True, nogil=True)

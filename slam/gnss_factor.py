@@ -38,7 +38,9 @@ def gnss_factor(
     if alpha >= 1 - snap:
         return gtsam.GPSFactorArm(key_b, enu, lever, noise)
 
-    def error(factor: gtsam.CustomFactor, values: gtsam.Values, jacobians: list | None) -> np.ndarray:
+    def error(
+        factor: gtsam.CustomFactor, values: gtsam.Values, jacobians: list | None
+    ) -> np.ndarray:
         pa, ja = _antenna(values.atPose3(key_a), lever)
         pb, jb = _antenna(values.atPose3(key_b), lever)
         if jacobians is not None:
@@ -55,5 +57,8 @@ def gnss_noise(covariance: np.ndarray, kernel: str, width: float) -> gtsam.noise
     gaussian = gtsam.noiseModel.Gaussian.Covariance(np.asarray(covariance, dtype=np.float64))
     if kernel == "none":
         return gaussian
-    estimator = {"huber": gtsam.noiseModel.mEstimator.Huber, "cauchy": gtsam.noiseModel.mEstimator.Cauchy}[kernel]
+    estimator = {
+        "huber": gtsam.noiseModel.mEstimator.Huber,
+        "cauchy": gtsam.noiseModel.mEstimator.Cauchy,
+    }[kernel]
     return gtsam.noiseModel.Robust.Create(estimator.Create(width), gaussian)

@@ -35,7 +35,9 @@ class GnssSelection:
 
     def summary(self) -> dict:
         return {
-            "origin": None if self.origin is None else dict(zip(("latitude", "longitude", "altitude"), self.origin, strict=True)),
+            "origin": None
+            if self.origin is None
+            else dict(zip(("latitude", "longitude", "altitude"), self.origin, strict=True)),
             "fixes": int(sum(self.reasons.values())),
             "used": len(self.measurements),
             "by_reason": dict(sorted(self.reasons.items())),
@@ -89,11 +91,7 @@ def select_fixes(
     if origin is None:
         first = next((f for f, g in zip(fixes, gate, strict=True) if g is None), None)
         origin = None if first is None else (first.latitude, first.longitude, first.altitude)
-    dropped = (
-        dropout.reasons(stamps - scan_stamps[0], lat, lon)
-        if dropout
-        else [None] * len(fixes)
-    )
+    dropped = dropout.reasons(stamps - scan_stamps[0], lat, lon) if dropout else [None] * len(fixes)
     out: list[GnssMeasurement] = []
     for fix, why, drop in zip(fixes, gate, dropped, strict=True):
         if why is None and drop is not None:
@@ -106,7 +104,19 @@ def select_fixes(
         enu = np.array(pymap3d.geodetic2enu(fix.latitude, fix.longitude, fix.altitude, *origin))
         out.append(GnssMeasurement(fix.stamp, enu, fix_covariance(fix, config), index, alpha))
         reasons["used"] += 1
+    _inflate_for_correlation(out, config.correlation_time)
     return GnssSelection(out, origin, reasons)
+
+
+def _inflate_for_correlation(measurements: list[GnssMeasurement], correlation_time: float) -> None:
+    """A receiver's errors drift slowly: ten fixes a second are not ten independent ones. Scale
+    every variance by the number of fixes per correlation time (at the median fix interval)."""
+    if len(measurements) < 2 or correlation_time <= 0:
+        return
+    interval = float(np.median(np.diff([m.stamp for m in measurements])))
+    factor = max(1.0, correlation_time / max(interval, 1e-3))
+    for m in measurements:
+        m.covariance = m.covariance * factor
 
 
 def _place(stamp: float, scan_stamps: np.ndarray, max_gap: float) -> tuple[str | None, int, float]:

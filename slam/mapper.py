@@ -57,9 +57,16 @@ class Mapper:
         self.chain = chain
         self.dropout = dropout
         self.lever = np.asarray(lever_arm, dtype=np.float64)
-        self.seconds: dict[str, float] = {"read": 0.0, "filter": 0.0, "odometry": 0.0, "submaps": 0.0}
+        self.seconds: dict[str, float] = {
+            "read": 0.0,
+            "filter": 0.0,
+            "odometry": 0.0,
+            "submaps": 0.0,
+        }
 
-    def run(self, source: Source, progress: Callable[[int, int], None] | None = None) -> MapperResult:
+    def run(
+        self, source: Source, progress: Callable[[int, int], None] | None = None
+    ) -> MapperResult:
         odometry = Odometry(self.config.odometry, self.config.input.sweep_period)
         submaps = SubmapBuilder(self.config.submaps)
         stamps: list[float] = []
@@ -100,7 +107,9 @@ class Mapper:
             raise SlamError(f"{source.path}: fewer than two usable scans ({counts['scans']} read)")
         counts["nodes"] = len(stamps)
         counts["late_records"] = source.stats.late
-        return self._solve(np.array(stamps), np.stack(poses), fixes, first_gravity, submaps.finish(), counts)
+        return self._solve(
+            np.array(stamps), np.stack(poses), fixes, first_gravity, submaps.finish(), counts
+        )
 
     def _filtered(self, scan: Scan, counts: dict[str, int]) -> Scan | None:
         counts["scans"] += 1
@@ -131,7 +140,9 @@ class Mapper:
             selection = select_fixes(fixes, stamps, self.config.gnss, self.dropout)
         to_enu = None
         if selection is not None and selection.measurements:
-            to_enu = enu_alignment(placed, self.lever, selection.measurements, self.config.gnss.heading_distance)
+            to_enu = enu_alignment(
+                placed, self.lever, selection.measurements, self.config.gnss.heading_distance
+            )
         frame = "odom"
         if to_enu is not None:
             placed = to_enu @ placed
@@ -141,7 +152,11 @@ class Mapper:
             graph.add_node(pose)
         g = self.config.graph
         if frame == "enu":
-            prior = [g.gnss_prior_sigma_tilt] * 2 + [g.gnss_prior_sigma_yaw] + [g.gnss_prior_sigma_translation] * 3
+            prior = (
+                [g.gnss_prior_sigma_tilt] * 2
+                + [g.gnss_prior_sigma_yaw]
+                + [g.gnss_prior_sigma_translation] * 3
+            )
         else:
             prior = [g.prior_sigma_rotation] * 3 + [g.prior_sigma_translation] * 3
         graph.add_prior(0, placed[0], np.array(prior))
@@ -157,7 +172,16 @@ class Mapper:
             selection.reasons["unused: no heading from the fixes"] = selection.reasons.pop("used")
             selection.measurements = []
         return MapperResult(
-            stamps, solution.poses, placed, submaps, frame, selection, graph, solution, counts, dict(self.seconds)
+            stamps,
+            solution.poses,
+            placed,
+            submaps,
+            frame,
+            selection,
+            graph,
+            solution,
+            counts,
+            dict(self.seconds),
         )
 
 

@@ -1,5 +1,9 @@
-"""Scan-matching odometry: KISS-ICP with deskew from per-point times, stamped at the instant its
-pose describes.
+"""Scan-matching odometry: KISS-ICP with deskew from per-point times, refined against a map of
+voxel Gaussians, stamped at the instant its pose describes.
+
+Two stages: KISS-ICP (coarse voxels, robust to a poor guess) gives each step; the Gaussian map
+(slam/gaussian_map.py) then aligns the deskewed sweep precisely, leaning on thin structure rather
+than foliage. The refined motion feeds back into KISS-ICP as its prediction and deskew motion.
 
 KISS-ICP deskews every sweep to the time of its latest point and estimates the sensor pose at that
 instant, so our pose stamp is `sweep_start + max(time)`, not `header.stamp` (which marks the start
@@ -16,9 +20,8 @@ from kiss_icp.kiss_icp import KissICP
 
 from slam.config.odometry import OdometryConfig
 from slam.gaussian_map import GaussianMap
-from slam.voxel_hash import first_in_voxel
 from slam.io.records import Scan
-
+from slam.voxel_hash import first_in_voxel
 
 _RANGE_MARGIN = 2.0  # m: more than deskewing moves a point
 
@@ -85,11 +88,11 @@ class Odometry:
         self._kiss_previous = kiss.copy()
         if self.config.refine:
             if len(self.gaussians):
-                sample = deskewed[first_in_voxel(deskewed, self.config.refine_sample)]
+                sample = _at_most(deskewed, self.config.refine_sample, self.config.refine_points)
                 self.pose = self.gaussians.align(
                     sample, self.pose, self.config.refine_iterations, self.config.refine_kernel
                 ).pose
-            dense = deskewed[first_in_voxel(deskewed, self.config.refine_voxel / 5)]
+            dense = _at_most(deskewed, self.config.refine_map_sample, 4 * self.config.refine_points)
             self.gaussians.insert(dense @ self.pose[:3, :3].T + self.pose[:3, 3], self.pose[:3, 3])
             self._step = np.linalg.inv(previous) @ self.pose
         self.steps += 1
@@ -98,8 +101,17 @@ class Odometry:
     def _cropped(self, scan: Scan) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
         r = np.linalg.norm(scan.points, axis=1)
         keep = (r >= self.config.min_range) & (r <= self.config.max_range)
-        pick = lambda a: None if a is None else a[keep]  # noqa: E731
-        return scan.points[keep], pick(scan.intensity), pick(scan.time)
+        intensity = None if scan.intensity is None else scan.intensity[keep]
+        return scan.points[keep], intensity, None if scan.time is None else scan.time[keep]
+
+
+def _at_most(points: np.ndarray, spacing: float, most: int) -> np.ndarray:
+    """One point per `spacing` cell, thinned evenly to at most `most` (a 128-beam sweep in a city
+    holds many times the cells of a 64-beam one in a field)."""
+    keep = first_in_voxel(points, spacing)
+    if keep.size > most:
+        keep = keep[:: int(np.ceil(keep.size / most))]
+    return points[keep]
 
 
 def step_sigmas(relative: np.ndarray, config: OdometryConfig) -> np.ndarray:

@@ -31,8 +31,8 @@ def antenna_positions(
     i = np.array([m.index for m in measurements])
     j = np.minimum(i + 1, poses.shape[0] - 1)
     a = np.array([m.alpha for m in measurements])[:, None]
-    at = lambda k: np.einsum("nij,j->ni", poses[k, :3, :3], lever) + poses[k, :3, 3]  # noqa: E731
-    return (1 - a) * at(i) + a * at(j)
+    antenna = np.einsum("nij,j->ni", poses[:, :3, :3], lever) + poses[:, :3, 3]
+    return (1 - a) * antenna[i] + a * antenna[j]
 
 
 def enu_alignment(

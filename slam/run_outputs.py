@@ -38,9 +38,7 @@ def trajectory(stamps: np.ndarray, poses: np.ndarray, name: str) -> Trajectory:
     return Trajectory(stamps, poses[:, :3, 3], Rotation.from_matrix(poses[:, :3, :3]), None, name)
 
 
-def assemble_map(
-    result: MapperResult, voxel: float
-) -> tuple[np.ndarray, np.ndarray | None]:
+def assemble_map(result: MapperResult, voxel: float) -> tuple[np.ndarray, np.ndarray | None]:
     """Every submap placed by its optimized anchor, downsampled once more as a whole."""
     parts = [s.in_frame(result.poses[s.anchor]) for s in result.submaps]
     if not parts:
@@ -88,7 +86,10 @@ def write_outputs(
         )
         seconds["topdown"] = time.perf_counter() - t0
     report = dict(report)
-    report["seconds"] = {**report.get("seconds", {}), **{f"write_{k}": v for k, v in seconds.items()}}
+    report["seconds"] = {
+        **report.get("seconds", {}),
+        **{f"write_{k}": v for k, v in seconds.items()},
+    }
     with atomic_path(out / "run.json") as tmp:
         tmp.write_text(json.dumps(report, indent=2, default=_jsonable))
     return seconds

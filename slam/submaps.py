@@ -8,7 +8,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from slam.config.graph import SubmapConfig
-from slam.outputs.voxel import voxel_downsample
 from slam.voxel_hash import first_in_voxel
 
 # Accumulated points of an open submap are downsampled again once they pass this count.
@@ -50,9 +49,9 @@ class SubmapBuilder:
             self._close()
             self._anchor, self._anchor_inv, self._travelled = index, np.linalg.inv(pose), 0.0
         relative = self._anchor_inv @ pose
-        local = points @ relative[:3, :3].T + relative[:3, 3]
-        keep = first_in_voxel(local, self.config.voxel_size)
-        self._append(local[keep], None if intensity is None else intensity[keep])
+        keep = first_in_voxel(points, self.config.voxel_size)  # thin first, then move fewer
+        local = points[keep] @ relative[:3, :3].T + relative[:3, 3]
+        self._append(local, None if intensity is None else intensity[keep])
         self._last = index
 
     def _append(self, points: np.ndarray, intensity: np.ndarray | None) -> None:
@@ -63,10 +62,12 @@ class SubmapBuilder:
             self._chunks, self._count = [merged], merged[0].shape[0]
 
     def _merged(self) -> tuple[np.ndarray, np.ndarray | None]:
+        """The chunks as one cloud, one point per voxel (the first seen; the map averages)."""
         points = np.concatenate([p for p, _ in self._chunks])
         has_intensity = all(i is not None for _, i in self._chunks)
-        intensity = np.concatenate([i for _, i in self._chunks]) if has_intensity else None
-        return voxel_downsample(points, self.config.voxel_size, intensity)
+        keep = first_in_voxel(points, self.config.voxel_size)
+        intensity = np.concatenate([i for _, i in self._chunks])[keep] if has_intensity else None
+        return points[keep], intensity
 
     def _close(self) -> None:
         if self._anchor is None or not self._chunks:

@@ -44,7 +44,6 @@ def _first_in_voxel(points, inv, keys):  # pragma: no cover - compiled
     return out[:m]
 
 
-
 def first_in_voxel(points: np.ndarray, voxel: float) -> np.ndarray:
     """Indices of the first point of each `voxel`-sized cell, in point order: an even spread of
     a scan at the cost of one pass (no averaging, so every kept point is a real return)."""

@@ -18,7 +18,9 @@ DEMO_PRESET = Path(__file__).resolve().parents[2] / "configs" / "simulator" / "d
 
 @reports_errors
 def demo(
-    out: Annotated[Path, typer.Option("--out", "-o", help="Folder for everything the demo writes.")] = Path("demo_out"),
+    out: Annotated[
+        Path, typer.Option("--out", "-o", help="Folder for everything the demo writes.")
+    ] = Path("demo_out"),
     seconds: Annotated[
         float | None, typer.Option(min=5, help="Simulate only this long (default: the whole row).")
     ] = None,

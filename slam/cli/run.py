@@ -32,7 +32,10 @@ EXAMPLES = """
 @reports_errors
 def run(
     paths: Annotated[
-        list[Path], typer.Argument(help="Bag (ROS1, ROS2 folder, MCAP; several for a split bag) or KITTI folder.")
+        list[Path],
+        typer.Argument(
+            help="Bag (ROS1, ROS2 folder, MCAP; several for a split bag) or KITTI folder."
+        ),
     ],
     out: Annotated[Path, typer.Option("--out", "-o", help="Folder for the results.")],
     config: ConfigOption = None,
@@ -67,10 +70,14 @@ def run(
     if gnss_dropout:
         cfg.gnss.dropout = [*cfg.gnss.dropout, *gnss_dropout]
     dropout = GnssDropout.from_specs(cfg.gnss.dropout)
-    chain = chain_from_names([n.strip() for n in filters.split(",") if n.strip()]) if filters else None
+    chain = (
+        chain_from_names([n.strip() for n in filters.split(",") if n.strip()]) if filters else None
+    )
     meta = simulator_meta(paths[0])
     if cfg.gnss.lever_arm is None:
-        cfg.gnss.lever_arm = tuple(meta["lever_arm"]) if meta and "lever_arm" in meta else (0.0, 0.0, 0.0)
+        cfg.gnss.lever_arm = (
+            tuple(meta["lever_arm"]) if meta and "lever_arm" in meta else (0.0, 0.0, 0.0)
+        )
     if cfg.gnss.origin is None and meta is not None:
         cfg.gnss.origin = meta_origin(meta)
     mapper = Mapper(cfg, chain, dropout, cfg.gnss.lever_arm)
@@ -102,7 +109,11 @@ def run_report(
             "enabled": config.gnss.enabled,
             "lever_arm": list(config.gnss.lever_arm or (0.0, 0.0, 0.0)),
             "dropout": dropout.specs,
-            **(result.gnss.summary() if result.gnss is not None else {"fixes": 0, "used": 0, "by_reason": {}}),
+            **(
+                result.gnss.summary()
+                if result.gnss is not None
+                else {"fixes": 0, "used": 0, "by_reason": {}}
+            ),
         },
         "graph": {
             "optimizer": config.graph.optimizer,
@@ -128,7 +139,10 @@ def _print_summary(result: MapperResult, report: dict[str, Any], out: Path) -> N
         f"frame {result.frame}; GNSS fixes used {g['used']} of {g['fixes']}; {len(result.submaps)} submaps",
         highlight=False,
     )
-    console.print(f"wrote {out}/ (trajectory_tum.txt, map.ply, map_topdown.png, run.json, ...)", highlight=False)
+    console.print(
+        f"wrote {out}/ (trajectory_tum.txt, map.ply, map_topdown.png, run.json, ...)",
+        highlight=False,
+    )
 
 
 run.__doc__ = (run.__doc__ or "") + "\n\n" + EXAMPLES

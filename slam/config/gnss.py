@@ -24,7 +24,16 @@ class GnssConfig(BaseModel):
         default=0, ge=-1, le=2, description="lowest NavSatStatus used: 0 fix, 1 SBAS, 2 GBAS/RTK"
     )
     max_std: float = Field(
-        default=0.5, gt=0, description="m: fixes with a larger horizontal std are rejected"
+        default=0.1,
+        gt=0,
+        description="m: fixes with a larger horizontal std are rejected (RTK float reports "
+        "~0.15 m but is often off by half a metre, and slowly)",
+    )
+    correlation_time: float = Field(
+        default=1.0,
+        ge=0,
+        description="s: fixes closer than this share their error; their variance is inflated so "
+        "that together they weigh as one",
     )
     default_std: float = Field(
         default=1.0, gt=0, description="m: std used when a fix reports no covariance"

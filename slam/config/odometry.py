@@ -15,7 +15,10 @@ class OdometryConfig(BaseModel):
     )
     max_range: float = Field(default=80.0, gt=0, description="m: farther returns are dropped")
     voxel_size: float | None = Field(
-        default=1.0, gt=0, description="m: KISS-ICP map voxel; null = max_range / 100"
+        default=1.5,
+        gt=0,
+        description="m: KISS-ICP map voxel (coarse: the Gaussian refinement is the precise stage); "
+        "null = max_range / 100",
     )
     max_points_per_voxel: int = Field(default=20, ge=1)
     initial_threshold: float = Field(
@@ -34,6 +37,12 @@ class OdometryConfig(BaseModel):
     refine_voxel: float = Field(default=0.5, gt=0, description="m: Gaussian map voxel")
     refine_sample: float = Field(
         default=0.25, gt=0, description="m: spacing of the scan points used to refine"
+    )
+    refine_points: int = Field(
+        default=8000, ge=100, description="most scan points used to refine (4x that to map)"
+    )
+    refine_map_sample: float = Field(
+        default=0.15, gt=0, description="m: spacing of the scan points added to the map"
     )
     refine_kernel: float = Field(
         default=3.0, gt=0, description="Cauchy kernel width, in voxel standard deviations"

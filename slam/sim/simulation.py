@@ -18,8 +18,8 @@ from slam.sim.config import SimConfig
 from slam.sim.gnss import QUALITIES, GnssReceiver
 from slam.sim.imu import Imu
 from slam.sim.lidar import Lidar
-from slam.sim.scene import CLASS_NAMES, Scene
 from slam.sim.regions import write_rows_region
+from slam.sim.scene import CLASS_NAMES, Scene
 from slam.sim.sweeps import sweeps
 from slam.sim.topdown import TopDownMap
 from slam.sim.trajectory import Trajectory

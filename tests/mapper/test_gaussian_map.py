@@ -17,7 +17,12 @@ def plane(n: int, origin, u, v, size_u: float, size_v: float, noise: float = 0.0
     a = RNG.uniform(0, size_u, (n, 1))
     b = RNG.uniform(0, size_v, (n, 1))
     normal = np.cross(u, v)
-    return np.asarray(origin) + a * np.asarray(u) + b * np.asarray(v) + RNG.normal(0, noise, (n, 1)) * normal
+    return (
+        np.asarray(origin)
+        + a * np.asarray(u)
+        + b * np.asarray(v)
+        + RNG.normal(0, noise, (n, 1)) * normal
+    )
 
 
 def box_scene() -> np.ndarray:

@@ -110,7 +110,9 @@ def test_dropout_fixes_are_counted_not_used(sim_row: Path, tmp_path: Path) -> No
     assert report["gnss"]["dropout"] == ["time:5-10", "time:8-12"]
 
 
-def test_evaluate_takes_a_run_folder_and_finds_its_reference(run_no_gnss: Path, tmp_path: Path) -> None:
+def test_evaluate_takes_a_run_folder_and_finds_its_reference(
+    run_no_gnss: Path, tmp_path: Path
+) -> None:
     result = CliRunner().invoke(app, ["evaluate", str(run_no_gnss), "--out", str(tmp_path)])
     assert result.exit_code == 0, result.output
     assert "reference_tum.txt" in result.output
