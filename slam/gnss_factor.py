@@ -1,7 +1,7 @@
 """The GNSS factor at a fix's exact time: the antenna position interpolated between the two scan
 nodes around the fix, with the lever arm.
 
-On a node (within `snap_time`) it is GTSAM's own `GPSFactorArm`. Between nodes it is a two-node
+On a node it is GTSAM's own `GPSFactorArm`. Between nodes it is a two-node
 factor whose residual is `(1 - a) T_i(l) + a T_j(l) - z`, the antenna positions of both nodes
 blended by the time fraction `a`: over one 0.1 s sweep interval this differs from interpolating on
 SE(3) by well under a millimetre, and its Jacobians are exact and cheap.
@@ -27,15 +27,14 @@ def gnss_factor(
     enu: np.ndarray,
     lever: np.ndarray,
     noise: gtsam.noiseModel.Base,
-    snap: float = 1e-3,
 ) -> gtsam.NonlinearFactor:
     """A factor pulling the antenna at time fraction `alpha` between `key_a` and `key_b` onto
-    `enu`; `snap` is the fraction within which the fix is simply put on the nearer node."""
+    `enu`; at alpha 0 or 1 (a fix on a node, see `snap_time`) it is GTSAM's `GPSFactorArm`."""
     enu = np.asarray(enu, dtype=np.float64)
     lever = np.asarray(lever, dtype=np.float64)
-    if alpha <= snap or key_a == key_b:
+    if alpha <= 0.0 or key_a == key_b:
         return gtsam.GPSFactorArm(key_a, enu, lever, noise)
-    if alpha >= 1 - snap:
+    if alpha >= 1.0:
         return gtsam.GPSFactorArm(key_b, enu, lever, noise)
 
     def error(

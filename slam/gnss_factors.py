@@ -94,10 +94,10 @@ def select_fixes(
     dropped = dropout.reasons(stamps - scan_stamps[0], lat, lon) if dropout else [None] * len(fixes)
     out: list[GnssMeasurement] = []
     for fix, why, drop in zip(fixes, gate, dropped, strict=True):
-        if why is None and drop is not None:
+        if drop is not None:  # an outage hides every fix, good or bad
             why = f"dropout {drop}"
         if why is None:
-            why, index, alpha = _place(fix.stamp, scan_stamps, config.max_gap)
+            why, index, alpha = _place(fix.stamp, scan_stamps, config)
         if why is not None:
             reasons[why] += 1
             continue
@@ -119,15 +119,21 @@ def _inflate_for_correlation(measurements: list[GnssMeasurement], correlation_ti
         m.covariance = m.covariance * factor
 
 
-def _place(stamp: float, scan_stamps: np.ndarray, max_gap: float) -> tuple[str | None, int, float]:
-    """The scan interval holding `stamp`: (None, i, alpha) with stamp = t_i + alpha (t_i+1 - t_i)."""
-    if stamp < scan_stamps[0] - 1e-9 or stamp > scan_stamps[-1] + 1e-9:
+def _place(
+    stamp: float, scan_stamps: np.ndarray, config: GnssConfig
+) -> tuple[str | None, int, float]:
+    """The scan interval holding `stamp`: (None, i, alpha) with stamp = t_i + alpha (t_i+1 - t_i);
+    alpha is exactly 0 or 1 within `snap_time` of a node."""
+    if stamp < scan_stamps[0] - config.snap_time or stamp > scan_stamps[-1] + config.snap_time:
         return "outside the scans' time", -1, 0.0
     i = int(np.clip(np.searchsorted(scan_stamps, stamp, side="right") - 1, 0, scan_stamps.size - 1))
     if i == scan_stamps.size - 1:
         return None, i, 0.0
-    span = scan_stamps[i + 1] - scan_stamps[i]
-    alpha = float((stamp - scan_stamps[i]) / span)
-    if min(alpha, 1 - alpha) * span > max_gap:
-        return f"more than {max_gap:g} s from a scan", -1, 0.0
-    return None, i, alpha
+    before, after = stamp - scan_stamps[i], scan_stamps[i + 1] - stamp
+    if min(before, after) > config.max_gap:
+        return f"more than {config.max_gap:g} s from a scan", -1, 0.0
+    if before <= config.snap_time:
+        return None, i, 0.0
+    if after <= config.snap_time:
+        return None, i, 1.0
+    return None, i, float(before / (before + after))

@@ -84,6 +84,8 @@ class Mapper:
             if isinstance(record, GnssFix):
                 fixes.append(record)
             elif isinstance(record, Scan):
+                if counts["scans"] == self.config.input.max_scans:
+                    break
                 scan = self._filtered(record, counts)
                 if scan is None:
                     clock = time.perf_counter()

@@ -53,6 +53,9 @@ class InputConfig(BaseModel):
     gravity_window: float = Field(
         default=0.5, gt=0, description="s of accelerometer readings averaged for a scan's gravity"
     )
+    max_scans: int | None = Field(
+        default=None, ge=2, description="stop after this many scans (a quick look at a long bag)"
+    )
     kitti_azimuth_time: bool = Field(
         default=True, description="KITTI: derive per-point time from the azimuth of the sweep"
     )

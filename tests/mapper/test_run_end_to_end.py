@@ -81,7 +81,8 @@ def test_accuracy_without_gnss(run_no_gnss: Path, sim_row: Path) -> None:
 def test_accuracy_with_gnss_and_its_bookkeeping(run_gnss: Path, sim_row: Path) -> None:
     report = json.loads((run_gnss / "run.json").read_text())
     gnss = report["gnss"]
-    assert report["frame"] == "enu" and gnss["used"] > 100
+    assert report["frame"] == "enu" and gnss["used"] > 50  # RTK fixed, in the headland
+    assert gnss["by_reason"]["std above 0.1 m"] > 30  # RTK float between the panels: rejected
     assert sum(gnss["by_reason"].values()) == gnss["fixes"]
     meta = json.loads((sim_row / "meta.json").read_text())
     assert gnss["origin"]["latitude"] == pytest.approx(meta["origin"]["lat"])
