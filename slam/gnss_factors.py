@@ -64,7 +64,13 @@ def _gate(fix: GnssFix, config: GnssConfig) -> str | None:
     if fix.status < config.min_status:
         return f"status {fix.status} below {config.min_status}"
     std = fix.horizontal_std
-    if np.isfinite(std) and std > config.max_std:
+    if not np.isfinite(std):  # no covariance reported: judged by the configured default
+        return (
+            f"no covariance, default_std above {config.max_std:g} m"
+            if config.default_std > config.max_std
+            else None
+        )
+    if std > config.max_std:
         return f"std above {config.max_std:g} m"
     return None
 
