@@ -5,6 +5,7 @@ input:
   imu_topic: null  # sensor_msgs/Imu topic
   gnss_topic: null  # sensor_msgs/NavSatFix topic
   time_field: null  # override the detected per-point time field
+  intensity_field: null  # PointCloud2 field used as intensity; null = reflectivity, intensity, reflectance or i, the first present
   stamp_marks: start  # which instant of the sweep header.stamp marks
   sweep_period: 0.1  # sweep duration (s) when the cloud has no time field
   reorder_window: 1.0  # s: the longest a record is held to put header stamps in order across topics

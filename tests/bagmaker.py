@@ -132,10 +132,12 @@ def make_cloud(
     for i, axis in enumerate("xyz"):
         put(axis, xyz[:, i])
     names = [f for f, _, _ in fields]
-    if "intensity" in names:
-        put("intensity", intensity)
-    elif "reflectivity" in names:
+    if "reflectivity" in names:  # what the reader prefers (Ouster: calibrated for range)
         put("reflectivity", intensity)
+        if "intensity" in names:
+            put("intensity", intensity * 0.5 + 1)  # signal strength: a different channel
+    elif "intensity" in names:
+        put("intensity", intensity)
     put("ring" if "ring" in names else "line", ring)
     if driver == "ouster":
         time = np.round(time * 1e9) * 1e-9

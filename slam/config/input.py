@@ -30,6 +30,11 @@ class InputConfig(BaseModel):
     time_field: TimeFieldConfig | None = Field(
         default=None, description="override the detected per-point time field"
     )
+    intensity_field: str | None = Field(
+        default=None,
+        description="PointCloud2 field used as intensity; null = reflectivity, intensity, "
+        "reflectance or i, the first present",
+    )
     stamp_marks: Literal["start", "end"] = Field(
         default="start", description="which instant of the sweep header.stamp marks"
     )

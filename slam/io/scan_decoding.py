@@ -14,7 +14,9 @@ from slam.io.records import Scan
 from slam.io.stamps import stamp_to_sec
 from slam.io.time_fields import detect_time_field, sweep_times
 
-INTENSITY_FIELDS = ("intensity", "reflectivity", "reflectance", "i")
+# Ouster's `reflectivity` is calibrated for range; its `intensity` is signal strength, bright near
+# the sensor and dark far away, so reflectivity comes first where a cloud has both.
+INTENSITY_FIELDS = ("reflectivity", "intensity", "reflectance", "i")
 RING_FIELDS = ("ring", "line", "laser_id", "channel")
 
 
@@ -38,7 +40,12 @@ def decode_pointcloud2(msg: Any, config: InputConfig, where: str) -> Scan:
         raise SlamError(
             f"{where}: configured time field '{config.time_field.name}' is not in the cloud"
         )
-    intensity_name = _first_present(INTENSITY_FIELDS, names)
+    if config.intensity_field is not None and config.intensity_field not in names:
+        raise SlamError(
+            f"{where}: configured intensity field '{config.intensity_field}' is not in the cloud "
+            f"(fields: {', '.join(names)})"
+        )
+    intensity_name = config.intensity_field or _first_present(INTENSITY_FIELDS, names)
     ring_name = _first_present(RING_FIELDS, names)
     xyz, index, intensity, ring, time = compact_valid(
         arr["x"],

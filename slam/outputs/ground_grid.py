@@ -58,14 +58,17 @@ class GroundGrid:
         extra_tracks: dict[str, np.ndarray] | None = None,
     ) -> None:
         """Write the PNG: the mean per cell, cropped to the bulk of the returns, in grey from
-        `value_range` (default: the 2nd to 98th percentile of the cells shown), `track` (M, 2+) in
+        `value_range` (default: equalized, each cell by its rank), `track` (M, 2+) in
         orange from a green start to a red end, `extra_tracks` under it, a scale bar in metres."""
         count = self.count.reshape(self.nx, self.ny)
         (i0, i1), (j0, j1) = _bulk(count.sum(axis=1)), _bulk(count.sum(axis=0))
         count = count[i0 : i1 + 1, j0 : j1 + 1]
         total = self.total.reshape(self.nx, self.ny)[i0 : i1 + 1, j0 : j1 + 1]
         mean = np.where(count > 0, total / np.maximum(count, 1), np.nan)
-        vmin, vmax = value_range or _robust_range(mean)
+        if value_range is None:
+            mean, (vmin, vmax) = _equalized(mean), (0.0, 1.0)
+        else:
+            vmin, vmax = value_range
         c = self.cell
         extent = (
             self.x0 + i0 * c,
@@ -124,14 +127,16 @@ def _bulk(mass: np.ndarray, keep: float = 0.995) -> tuple[int, int]:
     return int(np.searchsorted(cdf, tail)), int(min(np.searchsorted(cdf, 1 - tail), mass.size - 1))
 
 
-def _robust_range(mean: np.ndarray) -> tuple[float, float]:
-    """Grey scale from the cells' own spread: Ouster intensity, reflectivity and KITTI reflectance
-    differ by orders of magnitude, and a few retro-reflectors would otherwise turn the rest black."""
-    shown = mean[np.isfinite(mean)]
-    if shown.size == 0:
-        return 0.0, 1.0
-    lo, hi = np.percentile(shown, [2, 98])
-    return float(lo), float(max(hi, lo + 1e-9))
+def _equalized(mean: np.ndarray) -> np.ndarray:
+    """Cells by their rank among the cells shown (0 to 1): Ouster intensity, reflectivity and
+    KITTI reflectance differ by orders of magnitude, near returns are far brighter than distant
+    ones, and a few retro-reflectors would otherwise turn the rest black."""
+    out = np.full(mean.shape, np.nan)
+    shown = np.isfinite(mean)
+    if shown.any():
+        values = mean[shown]
+        out[shown] = np.searchsorted(np.sort(values), values, side="right") / values.size
+    return out
 
 
 def _figure_size(width: float, height: float) -> tuple[float, float]:

@@ -142,3 +142,13 @@ def test_negative_offsets_are_taken_from_the_stamp() -> None:
         scan = decode_pointcloud2(msg, InputConfig(stamp_marks=marks), "t")
         assert scan.sweep_start == pytest.approx(49.9, abs=1e-6)
         np.testing.assert_allclose(scan.time, [0.0, 0.05, 0.1], atol=1e-6)
+
+
+def test_intensity_field_can_be_chosen() -> None:
+    rng = np.random.default_rng(5)
+    msg, truth = make_cloud(TS, "ouster", 1_700_000_000.5, rng, width=16, height=4)
+    v = truth.valid
+    scan = decode_pointcloud2(msg, InputConfig(intensity_field="intensity"), "test")
+    np.testing.assert_array_equal(scan.intensity, truth.intensity[v] * 0.5 + 1)
+    with pytest.raises(SlamError, match="configured intensity field 'gain' is not in the cloud"):
+        decode_pointcloud2(msg, InputConfig(intensity_field="gain"), "test")
