@@ -31,10 +31,10 @@ odometry:
   refine_kernel: 3.0  # Cauchy kernel width, in voxel standard deviations
   refine_iterations: 12  # Gauss-Newton steps per scan
   refine_radius: 60.0  # m: Gaussian map voxels kept around the sensor
-  sigma_translation: 0.01  # m: odometry step noise floor, per axis
-  sigma_translation_per_m: 0.01  # added translation noise per metre of the step
-  sigma_rotation: 0.001  # rad: odometry step rotation noise floor, per axis
-  sigma_rotation_per_rad: 0.02  # added rotation noise per radian of the step
+  sigma_translation: 0.002  # m: odometry step noise floor, per axis
+  sigma_translation_per_m: 0.005  # added translation noise per metre of the step
+  sigma_rotation: 0.00015  # rad: odometry step rotation noise floor, per axis
+  sigma_rotation_per_rad: 0.01  # added rotation noise per radian of the step
 submaps:
   distance: 10.0  # m travelled per submap
   voxel_size: 0.1  # m: submap point downsampling

@@ -10,7 +10,8 @@ import numpy as np
 from slam.config.graph import SubmapConfig
 from slam.voxel_hash import first_in_voxel
 
-# Accumulated points of an open submap are downsampled again once they pass this count.
+# Accumulated points of an open submap are downsampled again once they pass this count, or twice
+# what the last downsampling left (most points of a new sweep fall in new cells).
 _COMPACT_AT = 2_000_000
 
 
@@ -37,6 +38,7 @@ class SubmapBuilder:
         self._previous: np.ndarray | None = None
         self._chunks: list[tuple[np.ndarray, np.ndarray | None]] = []
         self._count = 0
+        self._compact_at = _COMPACT_AT
         self._last = -1
 
     def add(
@@ -57,9 +59,10 @@ class SubmapBuilder:
     def _append(self, points: np.ndarray, intensity: np.ndarray | None) -> None:
         self._chunks.append((points, intensity))
         self._count += points.shape[0]
-        if self._count > _COMPACT_AT:
+        if self._count > self._compact_at:
             merged = self._merged()
             self._chunks, self._count = [merged], merged[0].shape[0]
+            self._compact_at = max(_COMPACT_AT, 2 * self._count)
 
     def _merged(self) -> tuple[np.ndarray, np.ndarray | None]:
         """The chunks as one cloud, one point per voxel (the first seen; the map averages)."""
@@ -74,7 +77,7 @@ class SubmapBuilder:
             return
         points, intensity = self._merged()
         self.submaps.append(Submap(self._anchor, self._last, points, intensity))
-        self._chunks, self._count = [], 0
+        self._chunks, self._count, self._compact_at = [], 0, _COMPACT_AT
 
     def finish(self) -> list[Submap]:
         self._close()

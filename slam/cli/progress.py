@@ -9,12 +9,26 @@ from rich.progress import (
     BarColumn,
     MofNCompleteColumn,
     Progress,
+    ProgressColumn,
+    Task,
     TextColumn,
     TimeElapsedColumn,
     TimeRemainingColumn,
 )
+from rich.text import Text
 
 from slam.cli.common import err_console
+
+
+class RateColumn(ProgressColumn):
+    """Items per second, e.g. "23.4 scans/s" (blank until rich has a speed estimate)."""
+
+    def __init__(self, unit: str) -> None:
+        super().__init__()
+        self.unit = unit
+
+    def render(self, task: Task) -> Text:
+        return Text("" if task.speed is None else f"{task.speed:.1f} {self.unit}/s")
 
 
 @contextmanager
@@ -25,6 +39,7 @@ def progress_bar(description: str, unit: str = "scans") -> Iterator[Callable[[in
         BarColumn(),
         MofNCompleteColumn(),
         TextColumn(unit),
+        RateColumn(unit),
         TimeElapsedColumn(),
         TimeRemainingColumn(),
     )

@@ -51,17 +51,21 @@ class OdometryConfig(BaseModel):
     refine_radius: float = Field(
         default=60.0, gt=0, description="m: Gaussian map voxels kept around the sensor"
     )
+    # The odometry factor's noise is a random walk calibrated on drift, not on one step's jitter:
+    # scan-to-map errors hardly accumulate (simulated 130 m row: 1.4e-3 rad and 13 mm per axis
+    # after 100 steps, i.e. 1.4e-4 rad and 1.3 mm per step as a random walk, while one step
+    # jitters by 7e-4 rad). A looser model lets the graph bend the path to fit noisy fixes.
     sigma_translation: float = Field(
-        default=0.01, gt=0, description="m: odometry step noise floor, per axis"
+        default=0.002, gt=0, description="m: odometry step noise floor, per axis"
     )
     sigma_translation_per_m: float = Field(
-        default=0.01, ge=0, description="added translation noise per metre of the step"
+        default=0.005, ge=0, description="added translation noise per metre of the step"
     )
     sigma_rotation: float = Field(
-        default=0.001, gt=0, description="rad: odometry step rotation noise floor, per axis"
+        default=0.00015, gt=0, description="rad: odometry step rotation noise floor, per axis"
     )
     sigma_rotation_per_rad: float = Field(
-        default=0.02, ge=0, description="added rotation noise per radian of the step"
+        default=0.01, ge=0, description="added rotation noise per radian of the step"
     )
 
     def effective_voxel_size(self) -> float:

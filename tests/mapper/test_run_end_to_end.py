@@ -148,3 +148,13 @@ def test_bad_input_is_one_line_and_exit_2(
     assert result.exit_code == 2, result.output
     assert message in result.output
     assert not (tmp_path / "out" / "run.json").exists()
+
+
+def test_pre_filters_run_in_the_mapper(sim_row: Path, tmp_path: Path) -> None:
+    report = run_slam(
+        [str(sim_row / "run.bag"), "--out", str(tmp_path), "--no-gnss", "--filter", "min_height"]
+    )
+    (entry,) = report["filters"]
+    assert entry["filter"] == "min_height" and 0.05 < entry["kept_fraction"] < 0.95
+    assert report["counts"]["points_kept"] < report["counts"]["points"]
+    assert report["seconds"]["filter"] > 0
