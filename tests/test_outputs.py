@@ -173,7 +173,7 @@ def test_topdown_picture_shows_the_map_and_the_track(tmp_path: Path) -> None:
     grey = (np.abs(r - g) < 0.02) & (np.abs(g - b) < 0.02)
     bright_rows = np.flatnonzero(np.mean(grey & (r > 0.9), axis=1) > 0.5)
     assert bright_rows.size > 0  # the row of poles is one white line across the picture
-    dim = grey & (r > 0.05) & (r < 0.6)
+    dim = grey & (r > 0.05) & (r < 0.9)  # equalized: the ground spans the greys below the poles
     assert dim.mean() > 0.2  # the ground is grey, not black
     assert np.any((g > 0.9) & (r < 0.1) & (b < 0.1)), "no green start marker"
     assert np.any((r > 0.9) & (g < 0.1) & (b < 0.1)), "no red end marker"
@@ -187,7 +187,9 @@ def test_topdown_grey_scale_follows_the_data(tmp_path: Path) -> None:
         points, intensity, track = park_map(scale)
         render_topdown(tmp_path / name, points, intensity, track, title="map")
     kitti, ouster = pixels(tmp_path / "kitti.png"), pixels(tmp_path / "ouster.png")
-    assert kitti.shape == ouster.shape and np.array_equal(kitti, ouster)
+    assert kitti.shape == ouster.shape
+    differ = np.any(np.abs(kitti - ouster) > 2 / 255, axis=-1)  # rank ties may round apart
+    assert differ.mean() < 1e-3
     assert kitti.std() > 0.1
 
 
