@@ -59,17 +59,19 @@ def _accumulate(keys, slots, count, s1, s2, stamp, scan, touched, points, inv, n
 
 
 @njit(cache=True, nogil=True)
-def _refresh(count, s1, s2, mean, info, touched, n_touched, min_points, floor, thin):
+def _refresh(count, s1, s2, mean, info, fresh, touched, n_touched, min_points, floor, thin):
     """Mean and information of the touched voxels: along each principal axis thinner than
     `thin` (a plane's normal, a pole's cross-section) the inverse variance, with a `floor`;
     along the others (a plane's extent, a cloud of leaves) almost nothing, so that a point is
-    not pulled towards its voxel's centre along a surface."""  # noqa: D401
+    not pulled towards its voxel's centre along a surface. A voxel is recomputed only once its
+    count has grown by a quarter since the last time (`fresh`): its statistics barely move."""  # noqa: D401
     cov = np.empty((3, 3))
     for k in range(n_touched):
         s = touched[k]
         n = count[s]
-        if n < min_points:
+        if n < min_points or n < 1.25 * fresh[s]:
             continue
+        fresh[s] = n
         m0, m1, m2 = s1[s, 0] / n, s1[s, 1] / n, s1[s, 2] / n
         mean[s, 0], mean[s, 1], mean[s, 2] = m0, m1, m2
         cov[0, 0] = s2[s, 0] / n - m0 * m0
@@ -191,6 +193,7 @@ class GaussianMap:
         self.mean = np.zeros((capacity, 3))
         self.info = np.zeros((capacity, 3, 3))
         self.stamp = np.full(capacity, -1, np.int64)
+        self.fresh = np.zeros(capacity)  # count at the last refresh
         self.used = 0
 
     def __len__(self) -> int:
@@ -206,7 +209,7 @@ class GaussianMap:
             np.ascontiguousarray(points_world, dtype=np.float64), self.inv, self.used,
         )  # fmt: skip
         _refresh(
-            self.count, self.s1, self.s2, self.mean, self.info, touched, n,
+            self.count, self.s1, self.s2, self.mean, self.info, self.fresh, touched, n,
             self.min_points, self.floor, self.thin,
         )  # fmt: skip
         self.scans += 1
@@ -218,7 +221,8 @@ class GaussianMap:
         n = self.used
         centre = self.s1[:n] / np.maximum(self.count[:n, None], 1)
         keep = np.flatnonzero(np.linalg.norm(centre - position, axis=1) <= self.radius)
-        old = (self.count[keep], self.s1[keep], self.s2[keep], self.mean[keep], self.info[keep])
+        old = (self.count, self.s1, self.s2, self.mean, self.info, self.fresh)
+        old = tuple(a[keep] for a in old)
         old_keys = self.keys[self.keys != _EMPTY]
         old_slots = self.slots[self.keys != _EMPTY]
         key_of = np.empty(n, np.int64)
@@ -228,7 +232,10 @@ class GaussianMap:
             capacity *= 2
         self._allocate(capacity)
         m = keep.size
-        self.count[:m], self.s1[:m], self.s2[:m], self.mean[:m], self.info[:m] = old
+        for new, kept in zip(
+            (self.count, self.s1, self.s2, self.mean, self.info, self.fresh), old, strict=True
+        ):
+            new[:m] = kept
         _reinsert(self.keys, self.slots, key_of[keep])
         self.used = m
 

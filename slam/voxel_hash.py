@@ -22,8 +22,11 @@ def key(x, y, z, inv):  # pragma: no cover - compiled
 def probe(keys, key):  # pragma: no cover - compiled
     """Table position holding `key`, or the empty position where it would go."""
     mask = keys.shape[0] - 1
-    h = (key * np.int64(-7046029254386353131)) >> 20  # multiplicative hash
-    i = h & mask
+    h = np.uint64(key)  # splitmix64's finaliser: every key bit reaches the low bits we keep
+    h = (h ^ (h >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    h = (h ^ (h >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    h = h ^ (h >> np.uint64(31))
+    i = np.int64(h & np.uint64(mask))
     while keys[i] != EMPTY and keys[i] != key:
         i = (i + 1) & mask
     return i
