@@ -109,8 +109,8 @@ def _at_most(points: np.ndarray, spacing: float, most: int) -> np.ndarray:
     """One point per `spacing` cell, thinned evenly to at most `most` (a 128-beam sweep in a city
     holds many times the cells of a 64-beam one in a field)."""
     keep = first_in_voxel(points, spacing)
-    if keep.size > most:
-        keep = keep[:: int(np.ceil(keep.size / most))]
+    if keep.size > most:  # evenly spaced picks: no jump in count as a scene grows
+        keep = keep[np.linspace(0, keep.size - 1, most).astype(np.int64)]
     return points[keep]
 
 
