@@ -23,8 +23,6 @@ _TRACK_STYLES = {
 }
 
 
-SPARSE = 2  # cells with fewer returns are left black: far stray hits speckle the picture
-
 class GroundGrid:
     """Sum and count of a per-point value in square cells over a fixed x, y range; points outside
     the range are ignored, so that the grid can be filled piece by piece."""
@@ -66,7 +64,7 @@ class GroundGrid:
         (i0, i1), (j0, j1) = _bulk(count.sum(axis=1)), _bulk(count.sum(axis=0))
         count = count[i0 : i1 + 1, j0 : j1 + 1]
         total = self.total.reshape(self.nx, self.ny)[i0 : i1 + 1, j0 : j1 + 1]
-        mean = np.where(count >= SPARSE, total / np.maximum(count, 1), np.nan)
+        mean = np.where(count > 0, total / np.maximum(count, 1), np.nan)
         if value_range is None:
             mean, (vmin, vmax) = _equalized(mean), (0.0, 1.0)
         else:
