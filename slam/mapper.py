@@ -73,7 +73,13 @@ class Mapper:
         poses: list[np.ndarray] = []
         fixes: list[GnssFix] = []
         first_gravity: np.ndarray | None = None
-        counts = {"scans": 0, "points": 0, "points_kept": 0, "empty_scans": 0}
+        counts = {
+            "scans": 0,
+            "points": 0,
+            "points_kept": 0,
+            "empty_scans": 0,
+            "out_of_order_scans": 0,
+        }
         kinds = ["scan", "imu"] + (["gnss"] if self.config.gnss.enabled else [])
         total = _scan_total(source)
         records = attach_gravity(source.records(kinds), self.config.input)
@@ -87,14 +93,15 @@ class Mapper:
                 if counts["scans"] == self.config.input.max_scans:
                     break
                 scan = self._filtered(record, counts)
+                if scan is not None and stamps and odometry.pose_stamp(scan) <= stamps[-1]:
+                    counts["out_of_order_scans"] += 1  # later than the reorder window: skipped
+                    scan = None
                 if scan is None:
                     clock = time.perf_counter()
                     continue
                 t0 = time.perf_counter()
                 step = odometry.register(scan)
                 t1 = time.perf_counter()
-                if stamps and step.stamp <= stamps[-1]:
-                    raise SlamError(f"{source.path}: scan stamps go back at {step.stamp:.6f}")
                 if not stamps:
                     first_gravity = scan.gravity
                 submaps.add(len(stamps), step.pose, step.points, step.intensity)

@@ -24,6 +24,7 @@ from slam.io.records import Scan
 from slam.voxel_hash import first_in_voxel
 
 _RANGE_MARGIN = 2.0  # m: more than deskewing moves a point
+MIN_POINTS = 50  # fewer in range and a scan is not registered
 
 
 @dataclass
@@ -75,8 +76,12 @@ class Odometry:
 
     def register(self, scan: Scan) -> OdometryStep:
         points, intensity, times = self._cropped(scan)
-        if times is None or not self.config.deskew:
-            times = np.zeros(points.shape[0])
+        if points.shape[0] < MIN_POINTS:  # nothing to match (all out of range): keep moving
+            self.pose = self.pose @ self._step
+            self.steps += 1
+            return OdometryStep(self.pose_stamp(scan), self.pose.copy(), np.zeros((0, 3)), None)
+        if times is None or not self.config.deskew or np.ptp(times) <= 0:
+            times = np.empty(0)  # KISS-ICP skips deskewing without times (zeros would give NaN)
         if self.config.refine and self.steps >= 2:
             self.icp.last_delta = self._step  # deskew and predict with the refined motion
         deskewed, _ = self.icp.register_frame(points, times)

@@ -1,0 +1,57 @@
+"""The mapper on a stream it is handed: a scan older than its predecessor (a recording whose
+clock jumped back, past the reader's reorder window) is skipped and counted, not fatal."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from slam.config import SlamConfig
+from slam.io.records import Scan
+from slam.io.source import StreamStats, TopicInfo
+from slam.mapper import Mapper
+
+from .test_gaussian_map import box_scene
+
+
+class ListSource:
+    path = Path("synthetic")
+    format = "synthetic"
+
+    def __init__(self, scans: list[Scan]) -> None:
+        self.scans = scans
+        self.stats = StreamStats()
+
+    def topics(self) -> list[TopicInfo]:
+        return [TopicInfo("/points", "sensor_msgs/msg/PointCloud2", len(self.scans))]
+
+    def records(self, kinds):  # noqa: ANN001, ANN201 - the Source protocol
+        yield from self.scans
+
+
+def test_a_scan_older_than_the_last_is_skipped_and_counted() -> None:
+    world = box_scene()
+    scans = []
+    for i in range(12):
+        local = world - [0.1 * i, 0.0, 0.0]  # driving 1 m/s along x, no rotation
+        scans.append(Scan(100.0 + 0.1 * i, local))  # no per-point time: no deskew
+    scans.insert(6, Scan(100.15, scans[1].points))
+    config = SlamConfig()
+    config.gnss.enabled = False
+    result = Mapper(config).run(ListSource(scans))
+    assert result.counts["out_of_order_scans"] == 1
+    assert result.counts["nodes"] == 12
+    assert np.all(np.diff(result.stamps) > 0)
+    np.testing.assert_allclose(result.poses[-1][:3, 3], [1.1, 0.0, 0.0], atol=0.05)
+
+
+def test_a_scan_with_nothing_in_range_keeps_the_motion() -> None:
+    world = box_scene()
+    scans = [Scan(100.0 + 0.1 * i, world - [0.1 * i, 0.0, 0.0]) for i in range(10)]
+    scans[5] = Scan(100.5, np.array([[500.0, 0.0, 0.0]] * 200))  # all beyond max_range
+    config = SlamConfig()
+    config.gnss.enabled = False
+    result = Mapper(config).run(ListSource(scans))
+    assert result.counts["nodes"] == 10
+    np.testing.assert_allclose(result.poses[-1][:3, 3], [0.9, 0.0, 0.0], atol=0.05)
