@@ -17,7 +17,7 @@ input:
 odometry:
   min_range: 1.5  # m: closer returns are dropped (the mower itself)
   max_range: 80.0  # m: farther returns are dropped
-  voxel_size: 1.5  # m: KISS-ICP map voxel (coarse: the Gaussian refinement is the precise stage); null = max_range / 100
+  voxel_size: 2.0  # m: KISS-ICP map voxel (coarse: the Gaussian refinement is the precise stage); null = max_range / 100
   max_points_per_voxel: 20
   initial_threshold: 0.5  # m: correspondence threshold before motion is known
   min_motion: 0.01  # m per scan below which the threshold is not adapted (a mower is slow)

@@ -15,7 +15,7 @@ class OdometryConfig(BaseModel):
     )
     max_range: float = Field(default=80.0, gt=0, description="m: farther returns are dropped")
     voxel_size: float | None = Field(
-        default=1.5,
+        default=2.0,
         gt=0,
         description="m: KISS-ICP map voxel (coarse: the Gaussian refinement is the precise stage); "
         "null = max_range / 100",
