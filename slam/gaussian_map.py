@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
+from scipy.spatial.transform import Rotation
 
 from slam.voxel_hash import EMPTY as _EMPTY
 from slam.voxel_hash import key as _key
@@ -147,8 +148,6 @@ def _normal_equations(points, rot, trans, keys, slots, count, mean, info, inv, m
 
 def _exp(delta: np.ndarray) -> np.ndarray:
     """SE(3) exponential for a small (rotation, translation) step, as a 4x4 matrix."""
-    from scipy.spatial.transform import Rotation
-
     out = np.eye(4)
     out[:3, :3] = Rotation.from_rotvec(delta[:3]).as_matrix()
     out[:3, 3] = delta[3:]

@@ -51,12 +51,11 @@ class Mapper:
         config: SlamConfig,
         chain: FilterChain | None = None,
         dropout: GnssDropout | None = None,
-        lever_arm: tuple[float, float, float] = (0.0, 0.0, 0.0),
     ) -> None:
         self.config = config
         self.chain = chain
         self.dropout = dropout
-        self.lever = np.asarray(lever_arm, dtype=np.float64)
+        self.lever = np.asarray(config.gnss.lever_arm or (0.0, 0.0, 0.0), dtype=np.float64)
         self.seconds: dict[str, float] = {
             "read": 0.0,
             "filter": 0.0,

@@ -22,17 +22,6 @@ from slam.outputs.ply import write_map_ply
 from slam.outputs.topdown import render_topdown
 from slam.outputs.voxel import voxel_downsample
 
-FILES = (
-    "trajectory_tum.txt",
-    "odometry_tum.txt",
-    "map.ply",
-    "map.json",
-    "map_topdown.png",
-    "graph.g2o",
-    "config.yaml",
-    "run.json",
-)
-
 
 def trajectory(stamps: np.ndarray, poses: np.ndarray, name: str) -> Trajectory:
     return Trajectory(stamps, poses[:, :3, 3], Rotation.from_matrix(poses[:, :3, :3]), None, name)
@@ -51,8 +40,8 @@ def assemble_map(result: MapperResult, voxel: float) -> tuple[np.ndarray, np.nda
 
 def write_outputs(
     result: MapperResult, config: SlamConfig, out: Path, report: dict[str, Any]
-) -> dict[str, float]:
-    """Write the run's files into `out`; returns seconds spent per output."""
+) -> None:
+    """Write the run's files into `out`; the seconds spent per output go into run.json."""
     out.mkdir(parents=True, exist_ok=True)
     seconds: dict[str, float] = {}
     t0 = time.perf_counter()
@@ -92,7 +81,6 @@ def write_outputs(
     }
     with atomic_path(out / "run.json") as tmp:
         tmp.write_text(json.dumps(report, indent=2, default=_jsonable))
-    return seconds
 
 
 def _jsonable(value: Any) -> Any:

@@ -80,7 +80,7 @@ def run(
         )
     if cfg.gnss.origin is None and meta is not None:
         cfg.gnss.origin = meta_origin(meta)
-    mapper = Mapper(cfg, chain, dropout, cfg.gnss.lever_arm)
+    mapper = Mapper(cfg, chain, dropout)
     with open_source(paths, cfg.input) as source, progress_bar("mapping") as update:
         result = mapper.run(source, update)
         fmt = source.format
