@@ -35,6 +35,8 @@ odometry:
   sigma_translation_per_m: 0.005  # added translation noise per metre of the step
   sigma_rotation: 0.00015  # rad: odometry step rotation noise floor, per axis
   sigma_rotation_per_rad: 0.01  # added rotation noise per radian of the step
+  degeneracy_threshold: 10.0  # whitened Hessian eigenvalue below which a direction counts as degenerate and its odometry weight is scaled by eigenvalue/threshold (1 = as firm as the sigmas above)
+  degeneracy_min_weight: 0.01  # the least weight a degenerate direction keeps
 submaps:
   distance: 10.0  # m travelled per submap
   voxel_size: 0.1  # m: submap point downsampling
@@ -61,6 +63,44 @@ gnss:
   snap_time: 0.001  # s: a fix this close to a scan is put on that node
   max_gap: 0.5  # s: a fix farther than this from any scan is rejected
   dropout: []  # outage specs, e.g. time:30-90, region:rows.geojson
+imu:
+  enabled: true  # use IMU factors when the input has IMU samples
+  translation: null  # m: IMU origin in the LiDAR frame; null = a simulator's meta.json imu_offset, else 0 (the rotation is input.imu_rotation)
+  gyro_noise: 0.0005  # rad/s/sqrt(Hz): gyro white noise (ICM-20948: 2.6e-4, doubled)
+  accel_noise: 0.005  # m/s^2/sqrt(Hz): accelerometer white noise (ICM-20948: 2.3e-3, doubled)
+  gyro_bias_walk: 2e-05  # rad/s^2/sqrt(Hz): random walk of the gyro bias
+  accel_bias_walk: 0.0005  # m/s^3/sqrt(Hz): random walk of the accelerometer bias
+  integration_sigma: 0.0001  # m/s/sqrt(Hz): noise of integrating velocity into position (keeps the preintegrated covariance well conditioned)
+  gyro_bias_sigma: 0.05  # rad/s: prior on the first gyro bias (a MEMS gyro's turn-on offset is a few deg/s; the LiDAR's rotations pin it down)
+  accel_bias_sigma: 0.2  # m/s^2: prior on the first accelerometer bias (a MEMS part's offset is tens of mg)
+  velocity_sigma: 0.1  # m/s: prior on the first node's velocity, per axis (its value comes from finite differences of the odometry)
+  gravity: null  # m/s^2: local gravity; null = measured from the accelerometer at the start, which also absorbs its vertical bias and scale error
+  gravity_window: 2.0  # s of accelerometer readings at the start averaged to measure gravity (the vehicle should stand or drive steadily)
+loops:
+  enabled: true  # search for loop closures between submaps
+  min_time_gap: 30.0  # s between the two anchors (not the same pass)
+  min_distance_gap: 30.0  # m travelled between the two anchors (not neighbours)
+  search_radius: 8.0  # m: anchors this far apart horizontally, plus the gate
+  gate: 3.0  # sigmas of the relative uncertainty searched and accepted (the verification gate is chi-square on yaw and translation, at the probability of +-gate sigmas in 1-D)
+  max_candidates: 3  # target submaps tried per query submap, nearest first
+  target_voxel: 0.25  # m: target downsampling
+  query_voxel: 0.4  # m: query downsampling
+  max_query_points: 4000  # query points registered (a random subset beyond)
+  iterations: 30  # ICP iterations per stage
+  inlier_distance: 0.3  # m: a registered query point this close lies on the target
+  overlap_distance: 2.0  # m: a query point this close to any target point is in the shared region
+  ground_height: 0.3  # m above the lowest point of its 2 m cell: ground, registered but not scored (it fits at any shift, so it would hide which row matched)
+  min_overlap: 0.3  # fraction of query points in the shared region
+  min_fitness: 0.6  # fraction of the shared, non-ground query points within inlier_distance
+  max_rmse: 0.1  # m: RMS point-to-plane distance of the inliers
+  ambiguity_ratio: 0.9  # a distinct solution inside the gate scoring this fraction of the best's fitness makes the closure ambiguous
+  distinct_distance: 1.0  # m: solutions farther apart than this are distinct
+  hypothesis_spacing: 1.5  # m: grid of horizontal starting offsets inside the gate (also the first ICP stage's correspondence distance, so that the grid's cells are covered)
+  max_hypotheses: 25  # starting offsets tried, the most likely first
+  sigma_rotation: 0.01  # rad: closure factor, per axis
+  sigma_translation: 0.1  # m: idem
+  kernel: cauchy  # robust kernel of the closure factor
+  kernel_width: 2.0  # robust kernel width in standard deviations
 output:
   map_voxel_size: 0.1  # m: map.ply downsampling
   topdown_cell: 0.1  # m: map_topdown.png cell

@@ -3,6 +3,7 @@ GNSS factors at their exact times; solved in one batch (Levenberg-Marquardt) or 
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -12,6 +13,7 @@ from gtsam.symbol_shorthand import X
 
 from slam.config.gnss import GnssConfig
 from slam.config.graph import GraphConfig
+from slam.degeneracy import adjoint
 from slam.gnss_factor import gnss_factor, gnss_noise
 from slam.gnss_factors import GnssMeasurement
 from slam.io.atomic import atomic_path
@@ -23,6 +25,7 @@ class Solution:
     initial_error: float
     final_error: float
     iterations: int
+    values: gtsam.Values  # every variable, for marginals and the next solve
 
 
 class PoseGraph:
@@ -44,9 +47,10 @@ class PoseGraph:
         noise = gtsam.noiseModel.Diagonal.Sigmas(np.asarray(sigmas, dtype=np.float64))
         self._add(index, gtsam.PriorFactorPose3(X(index), gtsam.Pose3(pose), noise))
 
-    def add_odometry(self, i: int, j: int, relative: np.ndarray, sigmas: np.ndarray) -> None:
-        """`relative` is node j in node i's frame; `sigmas` in GTSAM's (rot, trans) order."""
-        noise = gtsam.noiseModel.Diagonal.Sigmas(np.asarray(sigmas, dtype=np.float64))
+    def add_odometry(self, i: int, j: int, relative: np.ndarray, information: np.ndarray) -> None:
+        """`relative` is node j in node i's frame; `information` 6x6 in GTSAM's (rot, trans)
+        order, over perturbations of node j in its own frame."""
+        noise = gtsam.noiseModel.Gaussian.Information(np.asarray(information, dtype=np.float64))
         factor = gtsam.BetweenFactorPose3(X(i), X(j), gtsam.Pose3(relative), noise)
         self.odometry_graph.add(factor)
         self._add(max(i, j), factor)
@@ -57,8 +61,35 @@ class PoseGraph:
         noise = gnss_noise(m.covariance, config.kernel, config.kernel_width)
         self._add(j, gnss_factor(X(m.index), X(j), m.alpha, m.enu, lever, noise))
 
+    def add_variable(self, key: int, value: object) -> None:
+        """A variable beside the poses (an IMU velocity or bias), with its initial value."""
+        self.initial.insert(key, value)
+
+    def add_factor(self, factor: gtsam.NonlinearFactor) -> None:
+        """Any other factor (a loop closure, the IMU), kept with the highest node it touches."""
+        top = max(gtsam.Symbol(key).index() for key in factor.keys())
+        self._add(int(top), factor)
+
     def _add(self, top: int, factor: gtsam.NonlinearFactor) -> None:
         self.factors.append((top, factor))
+
+    def start_from(self, solution: Solution) -> None:
+        """Take a solution as the initial values of the next solve (after adding factors)."""
+        self.initial = solution.values
+
+    def relative_covariance(self, solution: Solution) -> Callable[[int, int], np.ndarray]:
+        """Covariance (6x6, GTSAM's tangent of X(i)^-1 X(j)) of node j relative to node i, from
+        the solution's joint marginals: what the graph believes about how far apart they are."""
+        marginals = gtsam.Marginals(self.graph(), solution.values)
+
+        def covariance(i: int, j: int) -> np.ndarray:
+            keys = gtsam.KeyVector([X(i), X(j)])
+            joint = marginals.jointMarginalCovariance(keys).fullMatrix()
+            pi, pj = solution.values.atPose3(X(i)), solution.values.atPose3(X(j))
+            jac = np.hstack([-adjoint(pi.between(pj).inverse().matrix()), np.eye(6)])
+            return jac @ joint @ jac.T
+
+        return covariance
 
     def graph(self) -> gtsam.NonlinearFactorGraph:
         graph = gtsam.NonlinearFactorGraph()
@@ -78,7 +109,9 @@ class PoseGraph:
             values = optimizer.optimize()
             iterations = optimizer.iterations()
         poses = np.stack([values.atPose3(X(i)).matrix() for i in range(self.nodes)])
-        return Solution(poses, float(initial_error), float(graph.error(values)), int(iterations))
+        return Solution(
+            poses, float(initial_error), float(graph.error(values)), int(iterations), values
+        )
 
     def _isam2(self) -> gtsam.Values:
         """Nodes in order, each with the factors it completes, then relinearisation passes."""
@@ -89,9 +122,13 @@ class PoseGraph:
         by_top: dict[int, list[gtsam.NonlinearFactor]] = {}
         for top, factor in self.factors:
             by_top.setdefault(top, []).append(factor)
+        by_node: dict[int, list[int]] = {}  # every variable of a node: X, and V, B with an IMU
+        for key in self.initial.keys():
+            by_node.setdefault(gtsam.Symbol(key).index(), []).append(key)
         batch_graph, batch_values = gtsam.NonlinearFactorGraph(), gtsam.Values()
         for i in range(self.nodes):
-            batch_values.insert(X(i), self.initial.atPose3(X(i)))
+            for key in by_node[i]:
+                _copy_value(self.initial, key, batch_values)
             for factor in by_top.get(i, []):
                 batch_graph.add(factor)
             if i % 10 == 9 or i == self.nodes - 1:
@@ -113,3 +150,16 @@ class PoseGraph:
             values.insert(X(i), gtsam.Pose3(pose))
         with atomic_path(path) as tmp:
             gtsam.writeG2o(self.odometry_graph, values, str(tmp))
+
+
+def _copy_value(source: gtsam.Values, key: int, target: gtsam.Values) -> None:
+    """One variable from `source` into `target` (the Python wrapper has no untyped copy)."""
+    kind = chr(gtsam.Symbol(key).chr())
+    if kind == "x":
+        target.insert(key, source.atPose3(key))
+    elif kind == "v":
+        target.insert(key, source.atVector(key))
+    elif kind == "b":
+        target.insert(key, source.atConstantBias(key))
+    else:
+        raise ValueError(f"no copy for variable {gtsam.Symbol(key).string()}")

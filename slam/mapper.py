@@ -8,41 +8,23 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
 
 import numpy as np
 
 from frontends.base import subset_scan
 from frontends.chain import FilterChain
+from slam.backend import FrontEnd, MapperResult, solve
 from slam.config import SlamConfig
 from slam.errors import SlamError
 from slam.gnss_dropout import GnssDropout
-from slam.gnss_factors import GnssSelection, select_fixes
-from slam.graph import PoseGraph, Solution
+from slam.imu_factors import ImuTrack
 from slam.io.gravity import attach_gravity
-from slam.io.records import GnssFix, Scan
+from slam.io.records import GnssFix, ImuSample, Scan
 from slam.io.source import Source
-from slam.odometry import Odometry, step_sigmas
-from slam.placement import enu_alignment, level_transform
-from slam.submaps import Submap, SubmapBuilder
+from slam.odometry import Odometry
+from slam.submaps import SubmapBuilder
 
-
-@dataclass
-class MapperResult:
-    stamps: np.ndarray  # (N,) the instant each pose describes
-    poses: np.ndarray  # (N, 4, 4) optimized, sensor to map frame
-    odometry: np.ndarray  # (N, 4, 4) before the graph, in the same frame
-    submaps: list[Submap]
-    frame: str  # "enu" when GNSS placed the map, else "odom" (first pose, levelled)
-    gnss: GnssSelection | None
-    graph: PoseGraph
-    solution: Solution
-    counts: dict[str, int] = field(default_factory=dict)
-    seconds: dict[str, float] = field(default_factory=dict)
-
-    @property
-    def origin(self) -> tuple[float, float, float] | None:
-        return None if self.gnss is None or self.frame != "enu" else self.gnss.origin
+__all__ = ["Mapper", "MapperResult"]
 
 
 class Mapper:
@@ -55,7 +37,6 @@ class Mapper:
         self.config = config
         self.chain = chain
         self.dropout = dropout
-        self.lever = np.asarray(config.gnss.lever_arm or (0.0, 0.0, 0.0), dtype=np.float64)
         self.seconds: dict[str, float] = {
             "read": 0.0,
             "filter": 0.0,
@@ -70,7 +51,9 @@ class Mapper:
         submaps = SubmapBuilder(self.config.submaps)
         stamps: list[float] = []
         poses: list[np.ndarray] = []
+        hessians: list[np.ndarray | None] = []
         fixes: list[GnssFix] = []
+        imu = ImuTrack()
         first_gravity: np.ndarray | None = None
         counts = {
             "scans": 0,
@@ -88,6 +71,8 @@ class Mapper:
             self.seconds["read"] += now - clock
             if isinstance(record, GnssFix):
                 fixes.append(record)
+            elif isinstance(record, ImuSample):
+                imu.add(record)
             elif isinstance(record, Scan):
                 if counts["scans"] == self.config.input.max_scans:
                     break
@@ -106,6 +91,7 @@ class Mapper:
                 submaps.add(len(stamps), step.pose, step.points, step.intensity)
                 stamps.append(step.stamp)
                 poses.append(step.pose)
+                hessians.append(step.hessian)
                 self.seconds["odometry"] += t1 - t0
                 self.seconds["submaps"] += time.perf_counter() - t1
                 if progress is not None:
@@ -115,9 +101,13 @@ class Mapper:
             raise SlamError(f"{source.path}: fewer than two usable scans ({counts['scans']} read)")
         counts["nodes"] = len(stamps)
         counts["late_records"] = source.stats.late
-        return self._solve(
-            np.array(stamps), np.stack(poses), fixes, first_gravity, submaps.finish(), counts
-        )
+        front = FrontEnd(
+            np.array(stamps), np.stack(poses), hessians, submaps.finish(), fixes, first_gravity,
+            imu if len(imu) else None, counts,
+        )  # fmt: skip
+        result = solve(front, self.config, self.dropout)
+        result.seconds = {**self.seconds, **result.seconds}
+        return result
 
     def _filtered(self, scan: Scan, counts: dict[str, int]) -> Scan | None:
         counts["scans"] += 1
@@ -131,66 +121,6 @@ class Mapper:
             counts["empty_scans"] += 1
             return None
         return scan
-
-    def _solve(
-        self,
-        stamps: np.ndarray,
-        odometry: np.ndarray,
-        fixes: list[GnssFix],
-        gravity: np.ndarray | None,
-        submaps: list[Submap],
-        counts: dict[str, int],
-    ) -> MapperResult:
-        t0 = time.perf_counter()
-        placed = level_transform(gravity) @ odometry
-        selection = None
-        if self.config.gnss.enabled and fixes:
-            selection = select_fixes(fixes, stamps, self.config.gnss, self.dropout)
-        to_enu = None
-        if selection is not None and selection.measurements:
-            to_enu = enu_alignment(
-                placed, self.lever, selection.measurements, self.config.gnss.heading_distance
-            )
-        frame = "odom"
-        if to_enu is not None:
-            placed = to_enu @ placed
-            frame = "enu"
-        graph = PoseGraph(self.config.graph)
-        for pose in placed:
-            graph.add_node(pose)
-        g = self.config.graph
-        if frame == "enu":
-            prior = (
-                [g.gnss_prior_sigma_tilt] * 2
-                + [g.gnss_prior_sigma_yaw]
-                + [g.gnss_prior_sigma_translation] * 3
-            )
-        else:
-            prior = [g.prior_sigma_rotation] * 3 + [g.prior_sigma_translation] * 3
-        graph.add_prior(0, placed[0], np.array(prior))
-        for i in range(1, len(placed)):
-            relative = np.linalg.inv(odometry[i - 1]) @ odometry[i]
-            graph.add_odometry(i - 1, i, relative, step_sigmas(relative, self.config.odometry))
-        if frame == "enu":
-            for m in selection.measurements:
-                graph.add_gnss(m, self.lever, self.config.gnss)
-        solution = graph.optimize()
-        self.seconds["graph"] = time.perf_counter() - t0
-        if selection is not None and frame != "enu" and selection.measurements:
-            selection.reasons["unused: no heading from the fixes"] = selection.reasons.pop("used")
-            selection.measurements = []
-        return MapperResult(
-            stamps,
-            solution.poses,
-            placed,
-            submaps,
-            frame,
-            selection,
-            graph,
-            solution,
-            counts,
-            dict(self.seconds),
-        )
 
 
 def _scan_total(source: Source) -> int:

@@ -19,6 +19,7 @@ from kiss_icp.config import KISSConfig
 from kiss_icp.kiss_icp import KissICP
 
 from slam.config.odometry import OdometryConfig
+from slam.degeneracy import local_hessian
 from slam.gaussian_map import GaussianMap
 from slam.io.records import Scan
 from slam.voxel_hash import first_in_voxel
@@ -36,6 +37,7 @@ class OdometryStep:
     pose: np.ndarray  # 4x4, sensor to odometry frame
     points: np.ndarray  # (N, 3) deskewed, sensor frame at `stamp`
     intensity: np.ndarray | None
+    hessian: np.ndarray | None = None  # 6x6 over sensor-frame perturbations, from the refinement
 
 
 def kiss_config(config: OdometryConfig) -> KISSConfig:
@@ -91,17 +93,20 @@ class Odometry:
         previous = self.pose
         self.pose = self.pose @ np.linalg.inv(self._kiss_previous) @ kiss  # KISS-ICP's step
         self._kiss_previous = kiss.copy()
+        hessian = None
         if self.config.refine:
             if len(self.gaussians):
                 sample = _at_most(deskewed, self.config.refine_sample, self.config.refine_points)
-                self.pose = self.gaussians.align(
+                alignment = self.gaussians.align(
                     sample, self.pose, self.config.refine_iterations, self.config.refine_kernel
-                ).pose
+                )
+                self.pose = alignment.pose
+                hessian = local_hessian(alignment.information, self.pose)
             dense = _at_most(deskewed, self.config.refine_map_sample, 4 * self.config.refine_points)
             self.gaussians.insert(dense @ self.pose[:3, :3].T + self.pose[:3, 3], self.pose[:3, 3])
             self._step = np.linalg.inv(previous) @ self.pose
         self.steps += 1
-        return OdometryStep(self.pose_stamp(scan), self.pose.copy(), deskewed, intensity)
+        return OdometryStep(self.pose_stamp(scan), self.pose.copy(), deskewed, intensity, hessian)
 
     def _cropped(self, scan: Scan) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
         r = np.linalg.norm(scan.points, axis=1)

@@ -17,6 +17,7 @@ from evaluation.trajectory import Trajectory
 from slam.config import SlamConfig, write_config
 from slam.io.atomic import atomic_path
 from slam.mapper import MapperResult
+from slam.outputs.degeneracy_plot import render_degeneracy
 from slam.outputs.map_json import write_map_json
 from slam.outputs.ply import write_map_ply
 from slam.outputs.topdown import render_topdown
@@ -36,6 +37,18 @@ def assemble_map(result: MapperResult, voxel: float) -> tuple[np.ndarray, np.nda
     with_intensity = all(s.intensity is not None for s in result.submaps)
     intensity = np.concatenate([s.intensity for s in result.submaps]) if with_intensity else None
     return voxel_downsample(points, voxel, intensity)
+
+
+def closure_links(result: MapperResult) -> dict[str, np.ndarray]:
+    """Accepted and rejected loop closures as segments between their nodes' optimized positions."""
+    if result.loops is None:
+        return {}
+    xy = result.poses[:, :2, 3]
+    links = {
+        "loop closure": [(xy[c.i], xy[c.j]) for c in result.loops.accepted],
+        "rejected closure": [(xy[r.i], xy[r.j]) for r in result.loops.rejected],
+    }
+    return {name: np.array(pairs) for name, pairs in links.items() if pairs}
 
 
 def write_outputs(
@@ -72,8 +85,18 @@ def write_outputs(
             title=f"Map from above ({result.frame} frame, optimized trajectory)",
             cell=config.output.topdown_cell,
             extra_tracks={"odometry": result.odometry[:, :2, 3]},
+            links=closure_links(result),
         )
         seconds["topdown"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        render_degeneracy(
+            out / "degeneracy.png",
+            result.stamps,
+            result.poses[:, :2, 3],
+            result.degeneracy,
+            config.odometry.degeneracy_threshold,
+        )
+        seconds["degeneracy"] = time.perf_counter() - t0
     report = dict(report)
     report["seconds"] = {
         **report.get("seconds", {}),

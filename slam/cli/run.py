@@ -12,6 +12,7 @@ from frontends.chain import FilterChain, chain_from_names
 from slam.cli.common import ConfigOption, console, reports_errors
 from slam.cli.progress import progress_bar
 from slam.config import SlamConfig, load_config
+from slam.degeneracy import degeneracy_summary
 from slam.gnss_dropout import GnssDropout
 from slam.io.open_source import open_source
 from slam.mapper import Mapper, MapperResult
@@ -78,6 +79,8 @@ def run(
         cfg.gnss.lever_arm = (
             tuple(meta["lever_arm"]) if meta and "lever_arm" in meta else (0.0, 0.0, 0.0)
         )
+    if cfg.imu.translation is None and meta and "imu_offset" in meta:
+        cfg.imu.translation = tuple(meta["imu_offset"])
     if cfg.gnss.origin is None and meta is not None:
         cfg.gnss.origin = meta_origin(meta)
     mapper = Mapper(cfg, chain, dropout)
@@ -124,6 +127,9 @@ def run_report(
             "iterations": result.solution.iterations,
         },
         "submaps": len(result.submaps),
+        "degeneracy": degeneracy_summary(result.degeneracy, config.odometry.degeneracy_threshold),
+        "loops": result.loops.summary() if result.loops is not None else None,
+        "imu": result.imu.summary(result.solution) if result.imu is not None else None,
         "seconds": {**result.seconds, "wall_before_outputs": wall},
         "data_seconds": duration,
         "real_time_factor": wall / duration if duration > 0 else None,

@@ -9,7 +9,9 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from slam.config.gnss import GnssConfig
 from slam.config.graph import GraphConfig, SubmapConfig
+from slam.config.imu import ImuConfig
 from slam.config.input import InputConfig, TimeFieldConfig
+from slam.config.loops import LoopConfig
 from slam.config.odometry import OdometryConfig
 from slam.config.output import OutputConfig
 from slam.errors import SlamError
@@ -17,7 +19,9 @@ from slam.errors import SlamError
 __all__ = [
     "GnssConfig",
     "GraphConfig",
+    "ImuConfig",
     "InputConfig",
+    "LoopConfig",
     "OdometryConfig",
     "OutputConfig",
     "SlamConfig",
@@ -38,6 +42,8 @@ class SlamConfig(BaseModel):
     submaps: SubmapConfig = Field(default_factory=SubmapConfig)
     graph: GraphConfig = Field(default_factory=GraphConfig)
     gnss: GnssConfig = Field(default_factory=GnssConfig)
+    imu: ImuConfig = Field(default_factory=ImuConfig)
+    loops: LoopConfig = Field(default_factory=LoopConfig)
     output: OutputConfig = Field(default_factory=OutputConfig)
 
 

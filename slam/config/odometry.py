@@ -67,6 +67,15 @@ class OdometryConfig(BaseModel):
     sigma_rotation_per_rad: float = Field(
         default=0.01, ge=0, description="added rotation noise per radian of the step"
     )
+    degeneracy_threshold: float = Field(
+        default=10.0,
+        gt=0,
+        description="whitened Hessian eigenvalue below which a direction counts as degenerate and "
+        "its odometry weight is scaled by eigenvalue/threshold (1 = as firm as the sigmas above)",
+    )
+    degeneracy_min_weight: float = Field(
+        default=0.01, gt=0, le=1, description="the least weight a degenerate direction keeps"
+    )
 
     def effective_voxel_size(self) -> float:
         return self.voxel_size if self.voxel_size is not None else self.max_range / 100.0

@@ -21,6 +21,10 @@ _TRACK_STYLES = {
     "reference": {"color": "cyan", "linestyle": "-"},
     "odometry": {"color": "violet", "linestyle": "--"},
 }
+_LINK_STYLES = {
+    "loop closure": {"color": "lime", "linestyle": "-"},
+    "rejected closure": {"color": "red", "linestyle": ":"},
+}
 
 
 class GroundGrid:
@@ -56,10 +60,12 @@ class GroundGrid:
         track_label: str,
         value_range: tuple[float, float] | None = None,
         extra_tracks: dict[str, np.ndarray] | None = None,
+        links: dict[str, np.ndarray] | None = None,
     ) -> None:
         """Write the PNG: the mean per cell, cropped to the bulk of the returns, in grey from
         `value_range` (default: equalized, each cell by its rank), `track` (M, 2+) in
-        orange from a green start to a red end, `extra_tracks` under it, a scale bar in metres."""
+        orange from a green start to a red end, `extra_tracks` under it, `links` (name to
+        (K, 2, 2) segments, e.g. loop closures) over it, a scale bar in metres."""
         count = self.count.reshape(self.nx, self.ny)
         (i0, i1), (j0, j1) = _bulk(count.sum(axis=1)), _bulk(count.sum(axis=0))
         count = count[i0 : i1 + 1, j0 : j1 + 1]
@@ -95,6 +101,13 @@ class GroundGrid:
         for name, xy in (extra_tracks or {}).items():  # drawn under the trajectory
             style = _TRACK_STYLES.get(name, {"linestyle": ":"})
             ax.plot(xy[:, 0], xy[:, 1], lw=1, label=name, zorder=1.9, **style)
+        for name, segments in (links or {}).items():
+            style = _LINK_STYLES.get(name, {"color": "cyan"})
+            for k, (a, b) in enumerate(np.asarray(segments).reshape(-1, 2, 2)):
+                ax.plot(
+                    [a[0], b[0]], [a[1], b[1]], lw=1.5, label=None if k else name, zorder=3,
+                    **style,
+                )  # fmt: skip
         bar = _round_length(max(width, height) / 8)
         scale = AnchoredSizeBar(
             ax.transData,

@@ -25,10 +25,12 @@ def render_topdown(
     title: str,
     cell: float = 0.1,
     extra_tracks: dict[str, np.ndarray] | None = None,
+    links: dict[str, np.ndarray] | None = None,
 ) -> None:
     """Write the picture of `points` (N, 3, local frame) with mean `intensity` per `cell` (m,
     enlarged on a large map), or mean height where there is no intensity; `trajectory_xy` (M, 2)
-    and the optional `extra_tracks` (name to (K, 2), e.g. "reference", "odometry") over it."""
+    and the optional `extra_tracks` (name to (K, 2), e.g. "reference", "odometry") over it, and
+    `links` (name to (K, 2, 2) segments: "loop closure", "rejected closure")."""
     points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     trajectory_xy = np.asarray(trajectory_xy, dtype=np.float64).reshape(-1, 2)
     xy = points[:, :2]
@@ -40,5 +42,10 @@ def render_topdown(
     grid = GroundGrid((lo[0], hi[0] + cell), (lo[1], hi[1] + cell), cell)
     grid.add(xy, points[:, 2] if intensity is None else intensity)
     grid.save_picture(
-        path, trajectory_xy, title=title, track_label="trajectory", extra_tracks=extra_tracks
+        path,
+        trajectory_xy,
+        title=title,
+        track_label="trajectory",
+        extra_tracks=extra_tracks,
+        links=links,
     )

@@ -43,7 +43,7 @@ def drifting_odometry(truth: np.ndarray, yaw_bias: float) -> np.ndarray:
     return np.stack(out)
 
 
-SIGMAS = np.array([0.01, 0.01, 0.01, 0.05, 0.05, 0.05])
+ODOMETRY_INFORMATION = np.diag(1 / np.array([0.01, 0.01, 0.01, 0.05, 0.05, 0.05]) ** 2)
 
 
 def build(odometry: np.ndarray, config: GraphConfig | None = None) -> PoseGraph:
@@ -52,7 +52,7 @@ def build(odometry: np.ndarray, config: GraphConfig | None = None) -> PoseGraph:
         graph.add_node(p)
     graph.add_prior(0, odometry[0], np.array([1e-4] * 3 + [1e-3] * 3))
     for i in range(1, len(odometry)):
-        graph.add_odometry(i - 1, i, np.linalg.inv(odometry[i - 1]) @ odometry[i], SIGMAS)
+        graph.add_odometry(i - 1, i, np.linalg.inv(odometry[i - 1]) @ odometry[i], ODOMETRY_INFORMATION)
     return graph
 
 
@@ -99,7 +99,7 @@ def test_lever_arm_is_applied_in_the_body_frame() -> None:
         graph.add_node(p)
     graph.add_prior(0, start[0], np.array([1e-3, 1e-3, 1e-3, 10.0, 10.0, 10.0]))
     for i in range(1, 10):
-        graph.add_odometry(i - 1, i, np.linalg.inv(truth[i - 1]) @ truth[i], SIGMAS)
+        graph.add_odometry(i - 1, i, np.linalg.inv(truth[i - 1]) @ truth[i], ODOMETRY_INFORMATION)
     for i in range(10):
         antenna = truth[i, :3, :3] @ lever + truth[i, :3, 3]
         graph.add_gnss(fix(i, antenna, std=0.01), lever, GnssConfig())

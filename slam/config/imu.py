@@ -1,0 +1,78 @@
+"""Config section for IMU factors: the IMU's mounting, its noise model and the priors it needs.
+
+The defaults suit an Ouster OS1's internal 6-axis IMU (an ICM-20948-class MEMS part): its datasheet
+white noise is about 2.6e-4 rad/s/sqrt(Hz) (0.015 deg/s/sqrt(Hz)) for the gyro and 2.3e-3
+m/s^2/sqrt(Hz) (230 ug/sqrt(Hz)) for the accelerometer; we assume twice that, for the vibration of a
+vehicle on rough ground and for the error of holding each sample over its interval.
+"""
+
+from __future__ import annotations
+
+from pydantic import BaseModel, ConfigDict, Field
+
+
+class ImuConfig(BaseModel):
+    """Preintegrated IMU factors between consecutive poses, with a bias that drifts slowly."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    enabled: bool = Field(
+        default=True, description="use IMU factors when the input has IMU samples"
+    )
+    translation: tuple[float, float, float] | None = Field(
+        default=None,
+        description="m: IMU origin in the LiDAR frame; null = a simulator's meta.json imu_offset, "
+        "else 0 (the rotation is input.imu_rotation)",
+    )
+    gyro_noise: float = Field(
+        default=5e-4,
+        gt=0,
+        description="rad/s/sqrt(Hz): gyro white noise (ICM-20948: 2.6e-4, doubled)",
+    )
+    accel_noise: float = Field(
+        default=5e-3,
+        gt=0,
+        description="m/s^2/sqrt(Hz): accelerometer white noise (ICM-20948: 2.3e-3, doubled)",
+    )
+    gyro_bias_walk: float = Field(
+        default=2e-5, gt=0, description="rad/s^2/sqrt(Hz): random walk of the gyro bias"
+    )
+    accel_bias_walk: float = Field(
+        default=5e-4, gt=0, description="m/s^3/sqrt(Hz): random walk of the accelerometer bias"
+    )
+    integration_sigma: float = Field(
+        default=1e-4,
+        gt=0,
+        description="m/s/sqrt(Hz): noise of integrating velocity into position (keeps the "
+        "preintegrated covariance well conditioned)",
+    )
+    gyro_bias_sigma: float = Field(
+        default=0.05,
+        gt=0,
+        description="rad/s: prior on the first gyro bias (a MEMS gyro's turn-on offset is a few "
+        "deg/s; the LiDAR's rotations pin it down)",
+    )
+    accel_bias_sigma: float = Field(
+        default=0.2,
+        gt=0,
+        description="m/s^2: prior on the first accelerometer bias (a MEMS part's offset is tens "
+        "of mg)",
+    )
+    velocity_sigma: float = Field(
+        default=0.1,
+        gt=0,
+        description="m/s: prior on the first node's velocity, per axis (its value comes from "
+        "finite differences of the odometry)",
+    )
+    gravity: float | None = Field(
+        default=None,
+        gt=0,
+        description="m/s^2: local gravity; null = measured from the accelerometer at the start, "
+        "which also absorbs its vertical bias and scale error",
+    )
+    gravity_window: float = Field(
+        default=2.0,
+        gt=0,
+        description="s of accelerometer readings at the start averaged to measure gravity (the "
+        "vehicle should stand or drive steadily)",
+    )
