@@ -35,7 +35,8 @@ odometry:
   sigma_translation_per_m: 0.005  # added translation noise per metre of the step
   sigma_rotation: 0.00015  # rad: odometry step rotation noise floor, per axis
   sigma_rotation_per_rad: 0.01  # added rotation noise per radian of the step
-  degeneracy_threshold: 10.0  # whitened Hessian eigenvalue below which a direction counts as degenerate and its odometry weight is scaled by eigenvalue/threshold (1 = as firm as the sigmas above)
+  imu_prediction: false  # with an IMU, its motion since the last scan is the registration's initial guess and deskew motion (else constant velocity; off by default: on the simulated serpentine it made the odometry slip at a row-end turn)
+  degeneracy_threshold: 0.2  # whitened Hessian eigenvalue below which a direction counts as degenerate and its odometry weight is scaled by eigenvalue/threshold (1 = the scan's geometry alone is as firm as the sigmas above; simulated rows give 0.3-50, their weakest ~1)
   degeneracy_min_weight: 0.01  # the least weight a degenerate direction keeps
 submaps:
   distance: 10.0  # m travelled per submap
@@ -65,6 +66,7 @@ gnss:
   dropout: []  # outage specs, e.g. time:30-90, region:rows.geojson
 imu:
   enabled: true  # use IMU factors when the input has IMU samples
+  keyframe_interval: 1.0  # s between the nodes that carry velocity and bias (an IMU factor spans one interval: long enough that the odometry's jitter is small against the motion)
   translation: null  # m: IMU origin in the LiDAR frame; null = a simulator's meta.json imu_offset, else 0 (the rotation is input.imu_rotation)
   gyro_noise: 0.0005  # rad/s/sqrt(Hz): gyro white noise (ICM-20948: 2.6e-4, doubled)
   accel_noise: 0.005  # m/s^2/sqrt(Hz): accelerometer white noise (ICM-20948: 2.3e-3, doubled)
@@ -99,6 +101,8 @@ loops:
   max_hypotheses: 25  # starting offsets tried, the most likely first
   sigma_rotation: 0.01  # rad: closure factor, per axis
   sigma_translation: 0.1  # m: idem
+  degenerate_ratio: 0.05  # a direction whose registration information (whitened by the sigmas) is below this fraction of the firmest direction's is loosened in proportion (along a row)
+  min_weight: 0.001  # the least weight a loosened direction keeps
   kernel: cauchy  # robust kernel of the closure factor
   kernel_width: 2.0  # robust kernel width in standard deviations
 output:

@@ -1,10 +1,14 @@
-"""The mapper's targets (issue 6), measured: accuracy on a simulated 130 m row in high vegetation
-(no GNSS, GNSS only at the row ends, RTK throughout), throughput against plain KISS-ICP on the same
-bag in the same run, and the real KITTI drive from ../shared (real-time factor, path length
-against plain KISS-ICP, the top-down map).
+"""The mapper's targets, measured on the simulator (1024 columns) and on the real KITTI drive
+from ../shared.
 
-    .venv/bin/python scripts/bench_run.py --out /tmp/bench_run            # about 15 minutes
-    .venv/bin/python scripts/bench_run.py --out /tmp/bench_run --seconds 40   # a quick look
+Issue 6: a 130 m row in high vegetation (no GNSS, GNSS only at the row ends, RTK throughout).
+Issue 7: the row in low vegetation without GNSS; the serpentine in high vegetation (two corridors
+and a return, a loop) without GNSS, where loop closures must be found and none false, and with
+GNSS only at the row ends; every filter preset against `none` on the issue 7 drives; throughput
+against plain KISS-ICP on the same bag in the same run; KITTI's real-time factor and path length.
+
+    .venv/bin/python scripts/bench_run.py --out /tmp/bench_run            # about 60 minutes
+    .venv/bin/python scripts/bench_run.py --out /tmp/bench_run --seconds 40 --no-presets  # a look
 """
 
 from __future__ import annotations
@@ -29,22 +33,58 @@ ROOT = Path(__file__).resolve().parents[1]
 SLAM = [sys.executable, "-m", "slam"]
 KITTI = ROOT.parent / "shared" / "data" / "kitti_raw_2011_09_26_drive_0005"
 TARGETS = {  # case: (mean, final, per-second total), metres; None = no target
-    "no GNSS": (0.30, 0.50, 0.03),
-    "GNSS at the row ends": (0.10, None, None),
-    "RTK throughout": (0.03, None, None),
+    "row high, no GNSS": (0.30, 0.50, 0.03),
+    "row high, GNSS at row ends": (0.10, None, None),
+    "row high, RTK throughout": (0.03, None, None),
+    "row low, no GNSS": (0.30, 0.50, 0.03),
+    "serpentine high, no GNSS": (0.50, None, None),
+    "serpentine high, GNSS at row ends": (0.05, None, None),
 }
+PRESET_CASES = ("row low, no GNSS", "serpentine high, no GNSS", "serpentine high, GNSS at row ends")
+PRESET_COST = 0.10  # a filter may cost this fraction of `none`'s mean error
+FALSE_CLOSURE = 0.5  # m: a closure this far from the true relative pose is false
 
 
 def sh(args: list[str]) -> None:
     subprocess.run(args, check=True, cwd=ROOT, stdout=subprocess.DEVNULL)
 
 
-def simulate(out: Path, seconds: float | None, gnss: str) -> Path:
+def simulate(out: Path, preset: str, seconds: float | None, gnss: str) -> Path:
     if not (out / "meta.json").exists():
         extra = ["--seconds", str(seconds)] if seconds else []
-        preset = ROOT / "configs" / "simulator" / "row_high.yaml"
-        sh([*SLAM, "simulate", str(out), "--config", str(preset), "--gnss", gnss, *extra])
+        config = ROOT / "configs" / "simulator" / f"{preset}.yaml"
+        sh([*SLAM, "simulate", str(out), "--config", str(config), "--gnss", gnss, *extra])
     return out / "run.bag"
+
+
+def false_closures(run: Path, truth: Path) -> tuple[int, int]:
+    """(closures accepted, closures whose relative pose is off the truth by > FALSE_CLOSURE)."""
+    report = json.loads((run / "run.json").read_text())
+    closures = (report.get("loops") or {}).get("closures", [])
+    if not closures:
+        return 0, 0
+    stamps = read_trajectory(run / "trajectory_tum.txt").stamps
+    reference = read_trajectory(truth)
+    false = 0
+    for c in closures:
+        a, b = (
+            np.interp(stamps[k], reference.stamps, np.arange(len(reference.stamps)))
+            for k in (c["i"], c["j"])
+        )
+        pa, pb = _pose(reference, a), _pose(reference, b)
+        true_relative = np.linalg.inv(pa) @ pb
+        x, y, z, *_ = c["relative_tum"]
+        false += np.linalg.norm(true_relative[:3, 3] - [x, y, z]) > FALSE_CLOSURE
+    return len(closures), int(false)
+
+
+def _pose(trajectory, index: float) -> np.ndarray:
+    """The reference pose at a fractional sample index (nearest sample: 200 Hz is fine)."""
+    k = int(round(index))
+    pose = np.eye(4)
+    pose[:3, :3] = trajectory.orientations[k].as_matrix()
+    pose[:3, 3] = trajectory.positions[k]
+    return pose
 
 
 def slam_run(bag: Path, out: Path, *extra: str) -> dict:
@@ -92,38 +132,80 @@ def main() -> None:
         "--seconds", type=float, default=None, help="shorter drives (default: 130 m)"
     )
     parser.add_argument("--repeats", type=int, default=3, help="throughput pairs (median ratio)")
+    parser.add_argument(
+        "--no-presets", dest="presets", action="store_false", help="skip the filter presets"
+    )
     args = parser.parse_args()
     out = args.out
-    park = simulate(out / "sim_park", args.seconds, "park")
-    open_sky = simulate(out / "sim_open", args.seconds, "open")
+    sims = {
+        "row high": out / "sim_park",
+        "row open": out / "sim_open",
+        "row low": out / "sim_row_low",
+        "serpentine high": out / "sim_serpentine_high",
+    }
+    presets = {"row high": "row_high", "row open": "row_high", "row low": "row_low"}
+    bags = {
+        name: simulate(folder, presets.get(name, "serpentine_high"), args.seconds,
+                       "open" if name == "row open" else "park")
+        for name, folder in sims.items()
+    }  # fmt: skip
+    park = bags["row high"]
 
-    cases = {
-        "no GNSS": (park, ["--no-gnss"], "start"),
-        "GNSS at the row ends": (
-            park,
-            ["--gnss-dropout", f"region:{out / 'sim_park' / 'rows.geojson'}"],
-            "none",
-        ),
-        "RTK throughout": (open_sky, [], "none"),
+    def ends(sim: str) -> list[str]:
+        return ["--gnss-dropout", f"region:{sims[sim] / 'rows.geojson'}"]
+
+    cases = {  # name: (simulation, slam run flags, evaluation alignment)
+        "row high, no GNSS": ("row high", ["--no-gnss"], "start"),
+        "row high, GNSS at row ends": ("row high", ends("row high"), "none"),
+        "row high, RTK throughout": ("row open", [], "none"),
+        "row low, no GNSS": ("row low", ["--no-gnss"], "start"),
+        "serpentine high, no GNSS": ("serpentine high", ["--no-gnss"], "start"),
+        "serpentine high, GNSS at row ends": ("serpentine high", ends("serpentine high"), "none"),
     }
     print(
-        f"{'case':24s} {'mean (m)':>16s} {'final (m)':>16s} {'per-s total':>16s} {'GNSS used':>10s}"
+        f"{'case':34s} {'mean (m)':>16s} {'final (m)':>16s} {'per-s total':>16s} "
+        f"{'GNSS used':>10s} {'closures (false)':>17s}"
     )
-    reports = {}
-    for name, (bag, extra, align) in cases.items():
-        run = out / name.replace(" ", "_")
-        reports[name] = slam_run(bag, run, *extra)
-        m = accuracy(run, bag.parent / "reference_tum.txt", align)
+    reports, means = {}, {}
+    for name, (sim, extra, align) in cases.items():
+        run = out / _slug(name)
+        reports[name] = slam_run(bags[sim], run, *extra)
+        truth = sims[sim] / "reference_tum.txt"
+        m = accuracy(run, truth, align)
+        means[name] = m["global_error"]["mean"]
+        found, false = false_closures(run, truth)
         mean, final, per_s = TARGETS[name]
         print(
-            f"{name:24s} {verdict(m['global_error']['mean'], mean)} "
+            f"{name:34s} {verdict(m['global_error']['mean'], mean)} "
             f"{verdict(m['global_error']['final'], final)} "
-            f"{verdict(m['per_second']['total'], per_s)} {reports[name]['gnss']['used']:>10d}"
+            f"{verdict(m['per_second']['total'], per_s)} {reports[name]['gnss']['used']:>10d} "
+            f"{found:>12d} ({false})"
         )
     print(
         "thesis, for reference: 1.048 m mean, ~2 m final, 0.034 m per second without GNSS; "
         "0.095 m mean with GNSS at the row ends"
     )
+
+    if args.presets:
+        names = sorted(p.stem for p in (ROOT / "configs" / "filters").glob("*.yaml"))
+        print(f"\nfilter presets against none (mean error; goal: at most {PRESET_COST:.0%} worse)")
+        print(f"{'preset':16s} " + " ".join(f"{c:>34s}" for c in PRESET_CASES))
+        worst = 0.0
+        for preset in (n for n in names if n != "none"):
+            cells = []
+            for name in PRESET_CASES:
+                sim, extra, align = cases[name]
+                run = out / f"{_slug(name)}_{preset}"
+                slam_run(bags[sim], run, *extra, "--filter", preset)
+                mean = accuracy(run, sims[sim] / "reference_tum.txt", align)["global_error"]["mean"]
+                cost = mean / means[name] - 1
+                worst = max(worst, cost)
+                cells.append(f"{mean:.3f} ({cost:+.0%}) {'ok' if cost <= PRESET_COST else 'NO'}")
+            print(f"{preset:16s} " + " ".join(f"{c:>34s}" for c in cells))
+        print(
+            f"worst preset cost: {worst:+.0%} (goal <= {PRESET_COST:.0%}: "
+            f"{'met' if worst <= PRESET_COST else 'NOT met'})"
+        )
 
     # Throughput on the same bag, in the same run: plain KISS-ICP and `slam run` alternate on the
     # first 600 scans, `slam run` measured by its own report (reading included in both).
@@ -162,6 +244,10 @@ def main() -> None:
         print(f"KITTI top-down map: {out / 'kitti_run' / 'map_topdown.png'}")
     else:
         print(f"KITTI drive not found at {KITTI}: skipped")
+
+
+def _slug(name: str) -> str:
+    return "".join(c if c.isalnum() else "_" for c in name).strip("_")
 
 
 def _limit_config(out: Path, scans: int) -> Path:

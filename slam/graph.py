@@ -79,13 +79,25 @@ class PoseGraph:
 
     def relative_covariance(self, solution: Solution) -> Callable[[int, int], np.ndarray]:
         """Covariance (6x6, GTSAM's tangent of X(i)^-1 X(j)) of node j relative to node i, from
-        the solution's joint marginals: what the graph believes about how far apart they are."""
-        marginals = gtsam.Marginals(self.graph(), solution.values)
+        the joint marginals of the pose factors at the solution: what the scans and fixes say
+        about how far apart two nodes are. The IMU's factors are left out (it would only
+        tighten the bound, and its velocity and bias blocks make the system too ill-conditioned
+        to factor for marginals)."""
+        values = gtsam.Values()
+        for i, pose in enumerate(solution.poses):
+            values.insert(X(i), gtsam.Pose3(pose))
+        marginals: list[gtsam.Marginals] = []  # factored at the first call: often none comes
 
         def covariance(i: int, j: int) -> np.ndarray:
+            if not marginals:
+                poses_only = gtsam.NonlinearFactorGraph()
+                for _, factor in self.factors:
+                    if all(chr(gtsam.Symbol(key).chr()) == "x" for key in factor.keys()):
+                        poses_only.add(factor)
+                marginals.append(gtsam.Marginals(poses_only, values))
             keys = gtsam.KeyVector([X(i), X(j)])
-            joint = marginals.jointMarginalCovariance(keys).fullMatrix()
-            pi, pj = solution.values.atPose3(X(i)), solution.values.atPose3(X(j))
+            joint = marginals[0].jointMarginalCovariance(keys).fullMatrix()
+            pi, pj = values.atPose3(X(i)), values.atPose3(X(j))
             jac = np.hstack([-adjoint(pi.between(pj).inverse().matrix()), np.eye(6)])
             return jac @ joint @ jac.T
 
@@ -127,7 +139,7 @@ class PoseGraph:
             by_node.setdefault(gtsam.Symbol(key).index(), []).append(key)
         batch_graph, batch_values = gtsam.NonlinearFactorGraph(), gtsam.Values()
         for i in range(self.nodes):
-            for key in by_node[i]:
+            for key in by_node.get(i, []):
                 _copy_value(self.initial, key, batch_values)
             for factor in by_top.get(i, []):
                 batch_graph.add(factor)

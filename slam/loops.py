@@ -21,9 +21,11 @@ import numpy as np
 import open3d as o3d
 from gtsam.symbol_shorthand import X
 from scipy.spatial import cKDTree
+from scipy.spatial.transform import Rotation
 from scipy.stats import chi2
 
 from slam.config.loops import LoopConfig
+from slam.degeneracy import degeneracy_weighted_information
 from slam.submaps import Submap
 from slam.voxel_hash import first_in_voxel
 
@@ -50,6 +52,7 @@ class LoopClosure:
     rmse: float
     shift: float  # m: registered position of j against the estimate's, in i's frame
     mahalanobis: float  # of the correction (yaw, translation), in sigmas of the innovation
+    information: np.ndarray | None = None  # 6x6 over j's own frame; None: the configured sigmas
 
 
 @dataclass
@@ -81,7 +84,14 @@ class LoopSearch:
             "rejected": len(self.rejected),
             "rejected_by_reason": dict(Counter(r.reason for r in self.rejected)),
             "closures": [
-                {"i": c.i, "j": c.j, "fitness": round(c.fitness, 4), "shift": round(c.shift, 4)}
+                {
+                    "i": c.i,
+                    "j": c.j,
+                    "fitness": round(c.fitness, 4),
+                    "shift": round(c.shift, 4),
+                    "mahalanobis": round(c.mahalanobis, 3),
+                    "relative_tum": _tum(c.relative),
+                }
                 for c in self.accepted
             ],
             "rejections": [
@@ -94,6 +104,12 @@ class LoopSearch:
                 for r in self.rejected
             ],
         }
+
+
+def _tum(pose: np.ndarray) -> list[float]:
+    """x y z qx qy qz qw, the order of a TUM line."""
+    quat = Rotation.from_matrix(pose[:3, :3]).as_quat()
+    return [round(float(v), 6) for v in (*pose[:3, 3], *quat)]
 
 
 def _number(value: float) -> float | None:
@@ -309,7 +325,34 @@ def verify(
                 rival_shift=apart,
                 **numbers,
             )
-    return LoopClosure(i, j, best.pose, best.fitness, best.overlap, best.rmse, shift, sqrt(best.d2))
+    information = _closure_information(query, best.pose, tree, normals, config)
+    return LoopClosure(
+        i, j, best.pose, best.fitness, best.overlap, best.rmse, shift, sqrt(best.d2), information
+    )
+
+
+def _closure_information(
+    query: np.ndarray, pose: np.ndarray, tree: cKDTree, normals: np.ndarray, config: LoopConfig
+) -> np.ndarray:
+    """The closure's information: the configured sigmas, loosened along the directions the
+    registration's point-to-plane Hessian leaves weak (along a row, where one submap slides
+    over another). Directions with less than `degenerate_ratio` of the firmest direction's
+    (whitened) information get proportionally less weight."""
+    moved = query @ pose[:3, :3].T + pose[:3, 3]
+    distance, nearest = tree.query(moved, distance_upper_bound=config.inlier_distance)
+    inlier = np.isfinite(distance)
+    m = normals[nearest[inlier]] @ pose[:3, :3]  # target normals in j's frame
+    jac = np.hstack([np.cross(query[inlier], m), m])  # d(point-to-plane) / d(right perturbation)
+    hessian = jac.T @ jac
+    sigmas = np.r_[[config.sigma_rotation] * 3, [config.sigma_translation] * 3]
+    whitened = sigmas[:, None] * hessian * sigmas[None, :]
+    firmest = float(np.linalg.eigvalsh(whitened).max()) if inlier.any() else 0.0
+    if firmest <= 0:
+        return np.diag(1.0 / sigmas**2)
+    information, _ = degeneracy_weighted_information(
+        hessian, sigmas, config.degenerate_ratio * firmest, config.min_weight
+    )
+    return information
 
 
 def _in_frame(submap: Submap, frame: np.ndarray, poses: np.ndarray) -> np.ndarray:
@@ -356,20 +399,29 @@ def search_loops(
     return search
 
 
-def closure_noise(config: LoopConfig) -> gtsam.noiseModel.Base:
-    """Diagonal (rotation, translation) sigmas under the robust kernel: a closure that survived
-    verification but still disagrees with the rest of the graph pulls only weakly."""
+def closure_noise(
+    config: LoopConfig, information: np.ndarray | None = None
+) -> gtsam.noiseModel.Base:
+    """The closure's information (default: the configured diagonal sigmas) under the robust
+    kernel: a closure that survived verification but still disagrees with the rest of the graph
+    pulls only weakly."""
     sigmas = np.r_[[config.sigma_rotation] * 3, [config.sigma_translation] * 3]
+    base = (
+        gtsam.noiseModel.Diagonal.Sigmas(sigmas)
+        if information is None
+        else gtsam.noiseModel.Gaussian.Information(information)
+    )
     estimator = {
         "cauchy": gtsam.noiseModel.mEstimator.Cauchy,
         "huber": gtsam.noiseModel.mEstimator.Huber,
     }[config.kernel]
-    return gtsam.noiseModel.Robust.Create(
-        estimator.Create(config.kernel_width), gtsam.noiseModel.Diagonal.Sigmas(sigmas)
-    )
+    return gtsam.noiseModel.Robust.Create(estimator.Create(config.kernel_width), base)
 
 
 def closure_factor(closure: LoopClosure, config: LoopConfig) -> gtsam.BetweenFactorPose3:
     return gtsam.BetweenFactorPose3(
-        X(closure.i), X(closure.j), gtsam.Pose3(closure.relative), closure_noise(config)
+        X(closure.i),
+        X(closure.j),
+        gtsam.Pose3(closure.relative),
+        closure_noise(config, closure.information),
     )

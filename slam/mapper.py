@@ -18,6 +18,7 @@ from slam.config import SlamConfig
 from slam.errors import SlamError
 from slam.gnss_dropout import GnssDropout
 from slam.imu_factors import ImuTrack
+from slam.imu_prediction import ImuMotionPrediction
 from slam.io.gravity import attach_gravity
 from slam.io.records import GnssFix, ImuSample, Scan
 from slam.io.source import Source
@@ -47,14 +48,8 @@ class Mapper:
     def run(
         self, source: Source, progress: Callable[[int, int], None] | None = None
     ) -> MapperResult:
-        odometry = Odometry(self.config.odometry, self.config.input.sweep_period)
-        submaps = SubmapBuilder(self.config.submaps)
-        stamps: list[float] = []
-        poses: list[np.ndarray] = []
-        hessians: list[np.ndarray | None] = []
+        front = _FrontEndPass(self.config, self.seconds)
         fixes: list[GnssFix] = []
-        imu = ImuTrack()
-        first_gravity: np.ndarray | None = None
         counts = {
             "scans": 0,
             "points": 0,
@@ -65,47 +60,32 @@ class Mapper:
         kinds = ["scan", "imu"] + (["gnss"] if self.config.gnss.enabled else [])
         total = _scan_total(source)
         records = attach_gravity(source.records(kinds), self.config.input)
+        pending: Scan | None = None  # held until the IMU has passed its end (read on)
         clock = time.perf_counter()
         for record in records:
-            now = time.perf_counter()
-            self.seconds["read"] += now - clock
+            self.seconds["read"] += time.perf_counter() - clock
             if isinstance(record, GnssFix):
                 fixes.append(record)
             elif isinstance(record, ImuSample):
-                imu.add(record)
+                front.imu.add(record)
             elif isinstance(record, Scan):
                 if counts["scans"] == self.config.input.max_scans:
                     break
                 scan = self._filtered(record, counts)
-                if scan is not None and stamps and odometry.pose_stamp(scan) <= stamps[-1]:
-                    counts["out_of_order_scans"] += 1  # later than the reorder window: skipped
-                    scan = None
-                if scan is None:
-                    clock = time.perf_counter()
-                    continue
-                t0 = time.perf_counter()
-                step = odometry.register(scan)
-                t1 = time.perf_counter()
-                if not stamps:
-                    first_gravity = scan.gravity
-                submaps.add(len(stamps), step.pose, step.points, step.intensity)
-                stamps.append(step.stamp)
-                poses.append(step.pose)
-                hessians.append(step.hessian)
-                self.seconds["odometry"] += t1 - t0
-                self.seconds["submaps"] += time.perf_counter() - t1
-                if progress is not None:
-                    progress(len(stamps), total)
+                if scan is not None:
+                    if pending is not None:
+                        front.register(pending, counts)
+                    pending = scan
+                    if progress is not None:
+                        progress(len(front.stamps), total)
             clock = time.perf_counter()
-        if len(stamps) < 2:
+        if pending is not None:
+            front.register(pending, counts)
+        if len(front.stamps) < 2:
             raise SlamError(f"{source.path}: fewer than two usable scans ({counts['scans']} read)")
-        counts["nodes"] = len(stamps)
+        counts["nodes"] = len(front.stamps)
         counts["late_records"] = source.stats.late
-        front = FrontEnd(
-            np.array(stamps), np.stack(poses), hessians, submaps.finish(), fixes, first_gravity,
-            imu if len(imu) else None, counts,
-        )  # fmt: skip
-        result = solve(front, self.config, self.dropout)
+        result = solve(front.finish(fixes, counts), self.config, self.dropout)
         result.seconds = {**self.seconds, **result.seconds}
         return result
 
@@ -121,6 +101,62 @@ class Mapper:
             counts["empty_scans"] += 1
             return None
         return scan
+
+
+class _FrontEndPass:
+    """Registers scans in order (the IMU predicting each step where it covers it) and grows
+    the submaps."""
+
+    def __init__(self, config: SlamConfig, seconds: dict[str, float]) -> None:
+        self.config = config
+        self.seconds = seconds
+        self.odometry = Odometry(config.odometry, config.input.sweep_period)
+        self.submaps = SubmapBuilder(config.submaps)
+        self.imu = ImuTrack()
+        self.prediction = ImuMotionPrediction(self.imu, config)
+        self.stamps: list[float] = []
+        self.poses: list[np.ndarray] = []
+        self.hessians: list[np.ndarray | None] = []
+        self.gravity: np.ndarray | None = None
+        self.predicted = 0
+
+    def register(self, scan: Scan, counts: dict[str, int]) -> None:
+        stamp = self.odometry.pose_stamp(scan)
+        if self.stamps and stamp <= self.stamps[-1]:
+            counts["out_of_order_scans"] += 1  # later than the reorder window: skipped
+            return
+        t0 = time.perf_counter()
+        step = self.odometry.register(scan, self._predicted(stamp))
+        t1 = time.perf_counter()
+        if not self.stamps:
+            self.gravity = scan.gravity
+        if self.stamps and len(self.imu):
+            registered = np.linalg.inv(self.poses[-1]) @ step.pose
+            self.prediction.update(self.stamps[-1], step.stamp, registered)
+        self.submaps.add(len(self.stamps), step.pose, step.points, step.intensity)
+        self.stamps.append(step.stamp)
+        self.poses.append(step.pose)
+        self.hessians.append(step.hessian)
+        self.seconds["odometry"] += t1 - t0
+        self.seconds["submaps"] += time.perf_counter() - t1
+
+    def _predicted(self, stamp: float) -> np.ndarray | None:
+        """The IMU's motion since the last scan, once two scans give a velocity."""
+        if not self.config.odometry.imu_prediction or len(self.stamps) < 2 or not len(self.imu):
+            return None
+        last_step = np.linalg.inv(self.poses[-2]) @ self.poses[-1]
+        motion = self.prediction.predict(
+            self.stamps[-1], stamp, last_step, self.stamps[-1] - self.stamps[-2]
+        )
+        self.predicted += motion is not None
+        return motion
+
+    def finish(self, fixes: list[GnssFix], counts: dict[str, int]) -> FrontEnd:
+        counts["imu_predicted_scans"] = self.predicted
+        return FrontEnd(
+            np.array(self.stamps), np.stack(self.poses), self.hessians, self.submaps.finish(),
+            fixes, self.gravity, self.imu if len(self.imu) else None, counts,
+        )  # fmt: skip
 
 
 def _scan_total(source: Source) -> int:

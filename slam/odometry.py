@@ -76,7 +76,9 @@ class Odometry:
             return float(scan.sweep_start + scan.time.max())
         return float(scan.sweep_start + 0.5 * self.sweep_period)
 
-    def register(self, scan: Scan) -> OdometryStep:
+    def register(self, scan: Scan, prediction: np.ndarray | None = None) -> OdometryStep:
+        """Register the next scan; `prediction` (the IMU's motion since the last scan, in the
+        sensor frame) replaces the constant-velocity guess, for matching and deskewing."""
         points, intensity, times = self._cropped(scan)
         if points.shape[0] < MIN_POINTS:  # nothing to match (all out of range): keep moving
             self.pose = self.pose @ self._step
@@ -84,7 +86,9 @@ class Odometry:
             return OdometryStep(self.pose_stamp(scan), self.pose.copy(), np.zeros((0, 3)), None)
         if times is None or not self.config.deskew or np.ptp(times) <= 0:
             times = np.empty(0)  # KISS-ICP skips deskewing without times (zeros would give NaN)
-        if self.config.refine and self.steps >= 2:
+        if prediction is not None:
+            self.icp.last_delta = prediction
+        elif self.config.refine and self.steps >= 2:
             self.icp.last_delta = self._step  # deskew and predict with the refined motion
         deskewed, _ = self.icp.register_frame(points, times)
         if deskewed.shape[0] != points.shape[0]:  # a point deskewed onto the origin

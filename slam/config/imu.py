@@ -12,12 +12,18 @@ from pydantic import BaseModel, ConfigDict, Field
 
 
 class ImuConfig(BaseModel):
-    """Preintegrated IMU factors between consecutive poses, with a bias that drifts slowly."""
+    """Preintegrated IMU factors between keyframe poses, with a bias that drifts slowly."""
 
     model_config = ConfigDict(extra="forbid")
 
     enabled: bool = Field(
         default=True, description="use IMU factors when the input has IMU samples"
+    )
+    keyframe_interval: float = Field(
+        default=1.0,
+        gt=0,
+        description="s between the nodes that carry velocity and bias (an IMU factor spans one "
+        "interval: long enough that the odometry's jitter is small against the motion)",
     )
     translation: tuple[float, float, float] | None = Field(
         default=None,

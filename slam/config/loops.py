@@ -86,6 +86,16 @@ class LoopConfig(BaseModel):
     )
     sigma_rotation: float = Field(default=0.01, gt=0, description="rad: closure factor, per axis")
     sigma_translation: float = Field(default=0.1, gt=0, description="m: idem")
+    degenerate_ratio: float = Field(
+        default=0.05,
+        gt=0,
+        le=1,
+        description="a direction whose registration information (whitened by the sigmas) is "
+        "below this fraction of the firmest direction's is loosened in proportion (along a row)",
+    )
+    min_weight: float = Field(
+        default=0.001, gt=0, le=1, description="the least weight a loosened direction keeps"
+    )
     kernel: Literal["cauchy", "huber"] = Field(
         default="cauchy", description="robust kernel of the closure factor"
     )

@@ -67,11 +67,18 @@ class OdometryConfig(BaseModel):
     sigma_rotation_per_rad: float = Field(
         default=0.01, ge=0, description="added rotation noise per radian of the step"
     )
+    imu_prediction: bool = Field(
+        default=False,
+        description="with an IMU, its motion since the last scan is the registration's initial "
+        "guess and deskew motion (else constant velocity; off by default: on the simulated "
+        "serpentine it made the odometry slip at a row-end turn)",
+    )
     degeneracy_threshold: float = Field(
-        default=10.0,
+        default=0.2,
         gt=0,
         description="whitened Hessian eigenvalue below which a direction counts as degenerate and "
-        "its odometry weight is scaled by eigenvalue/threshold (1 = as firm as the sigmas above)",
+        "its odometry weight is scaled by eigenvalue/threshold (1 = the scan's geometry alone is "
+        "as firm as the sigmas above; simulated rows give 0.3-50, their weakest ~1)",
     )
     degeneracy_min_weight: float = Field(
         default=0.01, gt=0, le=1, description="the least weight a degenerate direction keeps"

@@ -255,9 +255,26 @@ def test_summary_counts_rejections_by_reason() -> None:
         rejected=[LoopRejection(0, 5, "no overlap"), LoopRejection(1, 5, "no overlap")],
         accepted=[LoopClosure(2, 5, np.eye(4), 0.9, 0.8, 0.03, 0.4, 1.2)],
     )
-    summary = search.summary()
+    summary = json.loads(json.dumps(search.summary(), allow_nan=False))  # strict JSON
     assert summary["rejected_by_reason"] == {"no overlap": 2}
-    assert summary["closures"] == [{"i": 2, "j": 5, "fitness": 0.9, "shift": 0.4}]
+    assert summary["closures"] == [
+        {
+            "i": 2,
+            "j": 5,
+            "fitness": 0.9,
+            "shift": 0.4,
+            "mahalanobis": 1.2,
+            "relative_tum": [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0],
+        }
+    ]
+    assert summary["rejections"][0] == {
+        "i": 0,
+        "j": 5,
+        "reason": "no overlap",
+        "fitness": None,
+        "shift": None,
+        "mahalanobis": None,
+    }
 
 
 @pytest.mark.parametrize("kernel", ["cauchy", "huber"])

@@ -27,6 +27,7 @@ OUTPUTS = {
     "map.ply",
     "map.json",
     "map_topdown.png",
+    "degeneracy.png",
     "graph.g2o",
     "config.yaml",
     "run.json",
@@ -54,6 +55,26 @@ def test_run_writes_every_output_in_readable_formats(run_no_gnss: Path) -> None:
     config = yaml.safe_load((run_no_gnss / "config.yaml").read_text())
     assert config["gnss"]["enabled"] is False and "odometry" in config
     assert report["seconds"]["odometry"] > 0 and report["real_time_factor"] > 0
+
+
+def test_run_reports_the_imu_degeneracy_and_loops(run_no_gnss: Path, sim_row: Path) -> None:
+    report = json.loads((run_no_gnss / "run.json").read_text(), parse_constant=_no_nan)
+    nodes = report["counts"]["nodes"]
+    imu = report["imu"]
+    seconds = report["data_seconds"]
+    assert imu["keyframes"] == pytest.approx(seconds + 1, abs=2)  # one per second
+    assert imu["factors"] == imu["keyframes"] - 1 and imu["uncovered_intervals"] == 0
+    assert imu["gravity"] == pytest.approx(9.81, abs=0.05)
+    assert report["counts"]["imu_predicted_scans"] == 0  # the prediction is off by default
+    per_scan = report["degeneracy"]["per_scan"]
+    assert len(per_scan["smallest_eigenvalue"]) == nodes
+    assert report["degeneracy"]["scans_measured"] >= nodes - 3
+    assert report["degeneracy"]["smallest_eigenvalue"]["min"] > 0
+    assert report["submaps"] < 3 and report["loops"] is None  # too short a drive to close
+
+
+def _no_nan(name: str) -> None:
+    raise ValueError(f"run.json holds {name}, which is not JSON")
 
 
 def test_pose_stamps_describe_the_sweep_end(run_no_gnss: Path, sim_row: Path) -> None:
