@@ -65,7 +65,7 @@ gnss:
   max_gap: 0.5  # s: a fix farther than this from any scan is rejected
   dropout: []  # outage specs, e.g. time:30-90, region:rows.geojson
 imu:
-  enabled: true  # use IMU factors when the input has IMU samples
+  enabled: false  # IMU factors in the graph (opt-in: where the odometry's rotation errs for a moment in a fast turn, its positions already compensate, and the IMU's correct rotation then bends them; measured in scripts/bench_run.py)
   keyframe_interval: 1.0  # s between the nodes that carry velocity and bias (an IMU factor spans one interval: long enough that the odometry's jitter is small against the motion)
   translation: null  # m: IMU origin in the LiDAR frame; null = a simulator's meta.json imu_offset, else 0 (the rotation is input.imu_rotation)
   gyro_noise: 0.0005  # rad/s/sqrt(Hz): gyro white noise (ICM-20948: 2.6e-4, doubled)
@@ -83,6 +83,7 @@ loops:
   min_time_gap: 30.0  # s between the two anchors (not the same pass)
   min_distance_gap: 30.0  # m travelled between the two anchors (not neighbours)
   search_radius: 8.0  # m: anchors this far apart horizontally, plus the gate
+  uncertainty_scale: 2.0  # multiplier on the graph's relative sigmas for the search and the gate (the odometry sigmas are calibrated on straight rows; turns and fast drives drift more)
   gate: 3.0  # sigmas of the relative uncertainty searched and accepted (the verification gate is chi-square on yaw and translation, at the probability of +-gate sigmas in 1-D)
   max_candidates: 3  # target submaps tried per query submap, nearest first
   target_voxel: 0.25  # m: target downsampling

@@ -156,7 +156,9 @@ def _pairs(
             if travelled[j] - travelled[i] < config.min_distance_gap:
                 continue
             distance = float(np.linalg.norm(poses[j][:2, 3] - poses[i][:2, 3]))
-            covariance = np.asarray(relative_covariance(i, j), dtype=np.float64)
+            covariance = config.uncertainty_scale**2 * np.asarray(
+                relative_covariance(i, j), dtype=np.float64
+            )
             if distance <= config.search_radius + config.gate * _translation_sigma(covariance):
                 near.append((distance, i, covariance))
         near.sort(key=lambda item: item[0])

@@ -17,7 +17,10 @@ class ImuConfig(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     enabled: bool = Field(
-        default=True, description="use IMU factors when the input has IMU samples"
+        default=False,
+        description="IMU factors in the graph (opt-in: where the odometry's rotation errs for a "
+        "moment in a fast turn, its positions already compensate, and the IMU's correct rotation "
+        "then bends them; measured in scripts/bench_run.py)",
     )
     keyframe_interval: float = Field(
         default=1.0,

@@ -24,6 +24,12 @@ class LoopConfig(BaseModel):
     search_radius: float = Field(
         default=8.0, ge=0, description="m: anchors this far apart horizontally, plus the gate"
     )
+    uncertainty_scale: float = Field(
+        default=2.0,
+        gt=0,
+        description="multiplier on the graph's relative sigmas for the search and the gate (the "
+        "odometry sigmas are calibrated on straight rows; turns and fast drives drift more)",
+    )
     gate: float = Field(
         default=3.0,
         gt=0,

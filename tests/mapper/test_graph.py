@@ -52,7 +52,9 @@ def build(odometry: np.ndarray, config: GraphConfig | None = None) -> PoseGraph:
         graph.add_node(p)
     graph.add_prior(0, odometry[0], np.array([1e-4] * 3 + [1e-3] * 3))
     for i in range(1, len(odometry)):
-        graph.add_odometry(i - 1, i, np.linalg.inv(odometry[i - 1]) @ odometry[i], ODOMETRY_INFORMATION)
+        graph.add_odometry(
+            i - 1, i, np.linalg.inv(odometry[i - 1]) @ odometry[i], ODOMETRY_INFORMATION
+        )
     return graph
 
 

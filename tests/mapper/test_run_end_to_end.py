@@ -57,20 +57,33 @@ def test_run_writes_every_output_in_readable_formats(run_no_gnss: Path) -> None:
     assert report["seconds"]["odometry"] > 0 and report["real_time_factor"] > 0
 
 
-def test_run_reports_the_imu_degeneracy_and_loops(run_no_gnss: Path, sim_row: Path) -> None:
+def test_run_reports_degeneracy_and_loops(run_no_gnss: Path) -> None:
     report = json.loads((run_no_gnss / "run.json").read_text(), parse_constant=_no_nan)
     nodes = report["counts"]["nodes"]
-    imu = report["imu"]
-    seconds = report["data_seconds"]
-    assert imu["keyframes"] == pytest.approx(seconds + 1, abs=2)  # one per second
-    assert imu["factors"] == imu["keyframes"] - 1 and imu["uncovered_intervals"] == 0
-    assert imu["gravity"] == pytest.approx(9.81, abs=0.05)
-    assert report["counts"]["imu_predicted_scans"] == 0  # the prediction is off by default
     per_scan = report["degeneracy"]["per_scan"]
-    assert len(per_scan["smallest_eigenvalue"]) == nodes
+    assert len(per_scan["smallest_eigenvalue"]) == len(per_scan["direction"]) == nodes
     assert report["degeneracy"]["scans_measured"] >= nodes - 3
     assert report["degeneracy"]["smallest_eigenvalue"]["min"] > 0
+    assert report["imu"] is None and report["counts"]["imu_predicted_scans"] == 0  # opt-in
     assert report["submaps"] < 3 and report["loops"] is None  # too short a drive to close
+
+
+def test_imu_factors_and_prediction_when_enabled(sim_row: Path, tmp_path: Path) -> None:
+    config = tmp_path / "imu.yaml"
+    config.write_text("imu: {enabled: true}\nodometry: {imu_prediction: true}\n")
+    out = tmp_path / "run"
+    report = run_slam(
+        [str(sim_row / "run.bag"), "--out", str(out), "--no-gnss", "--config", str(config)]
+    )
+    nodes = report["counts"]["nodes"]
+    imu = report["imu"]
+    assert imu["keyframes"] == pytest.approx(report["data_seconds"] + 1, abs=2)  # one per second
+    assert imu["factors"] == imu["keyframes"] - 1 and imu["uncovered_intervals"] == 0
+    assert imu["gravity"] == pytest.approx(9.81, abs=0.05)
+    assert report["counts"]["imu_predicted_scans"] >= nodes - 3  # all but the first scans
+    assert report["graph"]["factors"] == nodes + imu["factors"] + 2  # prior, odometry, IMU, V0, B0
+    m = errors(out, sim_row, "start")
+    assert m["global_error"]["mean"] < 0.1 and m["per_second"]["total"] < 0.03
 
 
 def _no_nan(name: str) -> None:
