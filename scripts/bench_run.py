@@ -39,6 +39,7 @@ TARGETS = {  # case: (mean, final, per-second total), metres; None = no target
     "row low, no GNSS": (0.30, 0.50, 0.03),
     "serpentine high, no GNSS": (0.50, None, None),
     "serpentine high, GNSS at row ends": (0.05, None, None),
+    "serpentine high, no GNSS, IMU": (0.50, None, None),
 }
 PRESET_CASES = ("row low, no GNSS", "serpentine high, no GNSS", "serpentine high, GNSS at row ends")
 PRESET_COST = 0.10  # a filter may cost this fraction of `none`'s mean error
@@ -154,6 +155,8 @@ def main() -> None:
     def ends(sim: str) -> list[str]:
         return ["--gnss-dropout", f"region:{sims[sim] / 'rows.geojson'}"]
 
+    imu = str(out / "imu_config.yaml")  # the opt-in IMU factors, for comparison
+    Path(imu).write_text("imu: {enabled: true}\n")
     cases = {  # name: (simulation, slam run flags, evaluation alignment)
         "row high, no GNSS": ("row high", ["--no-gnss"], "start"),
         "row high, GNSS at row ends": ("row high", ends("row high"), "none"),
@@ -161,6 +164,11 @@ def main() -> None:
         "row low, no GNSS": ("row low", ["--no-gnss"], "start"),
         "serpentine high, no GNSS": ("serpentine high", ["--no-gnss"], "start"),
         "serpentine high, GNSS at row ends": ("serpentine high", ends("serpentine high"), "none"),
+        "serpentine high, no GNSS, IMU": (
+            "serpentine high",
+            ["--no-gnss", "--config", imu],
+            "start",
+        ),
     }
     print(
         f"{'case':34s} {'mean (m)':>16s} {'final (m)':>16s} {'per-s total':>16s} "
