@@ -8,6 +8,7 @@ is solved; loop closures found on that solution are added and the graph is solve
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -61,7 +62,12 @@ class MapperResult:
         return None if self.gnss is None or self.frame != "enu" else self.gnss.origin
 
 
-def solve(front: FrontEnd, config: SlamConfig, dropout: GnssDropout | None = None) -> MapperResult:
+def solve(
+    front: FrontEnd,
+    config: SlamConfig,
+    dropout: GnssDropout | None = None,
+    loop_progress: Callable[[int, int], None] | None = None,
+) -> MapperResult:
     """Place, build and optimize the graph; `seconds` gets the time it took as "graph"."""
     t0 = time.perf_counter()
     lever = np.asarray(config.gnss.lever_arm or (0.0, 0.0, 0.0), dtype=np.float64)
@@ -99,6 +105,7 @@ def solve(front: FrontEnd, config: SlamConfig, dropout: GnssDropout | None = Non
             front.stamps,
             graph.relative_covariance(solution),
             config.loops,
+            loop_progress,
         )
         if loops.accepted:
             for closure in loops.accepted:

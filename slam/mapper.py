@@ -46,8 +46,13 @@ class Mapper:
         }
 
     def run(
-        self, source: Source, progress: Callable[[int, int], None] | None = None
+        self,
+        source: Source,
+        progress: Callable[[int, int], None] | None = None,
+        loop_progress: Callable[[int, int], None] | None = None,
     ) -> MapperResult:
+        """Map `source`; `progress(done, total)` follows the scans, `loop_progress` the loop
+        closure candidates verified after the first solve."""
         front = _FrontEndPass(self.config, self.seconds)
         fixes: list[GnssFix] = []
         counts = {
@@ -81,11 +86,13 @@ class Mapper:
             clock = time.perf_counter()
         if pending is not None:
             front.register(pending, counts)
+            if progress is not None:
+                progress(len(front.stamps), total)
         if len(front.stamps) < 2:
             raise SlamError(f"{source.path}: fewer than two usable scans ({counts['scans']} read)")
         counts["nodes"] = len(front.stamps)
         counts["late_records"] = source.stats.late
-        result = solve(front.finish(fixes, counts), self.config, self.dropout)
+        result = solve(front.finish(fixes, counts), self.config, self.dropout, loop_progress)
         result.seconds = {**self.seconds, **result.seconds}
         return result
 

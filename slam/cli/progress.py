@@ -11,6 +11,7 @@ from rich.progress import (
     Progress,
     ProgressColumn,
     Task,
+    TaskID,
     TextColumn,
     TimeElapsedColumn,
     TimeRemainingColumn,
@@ -21,32 +22,45 @@ from slam.cli.common import err_console
 
 
 class RateColumn(ProgressColumn):
-    """Items per second, e.g. "23.4 scans/s" (blank until rich has a speed estimate)."""
-
-    def __init__(self, unit: str) -> None:
-        super().__init__()
-        self.unit = unit
+    """Items per second in the task's own unit, e.g. "23.4 scans/s" (blank until rich has a
+    speed estimate)."""
 
     def render(self, task: Task) -> Text:
-        return Text("" if task.speed is None else f"{task.speed:.1f} {self.unit}/s")
+        unit = task.fields.get("unit", "")
+        return Text("" if task.speed is None else f"{task.speed:.1f} {unit}/s")
 
 
 @contextmanager
-def progress_bar(description: str, unit: str = "scans") -> Iterator[Callable[[int, int], None]]:
-    """Yields `update(done, total)`; drawn on stderr so that stdout stays clean for scripts."""
+def progress_bars() -> Iterator[Callable[[str, str], Callable[[int, int], None]]]:
+    """Yields `bar(description, unit)`, which returns an `update(done, total)` callback; a bar
+    appears on its first update, so a stage that never runs (no loop candidates) shows none.
+    Drawn on stderr so that stdout stays clean for scripts; one live display for all stages."""
     columns = (
         TextColumn("[bold]{task.description}"),
         BarColumn(),
         MofNCompleteColumn(),
-        TextColumn(unit),
-        RateColumn(unit),
+        TextColumn("{task.fields[unit]}"),
+        RateColumn(),
         TimeElapsedColumn(),
         TimeRemainingColumn(),
     )
     with Progress(*columns, console=err_console, transient=False) as progress:
-        task = progress.add_task(description, total=None)
 
-        def update(done: int, total: int) -> None:
-            progress.update(task, completed=done, total=total)
+        def bar(description: str, unit: str = "scans") -> Callable[[int, int], None]:
+            task: list[TaskID] = []
 
-        yield update
+            def update(done: int, total: int) -> None:
+                if not task:
+                    task.append(progress.add_task(description, total=None, unit=unit))
+                progress.update(task[0], completed=done, total=total)
+
+            return update
+
+        yield bar
+
+
+@contextmanager
+def progress_bar(description: str, unit: str = "scans") -> Iterator[Callable[[int, int], None]]:
+    """Yields `update(done, total)` for one bar."""
+    with progress_bars() as bar:
+        yield bar(description, unit)

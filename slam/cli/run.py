@@ -10,7 +10,7 @@ import typer
 
 from frontends.chain import FilterChain, chain_from_names
 from slam.cli.common import ConfigOption, console, reports_errors
-from slam.cli.progress import progress_bar
+from slam.cli.progress import progress_bars
 from slam.config import SlamConfig, load_config
 from slam.degeneracy import degeneracy_summary
 from slam.gnss_dropout import GnssDropout
@@ -84,8 +84,8 @@ def run(
     if cfg.gnss.origin is None and meta is not None:
         cfg.gnss.origin = meta_origin(meta)
     mapper = Mapper(cfg, chain, dropout)
-    with open_source(paths, cfg.input) as source, progress_bar("mapping") as update:
-        result = mapper.run(source, update)
+    with open_source(paths, cfg.input) as source, progress_bars() as bar:
+        result = mapper.run(source, bar("mapping"), bar("loop closures", "candidates"))
         fmt = source.format
     report = run_report(paths, fmt, cfg, result, chain, dropout, time.perf_counter() - started)
     write_outputs(result, cfg, out, report)

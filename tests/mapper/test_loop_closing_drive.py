@@ -5,18 +5,19 @@ loop closures, none of them false, and draw them on the map."""
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
+from typer.testing import CliRunner
 
 from evaluation.evaluate import EvaluationOptions, evaluate
 from evaluation.files import read_trajectory
+from slam.cli import app
 from slam.sim.config import SimConfig
 from slam.sim.simulation import simulate
-
-from .conftest import run_slam
 
 CLOSE = 0.2  # m: every closure this close to the true relative pose (a row is 4.5 m away)
 
@@ -47,7 +48,11 @@ def serpentine(tmp_path_factory: pytest.TempPathFactory) -> Path:
 @pytest.fixture(scope="module")
 def mapped(serpentine: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("serpentine_run")
-    run_slam([str(serpentine / "run.bag"), "--out", str(out), "--no-gnss"])
+    result = CliRunner().invoke(
+        app, ["run", str(serpentine / "run.bag"), "--out", str(out), "--no-gnss"]
+    )
+    assert result.exit_code == 0, result.output
+    (out / "console.txt").write_text(result.output)
     return out
 
 
@@ -83,3 +88,15 @@ def test_the_loop_keeps_the_map_in_place(mapped: Path, serpentine: Path) -> None
     summary = evaluate(est, ref, EvaluationOptions(align="start")).summary()
     assert summary["global_error"]["mean"] < 0.15
     assert summary["global_error"]["final"] < 0.15
+
+
+def test_the_loop_search_has_its_own_progress_bar(mapped: Path) -> None:
+    """Verifying candidates takes seconds to minutes after the scans are done: its own bar."""
+    report = json.loads((mapped / "run.json").read_text())
+    console = (mapped / "console.txt").read_text()
+    assert "mapping" in console
+    assert "loop closures" in console
+    n = report["loops"]["candidates"]
+    assert re.search(rf"loop closures .* {n}/{n}\s+candidates", console)
+    nodes = report["counts"]["nodes"]
+    assert re.search(rf"mapping .* {nodes}/{nodes}\s+scans", console)
