@@ -9,6 +9,7 @@ against plain KISS-ICP on the same bag in the same run; KITTI's real-time factor
 
     .venv/bin/python scripts/bench_run.py --out /tmp/bench_run            # about 60 minutes
     .venv/bin/python scripts/bench_run.py --out /tmp/bench_run --seconds 40 --no-presets  # a look
+    .venv/bin/python scripts/bench_run.py --out /tmp/bench_run --cases "row low, no GNSS"
 """
 
 from __future__ import annotations
@@ -136,6 +137,14 @@ def main() -> None:
     parser.add_argument(
         "--no-presets", dest="presets", action="store_false", help="skip the filter presets"
     )
+    parser.add_argument(
+        "--cases",
+        nargs="+",
+        choices=list(TARGETS),
+        default=list(TARGETS),
+        metavar="CASE",
+        help="run only these cases (the presets then only on those of them in PRESET_CASES)",
+    )
     args = parser.parse_args()
     out = args.out
     sims = {
@@ -176,6 +185,8 @@ def main() -> None:
     )
     reports, means = {}, {}
     for name, (sim, extra, align) in cases.items():
+        if name not in args.cases:
+            continue
         run = out / _slug(name)
         reports[name] = slam_run(bags[sim], run, *extra)
         truth = sims[sim] / "reference_tum.txt"
@@ -197,11 +208,12 @@ def main() -> None:
     if args.presets:
         names = sorted(p.stem for p in (ROOT / "configs" / "filters").glob("*.yaml"))
         print(f"\nfilter presets against none (mean error; goal: at most {PRESET_COST:.0%} worse)")
-        print(f"{'preset':16s} " + " ".join(f"{c:>34s}" for c in PRESET_CASES))
+        preset_cases = [c for c in PRESET_CASES if c in args.cases]
+        print(f"{'preset':16s} " + " ".join(f"{c:>34s}" for c in preset_cases))
         worst = 0.0
         for preset in (n for n in names if n != "none"):
             cells = []
-            for name in PRESET_CASES:
+            for name in preset_cases:
                 sim, extra, align = cases[name]
                 run = out / f"{_slug(name)}_{preset}"
                 slam_run(bags[sim], run, *extra, "--filter", preset)
