@@ -10,15 +10,34 @@ from scipy.spatial import cKDTree
 from frontends.grid_density import EpsGrid
 
 
-def dbscan_noise(points: np.ndarray, eps: float, min_samples: int) -> np.ndarray:
+def dbscan_noise(
+    points: np.ndarray, eps: float, min_samples: int, eps_per_m: float = 0.0
+) -> np.ndarray:
     """Mask of DBSCAN's noise points, without labelling the clusters.
 
     A point is core with at least `min_samples` points (itself included) within `eps`; a border
-    point has a core point within `eps`; every other point is noise.
+    point has a core point within `eps`; every other point is noise. With `eps_per_m`, eps grows
+    with the range from the sensor (the origin) to at least `eps_per_m * range`: a spinning
+    LiDAR's returns spread with range, and a fixed eps calls every far return noise. The scan
+    is cut into range bands where `eps_per_m * range` lies in (`eps * 2**(k - 1)`, `eps * 2**k`]
+    (band 0: up to `eps`); band k is tested with eps `eps * 2**k` against every point that test
+    can reach (within twice that).
     """
     if len(points) == 0:
         return np.zeros(0, bool)
-    return EpsGrid(points, eps).noise(min_samples)
+    if eps_per_m <= 0:
+        return EpsGrid(points, eps).noise(min_samples)
+    r = np.linalg.norm(points, axis=1)
+    band = np.ceil(np.log2(np.maximum(eps_per_m * r / eps, 1.0))).astype(np.int64)
+    noise = np.zeros(len(points), bool)
+    for k in np.unique(band):
+        band_eps = eps * 2.0**k
+        inner = band_eps / 2 / eps_per_m if k > 0 else 0.0
+        outer = band_eps / eps_per_m
+        near = np.flatnonzero((r >= inner - 2 * band_eps) & (r < outer + 2 * band_eps))
+        mine = band[near] == k
+        noise[near[mine]] = EpsGrid(points[near], band_eps).noise(min_samples)[mine]
+    return noise
 
 
 def dbscan_labels(

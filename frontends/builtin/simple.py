@@ -102,10 +102,17 @@ class StatisticalOutlierConfig(FilterConfig):
     std_ratio: float = Field(
         2.0, gt=0, description="drop if mean distance > mean + std_ratio * std"
     )
+    reference_range: float | None = Field(
+        None,
+        gt=0,
+        description="m: beyond this range the mean distance is divided by range / "
+        "reference_range (a spinning LiDAR's returns spread with range); null = raw distances",
+    )
 
 
 class StatisticalOutlier(Filter):
-    """Drops points whose mean distance to their k nearest neighbours is unusually large."""
+    """Drops points whose mean distance to their k nearest neighbours is unusually large; with
+    `reference_range`, large for their range (else every far return of a LiDAR is an outlier)."""
 
     name = "statistical_outlier"
     Config = StatisticalOutlierConfig
@@ -116,4 +123,7 @@ class StatisticalOutlier(Filter):
             return np.ones(len(scan), bool)
         dist, _ = cKDTree(scan.points).query(scan.points, k=c.neighbors + 1, workers=-1)
         mean = dist[:, 1:].mean(axis=1)
+        if c.reference_range is not None:
+            r = np.linalg.norm(scan.points, axis=1)
+            mean = mean / np.maximum(r / c.reference_range, 1.0)
         return mean <= mean.mean() + c.std_ratio * mean.std()

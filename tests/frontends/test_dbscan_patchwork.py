@@ -13,6 +13,8 @@ from frontends.scoring import semantic_kitti_classes
 from slam.cli import app
 from slam.io.records import Scan
 
+from .lidar_walls import lidar_walls
+
 
 def blobs(seed: int = 0) -> np.ndarray:
     rng = np.random.default_rng(seed)
@@ -116,3 +118,45 @@ def test_semantic_kitti_labels_score(tmp_path: Path) -> None:
 
     classes = json.loads(result.output[result.output.index("{") :])["classes"]
     assert classes["ground"]["removed"] > 0.97 and classes["other"]["kept"] > 0.9
+
+
+def _brute_banded_noise(pts: np.ndarray, eps: float, min_samples: int, per_m: float) -> np.ndarray:
+    """The banded rule by definition: a point is tested with the least eps * 2**k reaching
+    per_m * range, against the points within that, core if they have min_samples within it."""
+    r = np.linalg.norm(pts, axis=1)
+    band = np.ceil(np.log2(np.maximum(per_m * r / eps, 1.0)))
+    d = np.linalg.norm(pts[:, None] - pts[None], axis=2)
+    noise = np.zeros(len(pts), bool)
+    for i in range(len(pts)):
+        e = eps * 2.0 ** band[i]
+        core = (d <= e).sum(axis=1) >= min_samples
+        noise[i] = not core[i] and not (core & (d[i] <= e)).any()
+    return noise
+
+
+def test_range_grown_eps_matches_its_definition_across_band_edges() -> None:
+    rng = np.random.default_rng(3)
+    centres = rng.normal(size=(40, 3))
+    centres *= (
+        np.r_[rng.uniform(1, 45, 34), 14.8, 15.2, 15.0, 29.7, 30.3, 30.0][:, None]
+        / (np.linalg.norm(centres, axis=1)[:, None])
+    )  # 0.3 m and 0.04 m per m: some blobs astride the band edges (15 m, 30 m); bands 0-3
+    spread = 0.1 + 0.01 * np.linalg.norm(centres, axis=1)
+    blobs = (centres[:, None] + rng.normal(size=(40, 30, 3)) * spread[:, None, None]).reshape(-1, 3)
+    pts = np.vstack([blobs, rng.uniform(-45, 45, (300, 3))])
+    ours = dbscan_noise(pts, 0.3, 6, eps_per_m=0.04)
+    np.testing.assert_array_equal(ours, _brute_banded_noise(pts, 0.3, 6, 0.04))
+    assert 0.05 < ours.mean() < 0.95
+    assert not np.array_equal(ours, dbscan_noise(pts, 0.3, 6))  # the growth changes something
+
+
+def test_range_grown_eps_keeps_a_far_wall_that_a_fixed_eps_calls_noise() -> None:
+    """A 64 x 1024 LiDAR's returns on walls at 10 m and 40 m, plus scattered single returns."""
+    pts, is_far, is_stray = lidar_walls()
+    fixed = dbscan_noise(pts, 0.3, 10)
+    grown = dbscan_noise(pts, 0.3, 10, eps_per_m=0.04)
+    assert fixed[is_far].mean() > 0.9  # the study's eps: the far wall is "noise"
+    assert grown[is_far].mean() < 0.05 and grown[~is_far & ~is_stray].mean() < 0.05
+    assert grown[is_stray].mean() > 0.9  # stray returns are still noise
+    keep = get_filter("dbscan", {"eps": 0.3, "min_samples": 10, "eps_per_m": 0.04})(Scan(0.0, pts))
+    np.testing.assert_array_equal(keep, ~grown)

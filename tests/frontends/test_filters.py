@@ -14,6 +14,8 @@ from frontends.registry import available, get_filter
 from slam.errors import SlamError
 from slam.io.records import Scan
 
+from .lidar_walls import lidar_walls
+
 
 def scene(seed: int = 0) -> tuple[Scan, dict[str, np.ndarray]]:
     """Sensor 1 m above gently sloped ground; a tilted panel; two poles; a few outliers."""
@@ -235,3 +237,17 @@ def test_min_height_levels_itself_with_gravity() -> None:
     assert np.array_equal(f(records[-1]), truth)
     scan.gravity = None
     assert not np.array_equal(f(scan), truth)  # unlevelled, the tilt misleads it
+
+
+def test_statistical_outlier_per_range_keeps_a_far_wall() -> None:
+    """Raw neighbour distances call a LiDAR's far returns outliers (where, as in a scan, the
+    near returns are most); per range they are not."""
+    pts, is_far, is_stray = lidar_walls(near=(5.0, 45.0), far=(60.0, 5.0))
+    scan = Scan(0.0, pts)
+    raw = get_filter("statistical_outlier", {"neighbors": 20, "std_ratio": 2.0})(scan)
+    ranged = get_filter(
+        "statistical_outlier", {"neighbors": 20, "std_ratio": 2.0, "reference_range": 10.0}
+    )(scan)
+    assert raw[is_far].mean() < 0.5
+    assert ranged[is_far].mean() > 0.95 and ranged[~is_far & ~is_stray].mean() > 0.95
+    assert ranged[is_stray].mean() < 0.2
