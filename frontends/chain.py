@@ -108,10 +108,12 @@ def _chain_of(entries: list[dict[str, Any]]) -> FilterChain:
 
 
 def chain_from_names(names: list[str]) -> FilterChain:
-    """Filters named on a command line: a preset name (configs/filters/) stands for its whole
-    list with its parameters, any other name for that filter with its defaults."""
+    """Filters named on a command line: a preset name (configs/filters/) or a filter config file
+    (`.yaml`) stands for its whole list with its parameters, any other name for that filter
+    with its defaults."""
     known = set(presets())
     entries: list[dict[str, Any]] = []
     for name in names:
-        entries.extend(chain_spec(Path(name)) if name in known else [{"name": name}])
+        is_file = name.endswith((".yaml", ".yml"))
+        entries.extend(chain_spec(Path(name)) if name in known or is_file else [{"name": name}])
     return _chain_of(entries)

@@ -105,8 +105,14 @@ class StatisticalOutlierConfig(FilterConfig):
     reference_range: float | None = Field(
         None,
         gt=0,
-        description="m: beyond this range the mean distance is divided by range / "
-        "reference_range (a spinning LiDAR's returns spread with range); null = raw distances",
+        description="m: beyond this range the mean distance is divided by (range / "
+        "reference_range) ** range_exponent (a spinning LiDAR's returns spread with range); "
+        "null = raw distances",
+    )
+    range_exponent: float = Field(
+        1.0,
+        ge=0,
+        description="how fast the spacing grows: 1 on walls, 2 between rings on flat ground",
     )
 
 
@@ -125,5 +131,5 @@ class StatisticalOutlier(Filter):
         mean = dist[:, 1:].mean(axis=1)
         if c.reference_range is not None:
             r = np.linalg.norm(scan.points, axis=1)
-            mean = mean / np.maximum(r / c.reference_range, 1.0)
+            mean = mean / np.maximum(r / c.reference_range, 1.0) ** c.range_exponent
         return mean <= mean.mean() + c.std_ratio * mean.std()

@@ -43,7 +43,9 @@ def run(
     filters: Annotated[
         str | None,
         typer.Option(
-            "--filter", "-f", help="Pre-filters in order, comma-separated: presets or filter names."
+            "--filter",
+            "-f",
+            help="Pre-filters in order, comma-separated: presets, filter names or filter config files (.yaml).",
         ),
     ] = None,
     gnss: Annotated[

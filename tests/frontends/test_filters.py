@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from frontends.base import Filter, subset_scan
-from frontends.chain import FilterChain, build_chain, chain_spec
+from frontends.chain import FilterChain, build_chain, chain_from_names, chain_spec
 from frontends.registry import available, get_filter
 from slam.errors import SlamError
 from slam.io.records import Scan
@@ -147,6 +147,17 @@ def test_presets_validate() -> None:
         assert build_chain(None, p).filters
 
 
+def test_a_filter_config_file_on_the_command_line(tmp_path: Path) -> None:
+    """`--filter my.yaml` is that file's list with its parameters, beside presets and names."""
+    spec = tmp_path / "mine.yaml"
+    spec.write_text("filters:\n  - name: min_height\n    height: 0.7\n  - name: voxel\n")
+    chain = chain_from_names([str(spec), "crop"])
+    assert [f.name for f in chain.filters] == ["min_height", "voxel", "crop"]
+    assert chain.filters[0].config.height == 0.7
+    with pytest.raises(SlamError, match="no such filter config"):
+        chain_from_names([str(tmp_path / "missing.yaml")])
+
+
 def test_third_party_filter_through_entry_points(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
@@ -251,3 +262,7 @@ def test_statistical_outlier_per_range_keeps_a_far_wall() -> None:
     assert raw[is_far].mean() < 0.5
     assert ranged[is_far].mean() > 0.95 and ranged[~is_far & ~is_stray].mean() > 0.95
     assert ranged[is_stray].mean() < 0.2
+    flat = get_filter(
+        "statistical_outlier", {"reference_range": 10.0, "range_exponent": 0.0}
+    )(scan)
+    np.testing.assert_array_equal(flat, raw)  # exponent 0: raw distances
