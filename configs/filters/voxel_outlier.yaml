@@ -1,8 +1,8 @@
 # The swiftlet-house study's clean-up: voxel downsampling, then statistical outlier removal,
 # its neighbour distances compared per range beyond 10 m. With raw distances most returns beyond
-# 30 m go, and those hold the odometry's rotation. Exponent 1.5: between a wall's spacing (1)
-# and flat ground's ring spacing (2); on a simulated row it makes the median distance flat
-# from 5 m to 80 m.
+# 30 m go, and those hold the odometry's rotation. Exponent 2: most far returns lie on the
+# ground, whose rings part with the square of the range (1.5 still cost 16% on the low row,
+# through the poles it dropped).
 filters:
   - name: voxel
     size: 0.1
@@ -10,4 +10,4 @@ filters:
     neighbors: 20
     std_ratio: 2.0
     reference_range: 10.0
-    range_exponent: 1.5
+    range_exponent: 2.0
