@@ -37,6 +37,7 @@ class Dbscan(Filter):
         return ~dbscan_noise(scan.points, c.eps, c.min_samples, c.eps_per_m)
 
     def scores(self, points: np.ndarray) -> dict[str, float | int]:
-        """Silhouette, Calinski-Harabasz and Davies-Bouldin of the clustering of a scan or a map."""
+        """Silhouette, Calinski-Harabasz and Davies-Bouldin of the clustering of a scan or a map
+        (with the fixed eps, as the study scored its maps)."""
         c: DbscanConfig = self.config
         return cluster_scores(points, dbscan_labels(points, c.eps, c.min_samples, c.workers))
