@@ -30,6 +30,8 @@ odometry:
   refine_map_sample: 0.15  # m: spacing of the scan points added to the map
   refine_kernel: 3.0  # Cauchy kernel width, in voxel standard deviations
   refine_iterations: 12  # Gauss-Newton steps per scan
+  motion_prior_translation: 0.005  # m: the refinement is held to the predicted pose with this sigma per step (a mower's speed changes by millimetres in 0.1 s), so a direction the scan does not constrain (an open field with the ground filtered out) keeps the motion instead of sliding by decimetres; null = no prior
+  motion_prior_rotation: 0.0025  # rad: idem, for the rotation
   refine_radius: 60.0  # m: Gaussian map voxels kept around the sensor
   sigma_translation: 0.002  # m: odometry step noise floor, per axis
   sigma_translation_per_m: 0.005  # added translation noise per metre of the step

@@ -155,6 +155,32 @@ def _exp(delta: np.ndarray) -> np.ndarray:
 
 
 @dataclass
+class MotionPrior:
+    """The predicted pose (sensor to map) and how far the scan may move the estimate from it:
+    sigmas per axis, isotropic for rotation and for translation (so in any frame)."""
+
+    pose: np.ndarray  # 4x4
+    sigma_rotation: float  # rad
+    sigma_translation: float  # m
+
+    def added_to(
+        self, h: np.ndarray, g: np.ndarray, pose: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The normal equations with the prior's term, for the left perturbation of `pose`:
+        residual (rotation vector of R R_p^T, t - t_p), whose Jacobian is [[I, 0], [-[t]x, I]]."""
+        error = np.r_[
+            Rotation.from_matrix(pose[:3, :3] @ self.pose[:3, :3].T).as_rotvec(),
+            pose[:3, 3] - self.pose[:3, 3],
+        ]
+        t = pose[:3, 3]
+        jacobian = np.eye(6)
+        jacobian[3:, :3] = -np.array([[0, -t[2], t[1]], [t[2], 0, -t[0]], [-t[1], t[0], 0]])
+        weight = np.r_[[self.sigma_rotation**-2] * 3, [self.sigma_translation**-2] * 3]
+        jw = jacobian.T * weight
+        return h + jw @ jacobian, g + jw @ error
+
+
+@dataclass
 class Alignment:
     pose: np.ndarray  # 4x4
     information: np.ndarray  # 6x6 Gauss-Newton Hessian (map-frame rotation, translation)
@@ -239,9 +265,16 @@ class GaussianMap:
         self.used = m
 
     def align(
-        self, points: np.ndarray, guess: np.ndarray, iterations: int = 15, kernel: float = 3.0
+        self,
+        points: np.ndarray,
+        guess: np.ndarray,
+        iterations: int = 15,
+        kernel: float = 3.0,
+        prior: MotionPrior | None = None,
     ) -> Alignment:
-        """Gauss-Newton from `guess` (sensor to map) on the points' Mahalanobis distances."""
+        """Gauss-Newton from `guess` (sensor to map) on the points' Mahalanobis distances, and on
+        the distance to the `prior` pose where one is given. The returned information is the
+        points' alone: it says what the scan constrained."""
         pose = np.array(guess, dtype=np.float64)
         pts = np.ascontiguousarray(points, dtype=np.float64)
         h = np.zeros((6, 6))
@@ -255,7 +288,8 @@ class GaussianMap:
             )  # fmt: skip
             if used < 6:
                 break
-            delta = np.linalg.solve(h + 1e-9 * np.eye(6), -g)
+            hp, gp = (h, g) if prior is None else prior.added_to(h, g, pose)
+            delta = np.linalg.solve(hp + 1e-9 * np.eye(6), -gp)
             pose = _exp(delta) @ pose
             if np.linalg.norm(delta[:3]) < 1e-5 and np.linalg.norm(delta[3:]) < 1e-4:
                 break

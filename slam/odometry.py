@@ -20,7 +20,7 @@ from kiss_icp.kiss_icp import KissICP
 
 from slam.config.odometry import OdometryConfig
 from slam.degeneracy import local_hessian
-from slam.gaussian_map import GaussianMap
+from slam.gaussian_map import GaussianMap, MotionPrior
 from slam.io.records import Scan
 from slam.voxel_hash import first_in_voxel
 
@@ -102,7 +102,11 @@ class Odometry:
             if len(self.gaussians):
                 sample = _at_most(deskewed, self.config.refine_sample, self.config.refine_points)
                 alignment = self.gaussians.align(
-                    sample, self.pose, self.config.refine_iterations, self.config.refine_kernel
+                    sample,
+                    self.pose,
+                    self.config.refine_iterations,
+                    self.config.refine_kernel,
+                    self._motion_prior(previous, prediction),
                 )
                 self.pose = alignment.pose
                 hessian = local_hessian(alignment.information, self.pose)
@@ -111,6 +115,16 @@ class Odometry:
             self._step = np.linalg.inv(previous) @ self.pose
         self.steps += 1
         return OdometryStep(self.pose_stamp(scan), self.pose.copy(), deskewed, intensity, hessian)
+
+    def _motion_prior(
+        self, previous: np.ndarray, prediction: np.ndarray | None
+    ) -> MotionPrior | None:
+        """The pose the motion predicts (the IMU's, else constant velocity), once it is known."""
+        c = self.config
+        if c.motion_prior_translation is None or (prediction is None and self.steps < 2):
+            return None
+        motion = prediction if prediction is not None else self._step
+        return MotionPrior(previous @ motion, c.motion_prior_rotation, c.motion_prior_translation)
 
     def _cropped(self, scan: Scan) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
         r = np.linalg.norm(scan.points, axis=1)

@@ -48,6 +48,17 @@ class OdometryConfig(BaseModel):
         default=3.0, gt=0, description="Cauchy kernel width, in voxel standard deviations"
     )
     refine_iterations: int = Field(default=12, ge=1, description="Gauss-Newton steps per scan")
+    motion_prior_translation: float | None = Field(
+        default=0.005,
+        gt=0,
+        description="m: the refinement is held to the predicted pose with this sigma per step "
+        "(a mower's speed changes by millimetres in 0.1 s), so a direction the scan does not "
+        "constrain (an open field with the ground filtered out) keeps the motion instead of "
+        "sliding by decimetres; null = no prior",
+    )
+    motion_prior_rotation: float = Field(
+        default=0.0025, gt=0, description="rad: idem, for the rotation"
+    )
     refine_radius: float = Field(
         default=60.0, gt=0, description="m: Gaussian map voxels kept around the sensor"
     )

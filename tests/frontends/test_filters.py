@@ -262,7 +262,5 @@ def test_statistical_outlier_per_range_keeps_a_far_wall() -> None:
     assert raw[is_far].mean() < 0.5
     assert ranged[is_far].mean() > 0.95 and ranged[~is_far & ~is_stray].mean() > 0.95
     assert ranged[is_stray].mean() < 0.2
-    flat = get_filter(
-        "statistical_outlier", {"reference_range": 10.0, "range_exponent": 0.0}
-    )(scan)
+    flat = get_filter("statistical_outlier", {"reference_range": 10.0, "range_exponent": 0.0})(scan)
     np.testing.assert_array_equal(flat, raw)  # exponent 0: raw distances

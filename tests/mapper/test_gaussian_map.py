@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from slam.gaussian_map import GaussianMap
+from slam.gaussian_map import GaussianMap, MotionPrior
 from slam.voxel_hash import first_in_voxel
 
 RNG = np.random.default_rng(7)
@@ -91,6 +91,28 @@ def test_corridor_leaves_its_axis_unconstrained() -> None:
     w, v = np.linalg.eigh(translation)
     assert abs(v[0, 0]) > 0.95  # the weakest direction is x, along the corridor
     assert w[0] < 0.2 * w[1]  # only the voxels' own extent holds it
+
+
+def test_motion_prior_holds_the_corridor_axis_and_yields_where_the_scan_is_firm() -> None:
+    """In a corridor the scan cannot say where along x it is: without a prior the estimate
+    stays wherever the guess put it; with one it goes to the predicted pose along x, while the
+    walls and the ground, not a wrong prior, decide y and z. Far from the map origin too."""
+    offset = np.array([500.0, -300.0, 20.0])  # a rotation perturbation moves the pose by w x t
+    gmap = GaussianMap(voxel=0.5)
+    gmap.insert(corridor() + offset, offset)
+    scan, truth = moved(corridor() + offset, [0.0, 0.0, 0.0], offset + [0.0, 0.05, 0.02])
+    sample = scan[first_in_voxel(scan, 0.25)]
+    guess = truth.copy()
+    guess[:3, 3] += [0.4, 0.0, 0.0]  # a slide along the corridor, as a degenerate step makes
+    free = gmap.align(sample, guess, iterations=30)
+    assert free.pose[0, 3] - truth[0, 3] > 0.2  # nothing pulls it back
+    predicted = truth.copy()
+    predicted[:3, 3] += [0.0, 0.03, -0.03]  # right along x, wrong across and up
+    held = gmap.align(sample, guess, iterations=30, prior=MotionPrior(predicted, 0.0025, 0.005))
+    np.testing.assert_allclose(held.pose[:3, 3], truth[:3, 3], atol=0.005)
+    angle = Rotation.from_matrix(held.pose[:3, :3].T @ truth[:3, :3]).magnitude()
+    assert np.degrees(angle) < 0.05
+    assert held.information[3, 3] < 0.2 * held.information[5, 5]  # the scan's own information
 
 
 def test_far_voxels_are_dropped_and_near_ones_kept() -> None:
