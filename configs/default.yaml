@@ -37,7 +37,7 @@ odometry:
   sigma_translation_per_m: 0.005  # added translation noise per metre of the step
   sigma_rotation: 0.00015  # rad: odometry step rotation noise floor, per axis
   sigma_rotation_per_rad: 0.01  # added rotation noise per radian of the step
-  imu_prediction: false  # with an IMU, its motion since the last scan is the registration's initial guess and deskew motion (else constant velocity; off by default: on the simulated serpentine it made the odometry slip at a row-end turn)
+  imu_prediction: false  # with an IMU, its motion since the last scan is the registration's initial guess, deskew motion and motion prior (else constant velocity; off by default: on the simulated serpentine its mean error is 0.034 m against 0.021 m, scripts/bench_run.py)
   degeneracy_threshold: 0.2  # whitened Hessian eigenvalue below which a direction counts as degenerate and its odometry weight is scaled by eigenvalue/threshold (1 = the scan's geometry alone is as firm as the sigmas above; simulated rows give 0.3-50, their weakest ~1)
   degeneracy_min_weight: 0.01  # the least weight a degenerate direction keeps
 submaps:

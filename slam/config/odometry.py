@@ -81,8 +81,8 @@ class OdometryConfig(BaseModel):
     imu_prediction: bool = Field(
         default=False,
         description="with an IMU, its motion since the last scan is the registration's initial "
-        "guess and deskew motion (else constant velocity; off by default: on the simulated "
-        "serpentine it made the odometry slip at a row-end turn)",
+        "guess, deskew motion and motion prior (else constant velocity; off by default: on "
+        "the simulated serpentine its mean error is 0.034 m against 0.021 m, scripts/bench_run.py)",
     )
     degeneracy_threshold: float = Field(
         default=0.2,
