@@ -20,6 +20,7 @@ import numpy as np
 from numba import njit
 from scipy.spatial.transform import Rotation
 
+from slam.degeneracy import adjoint
 from slam.voxel_hash import EMPTY as _EMPTY
 from slam.voxel_hash import key as _key
 from slam.voxel_hash import probe as _probe
@@ -172,9 +173,9 @@ class MotionPrior:
             Rotation.from_matrix(pose[:3, :3] @ self.pose[:3, :3].T).as_rotvec(),
             pose[:3, 3] - self.pose[:3, 3],
         ]
-        t = pose[:3, 3]
-        jacobian = np.eye(6)
-        jacobian[3:, :3] = -np.array([[0, -t[2], t[1]], [t[2], 0, -t[0]], [-t[1], t[0], 0]])
+        back = np.eye(4)
+        back[:3, 3] = -pose[:3, 3]
+        jacobian = adjoint(back)  # [[I, 0], [-[t]x, I]]
         weight = np.r_[[self.sigma_rotation**-2] * 3, [self.sigma_translation**-2] * 3]
         jw = jacobian.T * weight
         return h + jw @ jacobian, g + jw @ error
