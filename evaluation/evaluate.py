@@ -6,8 +6,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
-from evaluation.alignment import AlignMode, align, alignment
+from evaluation.alignment import AlignMode, alignment
 from evaluation.association import Matched, associate, estimate_time_offset
 from evaluation.evo_metrics import ape, rpe
 from evaluation.metrics import GlobalError, PerSecond, global_error, per_second, statistics
@@ -47,6 +48,7 @@ class Evaluation:
     since_good_fix: np.ndarray  # s since the last good GNSS fix, per reference epoch
     options: EvaluationOptions
     excluded: dict[str, int]
+    to_reference: tuple[Rotation, np.ndarray]  # the alignment: estimate frame to reference frame
 
     def summary(self) -> dict[str, Any]:
         """What metrics.json holds (metres and seconds)."""
@@ -88,12 +90,11 @@ def evaluate(
     if offset is None:
         offset = estimate_time_offset(est, ref, max_gap=options.max_gap)
     matched = associate(est, ref, options.max_gap, offset)
+    r, t = alignment(matched.est, matched.ref, options.align, options.align_first)
+    aligned = matched.est.transformed(r, t)
     if options.align == "se3" and options.align_first is None:
         aligned_ape = ape(matched.est, matched.ref, align_se3=True)  # exactly evo_ape -a
-        aligned = align(matched.est, matched.ref, "se3")
     else:
-        r, t = alignment(matched.est, matched.ref, options.align, options.align_first)
-        aligned = matched.est.transformed(r, t)
         aligned_ape = ape(aligned, matched.ref)
     result = Matched(matched.ref, aligned, matched.ref_index)
     err = global_error(aligned, matched.ref)
@@ -112,6 +113,7 @@ def evaluate(
         since_good_fix=time_since_good(err.stamps, good),
         options=options,
         excluded=dict(ref.excluded),
+        to_reference=(r, t),
     )
 
 

@@ -15,7 +15,7 @@ from evaluation.evaluate import Evaluation  # noqa: E402
 from slam.io.atomic import atomic_path  # noqa: E402
 
 
-def _save(fig: plt.Figure, path: Path) -> None:
+def save_figure(fig: plt.Figure, path: Path) -> None:
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=130, bbox_inches="tight", format="png")
     plt.close(fig)
@@ -42,7 +42,7 @@ def plot_all(results: list[Evaluation], out: Path) -> list[Path]:
     ax.set(xlabel="time (s)", ylabel="horizontal error (m)", title="Global error over time")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    _save(fig, paths[0])
+    save_figure(fig, paths[0])
 
     fig, axes = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
     for r in results:
@@ -55,7 +55,7 @@ def plot_all(results: list[Evaluation], out: Path) -> list[Path]:
     for a in axes:
         a.grid(alpha=0.3)
         a.legend(fontsize=8)
-    _save(fig, paths[1])
+    save_figure(fig, paths[1])
 
     fig, ax = plt.subplots(figsize=(7, 6))
     ref = results[0].matched.ref
@@ -79,7 +79,7 @@ def plot_all(results: list[Evaluation], out: Path) -> list[Path]:
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    _save(fig, paths[2])
+    save_figure(fig, paths[2])
 
     fig, ax = plt.subplots(figsize=(7, 4))
     for r in results:
@@ -103,5 +103,5 @@ def plot_all(results: list[Evaluation], out: Path) -> list[Path]:
     )
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    _save(fig, paths[3])
+    save_figure(fig, paths[3])
     return paths

@@ -43,6 +43,10 @@ class FilterChain:
         self.scans += 1
         return keep
 
+    def config(self) -> list[dict[str, Any]]:
+        """Every filter's effective parameters, defaults included: what its output depends on."""
+        return [{"name": f.name, **f.config.model_dump(mode="json")} for f in self.filters]
+
     def report(self) -> list[dict[str, Any]]:
         """Per filter: ms per scan and the fraction of its input it kept."""
         return [
@@ -107,7 +111,7 @@ def _chain_of(entries: list[dict[str, Any]]) -> FilterChain:
     )
 
 
-def chain_from_names(names: list[str]) -> FilterChain:
+def chain_entries(names: list[str]) -> list[dict[str, Any]]:
     """Filters named on a command line: a preset name (configs/filters/) or a filter config file
     (`.yaml`) stands for its whole list with its parameters, any other name for that filter
     with its defaults."""
@@ -116,4 +120,9 @@ def chain_from_names(names: list[str]) -> FilterChain:
     for name in names:
         is_file = name.endswith((".yaml", ".yml"))
         entries.extend(chain_spec(Path(name)) if name in known or is_file else [{"name": name}])
-    return _chain_of(entries)
+    return entries
+
+
+def chain_from_names(names: list[str]) -> FilterChain:
+    """The chain of `chain_entries(names)`."""
+    return _chain_of(chain_entries(names))

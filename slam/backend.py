@@ -10,6 +10,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -39,6 +40,9 @@ class FrontEnd:
     gravity: np.ndarray | None  # unit gravity in the first scan's frame
     imu: ImuTrack | None
     counts: dict[str, int] = field(default_factory=dict)
+    seconds: dict[str, float] = field(default_factory=dict)  # per front-end stage
+    source_format: str = ""  # the input's format, for the run report
+    filter_report: list[dict[str, Any]] = field(default_factory=list)  # per pre-filter
 
 
 @dataclass

@@ -53,6 +53,20 @@ class Mapper:
     ) -> MapperResult:
         """Map `source`; `progress(done, total)` follows the scans, `loop_progress` the loop
         closure candidates verified after the first solve."""
+        front = self.front_end(source, progress, read_gnss=self.config.gnss.enabled)
+        result = solve(front, self.config, self.dropout, loop_progress)
+        result.seconds = {**self.seconds, **result.seconds}
+        return result
+
+    def front_end(
+        self,
+        source: Source,
+        progress: Callable[[int, int], None] | None = None,
+        read_gnss: bool = True,
+    ) -> FrontEnd:
+        """The streaming pass alone: filtered, registered scans, submaps and the raw GNSS and IMU,
+        everything the back end needs and nothing that depends on the GNSS config (so a study can
+        keep it and solve again for another GNSS scenario)."""
         front = _FrontEndPass(self.config, self.seconds)
         fixes: list[GnssFix] = []
         counts = {
@@ -62,7 +76,7 @@ class Mapper:
             "empty_scans": 0,
             "out_of_order_scans": 0,
         }
-        kinds = ["scan", "imu"] + (["gnss"] if self.config.gnss.enabled else [])
+        kinds = ["scan", "imu"] + (["gnss"] if read_gnss else [])
         total = _scan_total(source)
         records = attach_gravity(source.records(kinds), self.config.input)
         pending: Scan | None = None  # held until the IMU has passed its end (read on)
@@ -92,9 +106,10 @@ class Mapper:
             raise SlamError(f"{source.path}: fewer than two usable scans ({counts['scans']} read)")
         counts["nodes"] = len(front.stamps)
         counts["late_records"] = source.stats.late
-        result = solve(front.finish(fixes, counts), self.config, self.dropout, loop_progress)
-        result.seconds = {**self.seconds, **result.seconds}
-        return result
+        front_end = front.finish(fixes, counts)
+        front_end.seconds = dict(self.seconds)
+        front_end.source_format = source.format
+        return front_end
 
     def _filtered(self, scan: Scan, counts: dict[str, int]) -> Scan | None:
         counts["scans"] += 1

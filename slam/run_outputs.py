@@ -53,8 +53,9 @@ def closure_links(result: MapperResult) -> dict[str, np.ndarray]:
 
 def write_outputs(
     result: MapperResult, config: SlamConfig, out: Path, report: dict[str, Any]
-) -> None:
-    """Write the run's files into `out`; the seconds spent per output go into run.json."""
+) -> np.ndarray:
+    """Write the run's files into `out`; the seconds spent per output go into run.json. Returns
+    the map's points (map frame)."""
     out.mkdir(parents=True, exist_ok=True)
     seconds: dict[str, float] = {}
     t0 = time.perf_counter()
@@ -104,6 +105,7 @@ def write_outputs(
     }
     with atomic_path(out / "run.json") as tmp:
         tmp.write_text(json.dumps(report, indent=2, default=_jsonable))
+    return points
 
 
 def _jsonable(value: Any) -> Any:

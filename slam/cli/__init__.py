@@ -7,6 +7,7 @@ from typing import Annotated
 import typer
 
 from slam import __version__
+from slam.cli import compare as compare_cmd
 from slam.cli import demo as demo_cmd
 from slam.cli import evaluate as evaluate_cmd
 from slam.cli import filters as filters_cmd
@@ -48,6 +49,7 @@ app.command("info")(info_cmd.info)
 app.command("simulate")(simulate_cmd.simulate)
 app.command("evaluate")(evaluate_cmd.evaluate)
 app.command("filters")(filters_cmd.filters)
+app.command("compare")(compare_cmd.compare)
 app.command("filter")(filters_cmd.filter_bag)
 app.command("score-filter")(filters_cmd.score_filter)
 

@@ -8,16 +8,16 @@ from typing import Annotated, Any
 
 import typer
 
-from frontends.chain import FilterChain, chain_from_names
+from frontends.chain import chain_from_names
 from slam.cli.common import ConfigOption, console, reports_errors
 from slam.cli.progress import progress_bars
-from slam.config import SlamConfig, load_config
-from slam.degeneracy import degeneracy_summary
+from slam.config import load_config
 from slam.gnss_dropout import GnssDropout
 from slam.io.open_source import open_source
 from slam.mapper import Mapper, MapperResult
 from slam.run_outputs import write_outputs
-from slam.sim.meta import meta_origin, simulator_meta
+from slam.run_report import run_report
+from slam.sim.meta import apply_meta_defaults
 
 EXAMPLES = """
 [bold]Examples[/]
@@ -76,67 +76,15 @@ def run(
     chain = (
         chain_from_names([n.strip() for n in filters.split(",") if n.strip()]) if filters else None
     )
-    meta = simulator_meta(paths[0])
-    if cfg.gnss.lever_arm is None:
-        cfg.gnss.lever_arm = (
-            tuple(meta["lever_arm"]) if meta and "lever_arm" in meta else (0.0, 0.0, 0.0)
-        )
-    if cfg.imu.translation is None and meta and "imu_offset" in meta:
-        cfg.imu.translation = tuple(meta["imu_offset"])
-    if cfg.gnss.origin is None and meta is not None:
-        cfg.gnss.origin = meta_origin(meta)
+    apply_meta_defaults(cfg, paths[0])
     mapper = Mapper(cfg, chain, dropout)
     with open_source(paths, cfg.input) as source, progress_bars() as bar:
         result = mapper.run(source, bar("mapping"), bar("loop closures", "candidates"))
         fmt = source.format
-    report = run_report(paths, fmt, cfg, result, chain, dropout, time.perf_counter() - started)
+    filters_used = chain.report() if chain is not None else []
+    report = run_report(paths, fmt, cfg, result, filters_used, dropout, time.perf_counter() - started)
     write_outputs(result, cfg, out, report)
     _print_summary(result, report, out)
-
-
-def run_report(
-    paths: list[Path],
-    fmt: str,
-    config: SlamConfig,
-    result: MapperResult,
-    chain: FilterChain | None,
-    dropout: GnssDropout,
-    wall: float,
-) -> dict[str, Any]:
-    duration = float(result.stamps[-1] - result.stamps[0])
-    return {
-        "input": {"paths": [str(p.resolve()) for p in paths], "format": fmt},
-        "frame": result.frame,
-        "origin": result.origin,
-        "counts": result.counts,
-        "filters": chain.report() if chain is not None else [],
-        "gnss": {
-            "enabled": config.gnss.enabled,
-            "lever_arm": list(config.gnss.lever_arm or (0.0, 0.0, 0.0)),
-            "dropout": dropout.specs,
-            **(
-                result.gnss.summary()
-                if result.gnss is not None
-                else {"fixes": 0, "used": 0, "by_reason": {}}
-            ),
-        },
-        "graph": {
-            "optimizer": config.graph.optimizer,
-            "nodes": result.graph.nodes,
-            "factors": len(result.graph.factors),
-            "initial_error": result.solution.initial_error,
-            "final_error": result.solution.final_error,
-            "iterations": result.solution.iterations,
-        },
-        "submaps": len(result.submaps),
-        "degeneracy": degeneracy_summary(result.degeneracy, config.odometry.degeneracy_threshold),
-        "loops": result.loops.summary() if result.loops is not None else None,
-        "imu": result.imu.summary(result.solution) if result.imu is not None else None,
-        "seconds": {**result.seconds, "wall_before_outputs": wall},
-        "data_seconds": duration,
-        "real_time_factor": wall / duration if duration > 0 else None,
-        "scans_per_second": result.counts["nodes"] / wall if wall > 0 else None,
-    }
 
 
 def _print_summary(result: MapperResult, report: dict[str, Any], out: Path) -> None:

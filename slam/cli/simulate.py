@@ -7,14 +7,12 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import typer
-import yaml
-from pydantic import ValidationError
 from rich.table import Table
 
 from slam.cli.common import console, reports_errors
 from slam.cli.progress import progress_bar
 from slam.errors import SlamError
-from slam.sim.config import SimConfig
+from slam.sim.config import sim_config
 from slam.sim.simulation import simulate as run_simulation
 
 EXAMPLES = """
@@ -33,32 +31,6 @@ FORMATS = {
     "ros2-mcap": "ros2-mcap",
     "mcap": "ros2-mcap",
 }
-
-
-def sim_config(config: Path | None, overrides: dict[str, Any]) -> SimConfig:
-    """Defaults, the YAML file (its `simulator:` section or the whole file), then the flags."""
-    data: dict[str, Any] = {}
-    if config is not None:
-        try:
-            loaded = yaml.safe_load(config.read_text()) or {}
-        except (OSError, yaml.YAMLError) as exc:
-            raise SlamError(f"{config}: cannot read the config ({exc.__class__.__name__})") from exc
-        data = loaded.get("simulator", loaded) if isinstance(loaded, dict) else None
-        if not isinstance(data, dict):
-            raise SlamError(f"{config}: a simulator config must be a mapping")
-    for dotted, value in overrides.items():
-        if value is None:
-            continue
-        section, _, key = dotted.rpartition(".")
-        target = data.setdefault(section, {}) if section else data
-        target[key] = value
-    try:
-        return SimConfig.model_validate(data)
-    except ValidationError as exc:
-        first = exc.errors()[0]
-        where = ".".join(str(p) for p in first["loc"]) or "config"
-        reason = "unknown key" if first["type"] == "extra_forbidden" else first["msg"]
-        raise SlamError(f"{config or 'simulator'}: {where}: {reason}") from exc
 
 
 def _print_stats(stats: dict[str, Any]) -> None:

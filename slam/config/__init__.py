@@ -47,7 +47,8 @@ class SlamConfig(BaseModel):
     output: OutputConfig = Field(default_factory=OutputConfig)
 
 
-def _describe(error: ValidationError, path: Path | None) -> str:
+def describe_error(error: ValidationError, path: Path | str | None) -> str:
+    """One line naming the file, the first bad key and why."""
     first = error.errors()[0]
     where = ".".join(str(part) for part in first["loc"]) or "<root>"
     reason = "unknown key" if first["type"] == "extra_forbidden" else first["msg"]
@@ -74,7 +75,7 @@ def load_config(path: Path | None = None, **overrides: dict) -> SlamConfig:
     try:
         return SlamConfig.model_validate(data)
     except ValidationError as exc:
-        raise SlamError(_describe(exc, path)) from exc
+        raise SlamError(describe_error(exc, path)) from exc
 
 
 def write_config(config: SlamConfig, path: Path) -> None:

@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from pathlib import Path
+from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from slam.errors import SlamError
 from slam.io.bag_writer import BagFormat
 
 
@@ -151,3 +154,29 @@ class SimConfig(_Section):
                 )
             )
         return self
+
+
+def sim_config(config: Path | None, overrides: dict[str, Any]) -> SimConfig:
+    """Defaults, the YAML file (its `simulator:` section or the whole file), then the flags."""
+    data: dict[str, Any] = {}
+    if config is not None:
+        try:
+            loaded = yaml.safe_load(config.read_text()) or {}
+        except (OSError, yaml.YAMLError) as exc:
+            raise SlamError(f"{config}: cannot read the config ({exc.__class__.__name__})") from exc
+        data = loaded.get("simulator", loaded) if isinstance(loaded, dict) else None
+        if not isinstance(data, dict):
+            raise SlamError(f"{config}: a simulator config must be a mapping")
+    for dotted, value in overrides.items():
+        if value is None:
+            continue
+        section, _, key = dotted.rpartition(".")
+        target = data.setdefault(section, {}) if section else data
+        target[key] = value
+    try:
+        return SimConfig.model_validate(data)
+    except ValidationError as exc:
+        first = exc.errors()[0]
+        where = ".".join(str(p) for p in first["loc"]) or "config"
+        reason = "unknown key" if first["type"] == "extra_forbidden" else first["msg"]
+        raise SlamError(f"{config or 'simulator'}: {where}: {reason}") from exc

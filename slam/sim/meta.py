@@ -6,6 +6,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from slam.config import SlamConfig
+
 
 def simulator_meta(bag: Path) -> dict | None:
     """meta.json beside a simulated run.bag (or run/ folder), or None for any other input."""
@@ -22,3 +24,18 @@ def simulator_meta(bag: Path) -> dict | None:
 def meta_origin(info: dict) -> tuple[float, float, float]:
     o = info["origin"]
     return (float(o["lat"]), float(o["lon"]), float(o["alt"]))
+
+
+def apply_meta_defaults(config: SlamConfig, bag: Path) -> SlamConfig:
+    """Fill what the config leaves open (GNSS lever arm, IMU offset, ENU origin) from a simulated
+    bag's meta.json; a real bag's lever arm defaults to zero. Changes and returns `config`."""
+    meta = simulator_meta(bag)
+    if config.gnss.lever_arm is None:
+        config.gnss.lever_arm = (
+            tuple(meta["lever_arm"]) if meta and "lever_arm" in meta else (0.0, 0.0, 0.0)
+        )
+    if config.imu.translation is None and meta and "imu_offset" in meta:
+        config.imu.translation = tuple(meta["imu_offset"])
+    if config.gnss.origin is None and meta is not None:
+        config.gnss.origin = meta_origin(meta)
+    return config

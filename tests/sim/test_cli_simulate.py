@@ -7,7 +7,7 @@ import pytest
 from typer.testing import CliRunner
 
 from slam.cli import app
-from slam.cli.simulate import sim_config
+from slam.sim.config import sim_config
 
 runner = CliRunner()
 PRESETS = Path(__file__).resolve().parents[2] / "configs" / "simulator"

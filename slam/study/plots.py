@@ -1,0 +1,133 @@
+"""A study's pictures: the metric per variant (grouped bars per bag), error against outage
+length, and every variant's trajectory over one map."""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from evaluation.plots import plt, save_figure
+from slam.study.cells import slug
+
+
+def plot_study(rows: list[dict[str, Any]], cells_dir: Path, out: Path) -> list[Path]:
+    ok = [r for r in rows if r["status"] == "ok"]
+    paths = []
+    if any(r.get("outage_s") is None for r in ok):
+        paths.append(plot_metric_by_variant(ok, out / "metric_by_variant.png"))
+    if any(r.get("outage_s") is not None for r in ok):
+        paths.append(plot_error_vs_outage(ok, out / "error_vs_outage.png"))
+    for bag in sorted({r["bag"] for r in ok}):
+        path = plot_trajectories(
+            [r for r in ok if r["bag"] == bag], cells_dir, out / f"trajectories_{slug(bag)}.png"
+        )
+        if path is not None:
+            paths.append(path)
+    return paths
+
+
+def plot_metric_by_variant(rows: list[dict[str, Any]], path: Path, metric: str = "mean_m") -> Path:
+    """One panel per GNSS scenario; per bag a group of bars, one per filter (the final error
+    as a dot on each bar)."""
+    rows = [r for r in rows if r.get("outage_s") is None]
+    scenarios = list(dict.fromkeys(r["gnss"] for r in rows))
+    bags = list(dict.fromkeys(r["bag"] for r in rows))
+    filters = list(dict.fromkeys(r["filter"] for r in rows))
+    fig, axes = plt.subplots(
+        1, len(scenarios), figsize=(max(5.0, 1.2 * len(bags) * len(filters)) * len(scenarios) / 2 + 2, 4.2),
+        squeeze=False, sharey=False,
+    )  # fmt: skip
+    width = 0.8 / len(filters)
+    colors = plt.get_cmap("tab10")
+    by_key = {(r["gnss"], r["bag"], r["filter"]): r for r in rows}
+    for ax, scenario in zip(axes[0], scenarios, strict=True):
+        for k, name in enumerate(filters):
+            x = np.arange(len(bags)) + (k - (len(filters) - 1) / 2) * width
+            cells = [by_key.get((scenario, b, name)) for b in bags]
+            values = [c[metric] if c else np.nan for c in cells]
+            finals = [c["final_m"] if c else np.nan for c in cells]
+            ax.bar(x, values, width, label=name, color=colors(k % 10))
+            ax.plot(x, finals, "k.", markersize=6, label="final" if k == 0 else None)
+        ax.set_xticks(np.arange(len(bags)), bags, rotation=20, ha="right")
+        ax.set_title(f"GNSS: {scenario}")
+        ax.set_ylabel("mean global error (m)")
+        ax.grid(axis="y", alpha=0.3)
+    axes[0][-1].legend(fontsize=8, loc="best")
+    fig.suptitle("Pre-filters compared (bars: mean horizontal error; dots: final error)")
+    save_figure(fig, path)
+    return path
+
+
+def plot_error_vs_outage(rows: list[dict[str, Any]], path: Path) -> Path:
+    """Per bag: mean, final and end-of-outage error against outage length, a line per filter."""
+    rows = [r for r in rows if r.get("outage_s") is not None]
+    bags = list(dict.fromkeys(r["bag"] for r in rows))
+    fig, axes = plt.subplots(1, len(bags), figsize=(5.5 * len(bags), 4.2), squeeze=False)
+    colors = plt.get_cmap("tab10")
+    for ax, bag in zip(axes[0], bags, strict=True):
+        series: dict[str, list[dict[str, Any]]] = defaultdict(list)
+        for r in rows:
+            if r["bag"] == bag:
+                series[r["filter"]].append(r)
+        for k, (name, cells) in enumerate(series.items()):
+            cells.sort(key=lambda r: r["outage_s"])
+            x = [r["outage_s"] for r in cells]
+            color = colors(k % 10)
+            for key, style, label in (
+                ("mean_m", "-o", "mean"), ("final_m", "--s", "final"), ("outage_end_m", ":^", "at outage end"),
+            ):  # fmt: skip
+                y = [np.nan if r.get(key) is None else r[key] for r in cells]
+                ax.plot(x, y, style, color=color, label=f"{name}: {label}", markersize=4)
+        ax.set_xscale("log", base=2)
+        ax.set_xlabel("GNSS outage (s)")
+        ax.set_ylabel("horizontal error (m)")
+        ax.set_title(bag)
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=7)
+    fig.suptitle("Error against GNSS outage length")
+    save_figure(fig, path)
+    return path
+
+
+def plot_trajectories(rows: list[dict[str, Any]], cells_dir: Path, path: Path) -> Path | None:
+    """Every variant's aligned trajectory over the map of one cell (no filter and the most GNSS
+    when there is such a cell), with the reference."""
+    pictures = {r["cell"]: cells_dir / r["cell"] / "picture.npz" for r in rows}
+    pictures = {k: v for k, v in pictures.items() if v.exists()}
+    if not pictures:
+        return None
+    underlay = max(
+        (r for r in rows if r["cell"] in pictures),
+        key=lambda r: (r["filter"] == "none", r["gnss"] == "all", r.get("gnss_used") or 0),
+    )
+    fig, ax = plt.subplots(figsize=(9, 7))
+    with np.load(pictures[underlay["cell"]]) as data:
+        m = data["map_xy"]
+        ax.scatter(
+            m[:, 0],
+            m[:, 1],
+            s=0.3,
+            c="0.75",
+            linewidths=0,
+            label=f"map ({underlay['filter']}, {underlay['gnss']})",
+        )
+        ref = data["reference_xy"]
+        ax.plot(ref[:, 0], ref[:, 1], "k--", linewidth=1.2, label="reference")
+    colors = plt.get_cmap("tab20")
+    for k, r in enumerate(rows):
+        if r["cell"] not in pictures:
+            continue
+        with np.load(pictures[r["cell"]]) as data:
+            xy = data["estimate_xy"]
+        label = f"{r['filter']}, {r['gnss']} ({r['mean_m']:.2f} m)"
+        ax.plot(xy[:, 0], xy[:, 1], color=colors(k % 20), linewidth=0.9, label=label)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(f"{rows[0]['bag']}: every variant (aligned as evaluated; mean error in brackets)")
+    ax.legend(fontsize=7, loc="best", markerscale=8)
+    save_figure(fig, path)
+    return path

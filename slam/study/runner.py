@@ -1,0 +1,248 @@
+"""A study on Dask: bags, then front ends, then cells, as one task graph, so that a front end
+shared by several GNSS scenarios is made once and the cells run wherever a worker is free.
+
+Finished cells are skipped on a re-run (their cell.json says what they were made from); a failed
+cell is recorded with its error and tried again on the next run; nothing is half-written.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import os
+import time
+import traceback
+import uuid
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+from slam import __version__
+from slam.config import load_config
+from slam.io.atomic import atomic_path, remove_path
+from slam.study.cells import BagPlan, Cell, bag_plans, cells, gnss_scenarios, slug
+from slam.study.spec import StudySpec
+from slam.study.tasks import (
+    front_end_task,
+    prepare_bag,
+    read_cell_record,
+    run_cell,
+    write_cell_record,
+)
+
+POLL = 0.5  # s between progress updates
+
+
+@dataclass
+class StudyResult:
+    rows: list[dict[str, Any]]  # one per cell, in grid order
+    skipped: int = 0  # finished in an earlier run
+    failed: list[str] = field(default_factory=list)  # cell ids
+    seconds: float = 0.0
+
+
+@contextmanager
+def study_client(scheduler: str | None, workers: int | None) -> Iterator[tuple[Any, int]]:
+    """(Dask client, registration threads per task): an existing scheduler, or a local cluster of
+    one-threaded worker processes that share the machine's cores."""
+    from distributed import Client, LocalCluster
+
+    if scheduler is not None:
+        with Client(scheduler) as client:
+            yield client, 0  # a remote worker's tasks may use all its cores
+        return
+    cores = os.cpu_count() or 1
+    n = workers or cores
+    with (
+        LocalCluster(
+            n_workers=n,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            silence_logs=logging.ERROR,
+        ) as cluster,
+        Client(cluster) as client,
+    ):
+        yield client, max(1, cores // n)
+
+
+def run_study(
+    spec: StudySpec,
+    out: Path,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    console: Console | None = None,
+) -> StudyResult:
+    started = time.perf_counter()
+    out.mkdir(parents=True, exist_ok=True)
+    cells_dir, bags_dir = out / "cells", out / "bags"
+    for folder in (cells_dir, bags_dir):
+        folder.mkdir(exist_ok=True)
+        for stale in folder.glob(".*.partial-*"):  # left by a killed run
+            remove_path(stale)
+    base = load_config(spec.resolve(spec.config) if spec.config else None).model_dump(mode="json")
+    _write_effective_spec(spec, base, out / "spec.yaml")
+    plans = {p.name: p for p in bag_plans(spec)}
+    grid = cells(list(plans.values()), spec, gnss_scenarios(spec))
+    identities = {c.id: cell_identity(c, plans[c.bag], spec, base) for c in grid}
+    rows: dict[str, dict[str, Any]] = {}
+    for cell in grid:
+        record = read_cell_record(cells_dir / cell.id / "cell.json")
+        if record is not None and record[0] == identities[cell.id] and record[1]["status"] == "ok":
+            rows[cell.id] = record[1]
+    todo = [c for c in grid if c.id not in rows]
+    result = StudyResult([], skipped=len(rows))
+    if todo:
+        with study_client(scheduler, workers) as (client, threads):
+            _run_cells(client, threads, todo, plans, spec, base, out, identities, rows, console)
+    result.rows = [rows[c.id] for c in grid]
+    result.failed = [r["cell"] for r in result.rows if r["status"] != "ok"]
+    result.seconds = time.perf_counter() - started
+    return result
+
+
+def cell_identity(cell: Cell, plan: BagPlan, spec: StudySpec, base: dict[str, Any]) -> str:
+    """What a finished cell was made from; a change to any of it runs the cell again."""
+    bag: dict[str, Any] = {"entry": plan.entry.model_dump(mode="json"), "seed": plan.seed}
+    if plan.path is not None:
+        stat = plan.path.stat()
+        bag["file"] = [str(plan.path.resolve()), stat.st_size, stat.st_mtime_ns]
+    if plan.entry.simulate is not None:
+        bag["simulator"] = spec.resolve(plan.entry.simulate).read_text()
+    identity = {
+        "version": __version__,
+        "bag": bag,
+        "filter": cell.filter,
+        "gnss": asdict(cell.gnss),
+        "config": base,
+        "align": spec.align,
+    }
+    return hashlib.blake2b(
+        json.dumps(identity, sort_keys=True).encode(), digest_size=16
+    ).hexdigest()
+
+
+def _run_cells(
+    client: Any,
+    threads: int,
+    todo: list[Cell],
+    plans: dict[str, BagPlan],
+    spec: StudySpec,
+    base: dict[str, Any],
+    out: Path,
+    identities: dict[str, str],
+    rows: dict[str, dict[str, Any]],
+    console: Console | None,
+) -> None:
+    from distributed import wait
+
+    cells_dir, cache_dir, bags_dir = out / "cells", out / "cache", out / "bags"
+    token = uuid.uuid4().hex[:8]  # task keys unique to this run (a shared scheduler remembers)
+    bags = {
+        name: client.submit(
+            prepare_bag, plans[name], spec, bags_dir, key=f"bag-{slug(name)}-{token}"
+        )
+        for name in sorted({c.bag for c in todo})
+    }
+    fronts = {
+        (b, f): client.submit(
+            front_end_task, bags[b], f, base, cache_dir, threads,
+            key=f"front-{slug(b)}-{slug(f)}-{token}",
+        )
+        for b, f in sorted({(c.bag, c.filter) for c in todo})
+    }  # fmt: skip
+    futures = {
+        client.submit(
+            run_cell, cell, bags[cell.bag], fronts[(cell.bag, cell.filter)], spec, base,
+            (cells_dir, cache_dir), identities[cell.id], key=f"cell-{cell.id}-{token}",
+        ): cell
+        for cell in todo
+    }  # fmt: skip
+    pending = set(futures)
+    failed = 0
+    progress = Progress(
+        TextColumn("cells"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("{task.fields[state]}"),
+        TimeElapsedColumn(),
+        console=console,
+        transient=False,
+    )
+    try:
+        with progress:
+            task = progress.add_task("cells", total=len(todo), state="")
+            while pending:
+                try:
+                    done, pending = wait(pending, timeout=POLL, return_when="FIRST_COMPLETED")
+                except TimeoutError:
+                    done = set()
+                for future in done:
+                    cell = futures[future]
+                    if future.status == "finished":
+                        rows[cell.id] = future.result()
+                    else:
+                        failed += 1
+                        rows[cell.id] = _failed(cell, future, cells_dir, identities[cell.id])
+                running = _running(client, token)
+                progress.update(
+                    task,
+                    completed=len(todo) - len(pending),
+                    state=f"running {running}, failed {failed}",
+                )
+    except KeyboardInterrupt:
+        client.cancel(list(futures) + list(fronts.values()) + list(bags.values()))
+        raise
+
+
+def _running(client: Any, token: str) -> int:
+    """Cells a worker is processing now."""
+    try:
+        processing = client.processing()
+    except Exception:  # the scheduler is busy or gone: the count is only for the display
+        return 0
+    return sum(
+        1
+        for keys in processing.values()
+        for k in keys
+        if str(k).startswith("cell-") and token in str(k)
+    )
+
+
+def _failed(cell: Cell, future: Any, cells_dir: Path, identity: str) -> dict[str, Any]:
+    """Record a failed cell: its error in one line in the row, the traceback beside it."""
+    error = future.exception()
+    message = f"{type(error).__name__}: {error}".splitlines()[0]
+    row = {
+        "cell": cell.id,
+        "bag": cell.bag,
+        "filter": cell.filter,
+        "gnss": cell.gnss.name,
+        "outage_s": cell.gnss.outage_seconds,
+        "status": "failed",
+        "error": message,
+    }
+    folder = cells_dir / cell.id
+    with atomic_path(folder) as tmp:
+        tmp.mkdir()
+        trace = future.traceback()
+        (tmp / "error.txt").write_text(
+            message + "\n\n" + ("".join(traceback.format_tb(trace)) if trace is not None else "")
+        )
+        write_cell_record(tmp / "cell.json", row, identity)
+    return row
+
+
+def _write_effective_spec(spec: StudySpec, base: dict[str, Any], path: Path) -> None:
+    """The spec as run (paths resolved) and the slam config every cell started from."""
+    data = spec.model_dump(mode="json")
+    data["folder"] = str(spec.folder)
+    with atomic_path(path) as tmp:
+        tmp.write_text(yaml.safe_dump({"study": data, "slam_config": base}, sort_keys=False))

@@ -1,0 +1,253 @@
+"""What a study's workers run: make or find a bag, its front end (cached), and a cell (the back end
+for one GNSS scenario, the outputs and the evaluation). Plain functions of picklable arguments,
+so any Dask worker that sees the same file system can run them."""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from evaluation.evaluate import Evaluation, EvaluationOptions, evaluate
+from evaluation.files import read_trajectory, write_tum
+from evaluation.reference import GnssReferenceConfig, load_reference
+from frontends.chain import chain_from_names
+from slam.backend import FrontEnd, MapperResult, solve
+from slam.config import SlamConfig
+from slam.gnss_dropout import GnssDropout, TimeWindow
+from slam.io.atomic import atomic_path
+from slam.io.open_source import open_source
+from slam.mapper import Mapper
+from slam.run_outputs import write_outputs
+from slam.run_report import run_report
+from slam.sim.config import sim_config
+from slam.sim.meta import apply_meta_defaults, meta_origin, simulator_meta
+from slam.sim.simulation import bag_name
+from slam.sim.simulation import simulate as run_simulation
+from slam.study.cache import FrontEndCache, content_hash, front_end_key
+from slam.study.cells import BagInput, BagPlan, Cell, slug
+from slam.study.spec import StudySpec
+
+MAP_XY_CELL = 0.5  # m: the map under the trajectories picture, one point per cell
+
+
+@dataclass(frozen=True)
+class FrontEndInfo:
+    key: str
+    cached: bool  # found in the cache rather than computed by this study run
+    seconds: float  # what computing it took (when it was computed)
+
+
+def prepare_bag(plan: BagPlan, spec: StudySpec, bags_dir: Path) -> BagInput:
+    """A recorded bag as it is; a simulated one made once into `bags_dir/NAME/` (in one rename,
+    so a folder there is always complete)."""
+    if plan.path is not None:
+        entry = plan.entry
+        beside = plan.path.parent / "reference_tum.txt"
+        reference = (
+            (spec.resolve(entry.reference),)
+            if entry.reference is not None
+            else ((beside,) if beside.exists() else ())
+        )
+        rows = plan.path.parent / "rows.geojson"
+        return BagInput(plan.name, (plan.path,), reference, rows if rows.exists() else None, False)
+    assert plan.entry.simulate is not None
+    folder = bags_dir / slug(plan.name)
+    config = sim_config(
+        spec.resolve(plan.entry.simulate),
+        {
+            "drive.seconds": plan.entry.seconds,
+            "lidar.columns": plan.entry.columns,
+            "seed": plan.seed,
+        },
+    )
+    if not folder.exists():
+        with atomic_path(folder) as tmp:
+            run_simulation(config, tmp, workers=1)  # a worker is one process: no pool inside it
+    return BagInput(
+        plan.name,
+        (folder / bag_name(config),),
+        (folder / "reference_tum.txt",),
+        folder / "rows.geojson",
+        True,
+    )
+
+
+def cell_config(base: dict[str, Any], bag: BagInput, threads: int) -> SlamConfig:
+    config = SlamConfig.model_validate(base)
+    apply_meta_defaults(config, bag.paths[0])
+    config.odometry.threads = threads
+    return config
+
+
+def filter_names(label: str) -> list[str]:
+    return [n.strip() for n in label.split(",") if n.strip()]
+
+
+def front_end_task(
+    bag: BagInput, filter_label: str, base: dict[str, Any], cache_dir: Path, threads: int
+) -> FrontEndInfo:
+    """The bag's front end under this filter: from the cache, else computed and stored."""
+    config = cell_config(base, bag, threads)
+    chain = chain_from_names(filter_names(filter_label))
+    bag_hash = content_hash(bag.paths, memo=cache_dir / "bag_hashes")
+    key = front_end_key(bag_hash, chain.config(), config)
+
+    def make() -> FrontEnd:
+        mapper = Mapper(config, chain if chain.filters else None)
+        with open_source(list(bag.paths), config.input) as source:
+            front = mapper.front_end(source, read_gnss=True)
+        front.filter_report = chain.report()
+        return front
+
+    about = {"bag": [str(p) for p in bag.paths], "filters": chain.config()}
+    t0 = time.perf_counter()
+    front, cached = FrontEndCache(cache_dir / "front_end").get_or_make(key, make, about)
+    return FrontEndInfo(key, cached, 0.0 if cached else time.perf_counter() - t0)
+
+
+def run_cell(
+    cell: Cell,
+    bag: BagInput,
+    front: FrontEndInfo,
+    spec: StudySpec,
+    base: dict[str, Any],
+    dirs: tuple[Path, Path],
+    identity: str,
+) -> dict[str, Any]:
+    """Solve the cached front end for the cell's GNSS scenario, write a `slam run` folder with
+    its evaluation into `cells/ID/` (in one rename; cell.json last), and return its table row."""
+    cells_dir, cache_dir = dirs
+    t0 = time.perf_counter()
+    config = cell_config(base, bag, threads=0)
+    config.gnss.enabled = cell.gnss.enabled
+    config.gnss.dropout = cell.gnss.dropout_specs(bag.rows, bag.name)
+    config.output.plots = spec.cell_plots
+    dropout = GnssDropout.from_specs(config.gnss.dropout)
+    front_end = FrontEndCache(cache_dir / "front_end").load(front.key)
+    result = solve(front_end, config, dropout)
+    result.seconds = {**front_end.seconds, **result.seconds}
+    report = run_report(
+        list(bag.paths), front_end.source_format, config, result, front_end.filter_report,
+        dropout, sum(front_end.seconds.values()) + result.seconds.get("graph", 0.0)
+        + result.seconds.get("loops", 0.0),
+    )  # fmt: skip
+    report["study"] = {
+        "cell": cell.id,
+        "front_end_cache": front.key,
+        "front_end_cached": front.cached,
+    }
+    with atomic_path(cells_dir / cell.id) as tmp:
+        points = write_outputs(result, config, tmp, report)
+        evaluation = _evaluate(tmp, result, bag, config, dropout, spec.align)
+        summary = evaluation.summary()
+        (tmp / "metrics.json").write_text(json.dumps(summary, indent=2))
+        _write_picture_data(tmp, evaluation, points)
+        row = {
+            "cell": cell.id,
+            "bag": cell.bag,
+            "filter": cell.filter,
+            "gnss": cell.gnss.name,
+            "outage_s": cell.gnss.outage_seconds,
+            "status": "ok",
+            "mean_m": summary["global_error"]["mean"],
+            "final_m": summary["global_error"]["final"],
+            "max_m": summary["global_error"]["max"],
+            "per_s_along_m": summary["per_second"]["along"],
+            "per_s_cross_m": summary["per_second"]["cross"],
+            "per_s_total_m": summary["per_second"]["total"],
+            "ape_rmse_m": summary["ape"]["rmse"],
+            "outage_end_m": _error_at_outage_end(evaluation, cell, result),
+            "gnss_used": report["gnss"]["used"],
+            "closures": len(result.loops.accepted) if result.loops is not None else 0,
+            "frame": result.frame,
+            "runtime_s": time.perf_counter() - t0,
+            "front_end_s": front.seconds,
+            "front_end_cached": front.cached,
+            "error": "",
+        }
+        write_cell_record(tmp / "cell.json", row, identity)
+    return row
+
+
+def write_cell_record(path: Path, row: dict[str, Any], identity: str) -> None:
+    """cell.json: the row and what the cell was made from (a re-run skips it while that holds)."""
+    with atomic_path(path) as tmp:
+        tmp.write_text(json.dumps({"identity": identity, "row": row}, indent=2, default=_plain))
+
+
+def read_cell_record(path: Path) -> tuple[str, dict[str, Any]] | None:
+    try:
+        record = json.loads(path.read_text())
+        return record["identity"], record["row"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, np.generic):
+        return value.item()
+    raise TypeError(f"{type(value).__name__} is not JSON serializable")
+
+
+def _evaluate(
+    folder: Path,
+    result: MapperResult,
+    bag: BagInput,
+    config: SlamConfig,
+    dropout: GnssDropout,
+    align: str,
+) -> Evaluation:
+    """The cell's trajectory against the bag's reference: a TUM file, else the bag's own RTK
+    fixes in the run's ENU frame (same origin, so no offset is mistaken for error)."""
+    lever = tuple(config.gnss.lever_arm or (0.0, 0.0, 0.0))
+    meta = simulator_meta(bag.paths[0])
+    origin = result.origin or (meta_origin(meta) if meta is not None else None)
+    sources = list(bag.reference) or list(bag.paths)
+    ref, gnss = load_reference(sources, GnssReferenceConfig(None, origin, lever_arm=lever))
+    start = float(result.stamps[0])
+    windows = [
+        (start + rule.start, start + min(rule.end, 1e12))
+        for rule in dropout.rules
+        if isinstance(rule, TimeWindow)
+    ]
+    options = EvaluationOptions(
+        align=("none" if result.frame == "enu" else "start") if align == "auto" else align,  # type: ignore[arg-type]
+        lever_arm=lever if gnss is not None else (0.0, 0.0, 0.0),
+        dropouts=windows,
+    )
+    estimate = read_trajectory(folder / "trajectory_tum.txt")
+    estimate.name = folder.name
+    return evaluate(estimate, ref, options, gnss)
+
+
+def _error_at_outage_end(evaluation: Evaluation, cell: Cell, result: MapperResult) -> float | None:
+    """Horizontal error at the last reference epoch of the studied outage (None if the drive
+    ends first)."""
+    if cell.gnss.outage is None:
+        return None
+    end = float(result.stamps[0]) + cell.gnss.outage[1]
+    stamps = evaluation.global_error.stamps
+    if end > stamps[-1]:
+        return None
+    return float(evaluation.global_error.horizontal[np.searchsorted(stamps, end, "right") - 1])
+
+
+def _write_picture_data(folder: Path, evaluation: Evaluation, points: np.ndarray) -> None:
+    """What the study's trajectories picture needs, in the reference frame: the aligned estimate,
+    the reference at the same epochs, and the map thinned to one point per cell."""
+    r, t = evaluation.to_reference
+    matched = evaluation.matched
+    write_tum(matched.est, folder / "trajectory_aligned_tum.txt")
+    xy = (r.apply(points) + t)[:, :2] if len(points) else np.zeros((0, 2))
+    _, first = np.unique(np.floor(xy / MAP_XY_CELL).astype(np.int64), axis=0, return_index=True)
+    np.savez_compressed(
+        folder / "picture.npz",
+        map_xy=xy[np.sort(first)].astype(np.float32),
+        estimate_xy=matched.est.positions[:, :2],
+        reference_xy=matched.ref.positions[:, :2],
+    )
