@@ -38,7 +38,7 @@ def plot_metric_by_variant(rows: list[dict[str, Any]], path: Path, metric: str =
     filters = list(dict.fromkeys(r["filter"] for r in rows))
     fig, axes = plt.subplots(
         1, len(scenarios), figsize=(max(5.0, 1.2 * len(bags) * len(filters)) * len(scenarios) / 2 + 2, 4.2),
-        squeeze=False, sharey=False,
+        squeeze=False, sharey=False, layout="constrained",
     )  # fmt: skip
     width = 0.8 / len(filters)
     colors = plt.get_cmap("tab10")
@@ -65,7 +65,9 @@ def plot_error_vs_outage(rows: list[dict[str, Any]], path: Path) -> Path:
     """Per bag: mean, final and end-of-outage error against outage length, a line per filter."""
     rows = [r for r in rows if r.get("outage_s") is not None]
     bags = list(dict.fromkeys(r["bag"] for r in rows))
-    fig, axes = plt.subplots(1, len(bags), figsize=(5.5 * len(bags), 4.2), squeeze=False)
+    fig, axes = plt.subplots(
+        1, len(bags), figsize=(5.5 * len(bags), 4.2), squeeze=False, layout="constrained"
+    )
     colors = plt.get_cmap("tab10")
     for ax, bag in zip(axes[0], bags, strict=True):
         series: dict[str, list[dict[str, Any]]] = defaultdict(list)
@@ -82,6 +84,9 @@ def plot_error_vs_outage(rows: list[dict[str, Any]], path: Path) -> Path:
                 y = [np.nan if r.get(key) is None else r[key] for r in cells]
                 ax.plot(x, y, style, color=color, label=f"{name}: {label}", markersize=4)
         ax.set_xscale("log", base=2)
+        lengths = sorted({r["outage_s"] for r in rows})
+        ax.set_xticks(lengths, [f"{v:g}" for v in lengths])
+        ax.minorticks_off()
         ax.set_xlabel("GNSS outage (s)")
         ax.set_ylabel("horizontal error (m)")
         ax.set_title(bag)
@@ -103,20 +108,21 @@ def plot_trajectories(rows: list[dict[str, Any]], cells_dir: Path, path: Path) -
         (r for r in rows if r["cell"] in pictures),
         key=lambda r: (r["filter"] == "none", r["gnss"] == "all", r.get("gnss_used") or 0),
     )
-    fig, ax = plt.subplots(figsize=(9, 7))
+    fig, ax = plt.subplots(figsize=(9, 7), layout="constrained")
     with np.load(pictures[underlay["cell"]]) as data:
         m = data["map_xy"]
         ax.scatter(
             m[:, 0],
             m[:, 1],
-            s=0.3,
-            c="0.75",
+            s=1.0,
+            c="0.65",
             linewidths=0,
             label=f"map ({underlay['filter']}, {underlay['gnss']})",
         )
         ref = data["reference_xy"]
         ax.plot(ref[:, 0], ref[:, 1], "k--", linewidth=1.2, label="reference")
     colors = plt.get_cmap("tab20")
+    tracks = [ref]
     for k, r in enumerate(rows):
         if r["cell"] not in pictures:
             continue
@@ -124,7 +130,15 @@ def plot_trajectories(rows: list[dict[str, Any]], cells_dir: Path, path: Path) -
             xy = data["estimate_xy"]
         label = f"{r['filter']}, {r['gnss']} ({r['mean_m']:.2f} m)"
         ax.plot(xy[:, 0], xy[:, 1], color=colors(k % 20), linewidth=0.9, label=label)
-    ax.set_aspect("equal", adjustable="datalim")
+        tracks.append(xy)
+    low, high = (
+        np.min([t.min(axis=0) for t in tracks], 0),
+        np.max([t.max(axis=0) for t in tracks], 0),
+    )
+    margin = max(10.0, 0.15 * float(np.max(high - low)))  # the drive and what is beside it
+    ax.set_xlim(low[0] - margin, high[0] + margin)
+    ax.set_ylim(low[1] - margin, high[1] + margin)
+    ax.set_aspect("equal", adjustable="box")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_title(f"{rows[0]['bag']}: every variant (aligned as evaluated; mean error in brackets)")

@@ -65,7 +65,7 @@ def study_client(scheduler: str | None, workers: int | None) -> Iterator[tuple[A
             n_workers=n,
             threads_per_worker=1,
             processes=True,
-            dashboard_address=None,
+            dashboard_address=":0",  # no fixed port to clash with another cluster
             silence_logs=logging.ERROR,
         ) as cluster,
         Client(cluster) as client,
