@@ -110,3 +110,23 @@ def test_debug_shows_the_traceback(tmp_path: Path) -> None:
     result = run("--debug", "info", str(tmp_path / "nope.bag"))
     assert result.exit_code != 0 and result.exception is not None
     assert "no such file" in str(result.exception)
+
+
+def test_compare_bad_spec_writes_nothing(tmp_path: Path) -> None:
+    spec = tmp_path / "study.yaml"
+    spec.write_text("name: s\nbags: [{simulate: sim.yaml}]\ngnss: [sometimes]\n")
+    out = tmp_path / "out"
+    assert_one_line_error(run("compare", str(spec), "--out", str(out)), "study.yaml", "gnss.0")
+    assert not out.exists()
+    assert_one_line_error(
+        run("compare", str(tmp_path / "none.yaml"), "--out", str(out)),
+        "none.yaml",
+        "no such study spec",
+    )
+    spec.write_text("name: s\nbags: [{simulate: sim.yaml}]\n")
+    assert_one_line_error(
+        run("compare", str(spec), "--out", str(out)), "sim.yaml", "no such simulator config"
+    )
+    (tmp_path / "sim.yaml").write_text("drive: {speed: -1}\n")
+    assert_one_line_error(run("compare", str(spec), "--out", str(out)), "sim.yaml", "drive.speed")
+    assert not out.exists()

@@ -31,6 +31,7 @@ from slam.study.cells import BagPlan, Cell, bag_plans, cells, gnss_scenarios, sl
 from slam.study.spec import StudySpec
 from slam.study.tasks import (
     front_end_task,
+    plan_sim_config,
     prepare_bag,
     read_cell_record,
     run_cell,
@@ -81,17 +82,17 @@ def run_study(
     console: Console | None = None,
 ) -> StudyResult:
     started = time.perf_counter()
+    base = load_config(spec.resolve(spec.config) if spec.config else None).model_dump(mode="json")
+    plans = {p.name: p for p in bag_plans(spec)}
+    grid = cells(list(plans.values()), spec, gnss_scenarios(spec))
+    identities = {c.id: cell_identity(c, plans[c.bag], spec, base) for c in grid}  # checks inputs
     out.mkdir(parents=True, exist_ok=True)
     cells_dir, bags_dir = out / "cells", out / "bags"
     for folder in (cells_dir, bags_dir):
         folder.mkdir(exist_ok=True)
         for stale in folder.glob(".*.partial-*"):  # left by a killed run
             remove_path(stale)
-    base = load_config(spec.resolve(spec.config) if spec.config else None).model_dump(mode="json")
     _write_effective_spec(spec, base, out / "spec.yaml")
-    plans = {p.name: p for p in bag_plans(spec)}
-    grid = cells(list(plans.values()), spec, gnss_scenarios(spec))
-    identities = {c.id: cell_identity(c, plans[c.bag], spec, base) for c in grid}
     rows: dict[str, dict[str, Any]] = {}
     for cell in grid:
         record = read_cell_record(cells_dir / cell.id / "cell.json")
@@ -115,7 +116,7 @@ def cell_identity(cell: Cell, plan: BagPlan, spec: StudySpec, base: dict[str, An
         stat = plan.path.stat()
         bag["file"] = [str(plan.path.resolve()), stat.st_size, stat.st_mtime_ns]
     if plan.entry.simulate is not None:
-        bag["simulator"] = spec.resolve(plan.entry.simulate).read_text()
+        bag["simulator"] = plan_sim_config(plan, spec).model_dump(mode="json")
     identity = {
         "version": __version__,
         "bag": bag,
@@ -191,11 +192,12 @@ def _run_cells(
                     else:
                         failed += 1
                         rows[cell.id] = _failed(cell, future, cells_dir, identities[cell.id])
-                running = _running(client, token)
+                made = sum(f.done() for f in bags.values()), sum(f.done() for f in fronts.values())
                 progress.update(
                     task,
                     completed=len(todo) - len(pending),
-                    state=f"running {running}, failed {failed}",
+                    state=f"bags {made[0]}/{len(bags)}, front ends {made[1]}/{len(fronts)}, "
+                    f"cells running {_running(client, token)}, failed {failed}",
                 )
     except KeyboardInterrupt:
         client.cancel(list(futures) + list(fronts.values()) + list(bags.values()))

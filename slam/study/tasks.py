@@ -18,13 +18,14 @@ from evaluation.reference import GnssReferenceConfig, load_reference
 from frontends.chain import chain_from_names
 from slam.backend import FrontEnd, MapperResult, solve
 from slam.config import SlamConfig
+from slam.errors import SlamError
 from slam.gnss_dropout import GnssDropout, TimeWindow
 from slam.io.atomic import atomic_path
 from slam.io.open_source import open_source
 from slam.mapper import Mapper
 from slam.run_outputs import write_outputs
 from slam.run_report import run_report
-from slam.sim.config import sim_config
+from slam.sim.config import SimConfig, sim_config
 from slam.sim.meta import apply_meta_defaults, meta_origin, simulator_meta
 from slam.sim.simulation import bag_name
 from slam.sim.simulation import simulate as run_simulation
@@ -75,6 +76,17 @@ def prepare_bag(plan: BagPlan, spec: StudySpec, bags_dir: Path) -> BagInput:
         folder / "rows.geojson",
         True,
     )
+
+
+def plan_sim_config(plan: BagPlan, spec: StudySpec) -> SimConfig:
+    """The simulator config of a simulated bag, with the spec's overrides (validated: a bad file
+    is named before any work starts)."""
+    assert plan.entry.simulate is not None
+    path = spec.resolve(plan.entry.simulate)
+    if not path.is_file():
+        raise SlamError(f"{path}: no such simulator config (bag {plan.name})")
+    overrides = {"drive.seconds": plan.entry.seconds, "lidar.columns": plan.entry.columns}
+    return sim_config(path, {**overrides, "seed": plan.seed})
 
 
 def cell_config(base: dict[str, Any], bag: BagInput, threads: int) -> SlamConfig:
