@@ -52,6 +52,10 @@ def compare(
         int | None,
         typer.Option(min=1, help="Worker processes of the local cluster (default: one per core)."),
     ] = None,
+    cache: Annotated[
+        Path | None,
+        typer.Option(help="Front-end cache folder, to share between studies (default: DIR/cache)."),
+    ] = None,
 ) -> None:
     """Run every cell of a study (bag x pre-filter x GNSS scenario: mapper, then evaluation) on
     Dask. Pre-filtered, registered scans are cached by the content hash of bag, filter and
@@ -64,7 +68,7 @@ def compare(
     """
     spec = load_spec(spec_file)
     try:
-        result = run_study(spec, out, scheduler, workers, console)
+        result = run_study(spec, out, scheduler, workers, console, cache)
     except KeyboardInterrupt:
         err_console.print(
             "[yellow]interrupted[/]: finished cells are kept in "

@@ -80,7 +80,10 @@ def run_study(
     scheduler: str | None = None,
     workers: int | None = None,
     console: Console | None = None,
+    cache: Path | None = None,
 ) -> StudyResult:
+    """Run the cells of `spec` not finished in `out` yet; front ends are cached in `cache`
+    (default `out/cache`; a shared folder lets studies share them)."""
     started = time.perf_counter()
     base = load_config(spec.resolve(spec.config) if spec.config else None).model_dump(mode="json")
     plans = {p.name: p for p in bag_plans(spec)}
@@ -102,7 +105,8 @@ def run_study(
     result = StudyResult([], skipped=len(rows))
     if todo:
         with study_client(scheduler, workers) as (client, threads):
-            _run_cells(client, threads, todo, plans, spec, base, out, identities, rows, console)
+            dirs = (cells_dir, cache or out / "cache", bags_dir)
+            _run_cells(client, threads, todo, plans, spec, base, dirs, identities, rows, console)
     result.rows = [rows[c.id] for c in grid]
     result.failed = [r["cell"] for r in result.rows if r["status"] != "ok"]
     result.seconds = time.perf_counter() - started
@@ -137,14 +141,14 @@ def _run_cells(
     plans: dict[str, BagPlan],
     spec: StudySpec,
     base: dict[str, Any],
-    out: Path,
+    dirs: tuple[Path, Path, Path],
     identities: dict[str, str],
     rows: dict[str, dict[str, Any]],
     console: Console | None,
 ) -> None:
     from distributed import wait
 
-    cells_dir, cache_dir, bags_dir = out / "cells", out / "cache", out / "bags"
+    cells_dir, cache_dir, bags_dir = dirs
     token = uuid.uuid4().hex[:8]  # task keys unique to this run (a shared scheduler remembers)
     bags = {
         name: client.submit(
