@@ -99,49 +99,49 @@ def plot_error_vs_outage(rows: list[dict[str, Any]], path: Path) -> Path:
 
 def plot_trajectories(rows: list[dict[str, Any]], cells_dir: Path, path: Path) -> Path | None:
     """Every variant's aligned trajectory over the map of one cell (no filter and the most GNSS
-    when there is such a cell), with the reference."""
+    when there is such a cell) with the reference; below, each variant's error over time."""
     pictures = {r["cell"]: cells_dir / r["cell"] / "picture.npz" for r in rows}
     pictures = {k: v for k, v in pictures.items() if v.exists()}
     if not pictures:
         return None
+    shown = [r for r in rows if r["cell"] in pictures]
     underlay = max(
-        (r for r in rows if r["cell"] in pictures),
-        key=lambda r: (r["filter"] == "none", r["gnss"] == "all", r.get("gnss_used") or 0),
+        shown, key=lambda r: (r["filter"] == "none", r["gnss"] == "all", r.get("gnss_used") or 0)
     )
-    fig, ax = plt.subplots(figsize=(9, 7), layout="constrained")
+    fig, (ax, err_ax) = plt.subplots(
+        2, 1, figsize=(10, 9), layout="constrained", height_ratios=(3, 2)
+    )
     with np.load(pictures[underlay["cell"]]) as data:
-        m = data["map_xy"]
+        m, ref = data["map_xyz"], data["reference_xy"]
+    if len(m):
+        low, high = np.percentile(m[:, 2], [5, 99])
         ax.scatter(
-            m[:, 0],
-            m[:, 1],
-            s=1.0,
-            c="0.65",
-            linewidths=0,
-            label=f"map ({underlay['filter']}, {underlay['gnss']})",
-        )
-        ref = data["reference_xy"]
-        ax.plot(ref[:, 0], ref[:, 1], "k--", linewidth=1.2, label="reference")
+            m[:, 0], m[:, 1], c=m[:, 2], cmap="Greys", vmin=low, vmax=high, s=1.5, linewidths=0,
+            label=f"map, darker is higher ({underlay['filter']}, {underlay['gnss']})",
+        )  # fmt: skip
+    ax.plot(ref[:, 0], ref[:, 1], "k--", linewidth=1.2, label="reference")
     colors = plt.get_cmap("tab20")
     tracks = [ref]
-    for k, r in enumerate(rows):
-        if r["cell"] not in pictures:
-            continue
+    for k, r in enumerate(shown):
         with np.load(pictures[r["cell"]]) as data:
-            xy = data["estimate_xy"]
-        label = f"{r['filter']}, {r['gnss']} ({r['mean_m']:.2f} m)"
+            xy, t, e = data["estimate_xy"], data["error_t"], data["error_m"]
+        label = f"{r['filter']}, {r['gnss']} ({r['mean_m']:.3f} m)"
         ax.plot(xy[:, 0], xy[:, 1], color=colors(k % 20), linewidth=0.9, label=label)
+        err_ax.plot(t, e, color=colors(k % 20), linewidth=0.9, label=label)
         tracks.append(xy)
-    low, high = (
-        np.min([t.min(axis=0) for t in tracks], 0),
-        np.max([t.max(axis=0) for t in tracks], 0),
-    )
-    margin = max(10.0, 0.15 * float(np.max(high - low)))  # the drive and what is beside it
-    ax.set_xlim(low[0] - margin, high[0] + margin)
-    ax.set_ylim(low[1] - margin, high[1] + margin)
+    low_xy = np.min([tr.min(axis=0) for tr in tracks], 0)
+    high_xy = np.max([tr.max(axis=0) for tr in tracks], 0)
+    margin = max(10.0, 0.15 * float(np.max(high_xy - low_xy)))  # the drive and what is beside it
+    ax.set_xlim(low_xy[0] - margin, high_xy[0] + margin)
+    ax.set_ylim(low_xy[1] - margin, high_xy[1] + margin)
     ax.set_aspect("equal", adjustable="box")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
-    ax.set_title(f"{rows[0]['bag']}: every variant (aligned as evaluated; mean error in brackets)")
-    ax.legend(fontsize=7, loc="best", markerscale=8)
+    ax.set_title(f"{rows[0]['bag']}: every variant, aligned as evaluated (mean error)")
+    ax.legend(fontsize=7, loc="best", markerscale=6)
+    err_ax.set_xlabel("time (s)")
+    err_ax.set_ylabel("horizontal error (m)")
+    err_ax.grid(alpha=0.3)
+    err_ax.set_title("Global error over time")
     save_figure(fig, path)
     return path

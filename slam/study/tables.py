@@ -20,7 +20,7 @@ COLUMNS = (
 MARKDOWN = (
     ("bag", "bag"), ("filter", "filter"), ("gnss", "GNSS"), ("mean_m", "mean (m)"),
     ("final_m", "final (m)"), ("per_s_along_m", "per-s along"), ("per_s_cross_m", "per-s cross"),
-    ("per_s_total_m", "per-s total"), ("ape_rmse_m", "APE RMSE"), ("runtime_s", "runtime (s)"),
+    ("per_s_total_m", "per-s total"), ("ape_rmse_m", "APE RMSE"), ("runtime_s", "cell (s)"), ("front_end_s", "front end (s)"),
     ("status", "status"),
 )  # fmt: skip
 

@@ -251,15 +251,21 @@ def _error_at_outage_end(evaluation: Evaluation, cell: Cell, result: MapperResul
 
 def _write_picture_data(folder: Path, evaluation: Evaluation, points: np.ndarray) -> None:
     """What the study's trajectories picture needs, in the reference frame: the aligned estimate,
-    the reference at the same epochs, and the map thinned to one point per cell."""
+    the reference at the same epochs, the error over time, and the map thinned to its highest
+    point per cell (panels and poles stand out of the ground)."""
     r, t = evaluation.to_reference
     matched = evaluation.matched
     write_tum(matched.est, folder / "trajectory_aligned_tum.txt")
-    xy = (r.apply(points) + t)[:, :2] if len(points) else np.zeros((0, 2))
-    _, first = np.unique(np.floor(xy / MAP_XY_CELL).astype(np.int64), axis=0, return_index=True)
+    xyz = r.apply(points) + t if len(points) else np.zeros((0, 3))
+    xyz = xyz[np.argsort(-xyz[:, 2])]
+    _, highest = np.unique(
+        np.floor(xyz[:, :2] / MAP_XY_CELL).astype(np.int64), axis=0, return_index=True
+    )
     np.savez_compressed(
         folder / "picture.npz",
-        map_xy=xy[np.sort(first)].astype(np.float32),
+        map_xyz=xyz[highest].astype(np.float32),
         estimate_xy=matched.est.positions[:, :2],
         reference_xy=matched.ref.positions[:, :2],
+        error_t=evaluation.global_error.stamps - evaluation.global_error.stamps[0],
+        error_m=evaluation.global_error.horizontal,
     )

@@ -178,3 +178,27 @@ def test_a_killed_run_resumes_without_half_written_cells(tiny_bag: Path, tmp_pat
     code, output = compare(spec, out, workers=1)
     assert code == 0 and f"8 done ({finished} from an earlier run)" in output, output
     assert not list(out.glob("cells/.*")) and len(read_rows(out)) == 8
+
+
+def test_an_existing_scheduler_runs_the_cells(tiny_bag: Path, tmp_path: Path) -> None:
+    from distributed import LocalCluster
+
+    spec = write_spec(tmp_path, tiny_bag, filters="[none]", gnss="gnss: [none, all]\n")
+    with LocalCluster(
+        n_workers=1, threads_per_worker=1, processes=False, dashboard_address=":0"
+    ) as cluster:
+        result = CliRunner().invoke(
+            app,
+            [
+                "compare",
+                str(spec),
+                "--out",
+                str(tmp_path / "out"),
+                "--scheduler",
+                cluster.scheduler_address,
+            ],
+        )
+        assert result.exit_code == 0, result.output
+        prefixes = list(cluster.scheduler.task_prefixes)  # the cluster given ran the cells
+        assert any(str(p).startswith("cell") for p in prefixes), prefixes
+    assert [r["status"] for r in read_rows(tmp_path / "out")] == ["ok", "ok"]
