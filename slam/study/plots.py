@@ -138,7 +138,7 @@ def plot_trajectories(rows: list[dict[str, Any]], cells_dir: Path, path: Path) -
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_title(f"{rows[0]['bag']}: every variant, aligned as evaluated (mean error)")
-    ax.legend(fontsize=7, loc="best", markerscale=6)
+    ax.legend(fontsize=7, loc="upper right", markerscale=6)  # "best" would search the map
     err_ax.set_xlabel("time (s)")
     err_ax.set_ylabel("horizontal error (m)")
     err_ax.grid(alpha=0.3)

@@ -50,20 +50,19 @@ class StudyResult:
 
 
 @contextmanager
-def study_client(scheduler: str | None, workers: int | None) -> Iterator[tuple[Any, int]]:
-    """(Dask client, registration threads per task): an existing scheduler, or a local cluster of
-    one-threaded worker processes that share the machine's cores."""
+def study_client(scheduler: str | None, workers: int | None) -> Iterator[Any]:
+    """A Dask client: of an existing scheduler, or of a local cluster of `workers` one-threaded
+    processes (default one per core). A task's registration runs on its worker's one thread (see
+    `tasks.REGISTRATION_THREADS`), so N workers use N cores and no more."""
     from distributed import Client, LocalCluster
 
     if scheduler is not None:
         with Client(scheduler) as client:
-            yield client, 0  # a remote worker's tasks may use all its cores
+            yield client
         return
-    cores = os.cpu_count() or 1
-    n = workers or cores
     with (
         LocalCluster(
-            n_workers=n,
+            n_workers=workers or os.cpu_count() or 1,
             threads_per_worker=1,
             processes=True,
             dashboard_address=":0",  # no fixed port to clash with another cluster
@@ -71,7 +70,7 @@ def study_client(scheduler: str | None, workers: int | None) -> Iterator[tuple[A
         ) as cluster,
         Client(cluster) as client,
     ):
-        yield client, max(1, cores // n)
+        yield client
 
 
 def run_study(
@@ -104,9 +103,9 @@ def run_study(
     todo = [c for c in grid if c.id not in rows]
     result = StudyResult([], skipped=len(rows))
     if todo:
-        with study_client(scheduler, workers) as (client, threads):
+        with study_client(scheduler, workers) as client:
             dirs = (cells_dir, cache or out / "cache", bags_dir)
-            _run_cells(client, threads, todo, plans, spec, base, dirs, identities, rows, console)
+            _run_cells(client, todo, plans, spec, base, dirs, identities, rows, console)
     result.rows = [rows[c.id] for c in grid]
     result.failed = [r["cell"] for r in result.rows if r["status"] != "ok"]
     result.seconds = time.perf_counter() - started
@@ -136,7 +135,6 @@ def cell_identity(cell: Cell, plan: BagPlan, spec: StudySpec, base: dict[str, An
 
 def _run_cells(
     client: Any,
-    threads: int,
     todo: list[Cell],
     plans: dict[str, BagPlan],
     spec: StudySpec,
@@ -158,7 +156,7 @@ def _run_cells(
     }
     fronts = {
         (b, f): client.submit(
-            front_end_task, bags[b], f, base, cache_dir, threads,
+            front_end_task, bags[b], f, base, cache_dir,
             key=f"front-{slug(b)}-{slug(f)}-{token}",
         )
         for b, f in sorted({(c.bag, c.filter) for c in todo})

@@ -33,6 +33,7 @@ from slam.study.cache import FrontEndCache, content_hash, front_end_key
 from slam.study.cells import BagInput, BagPlan, Cell, slug
 from slam.study.spec import StudySpec
 
+REGISTRATION_THREADS = 1  # a Dask worker thread is the unit of parallelism: one core per task
 MAP_XY_CELL = 0.5  # m: the map under the trajectories picture, one point per cell
 
 
@@ -89,10 +90,10 @@ def plan_sim_config(plan: BagPlan, spec: StudySpec) -> SimConfig:
     return sim_config(path, {**overrides, "seed": plan.seed})
 
 
-def cell_config(base: dict[str, Any], bag: BagInput, threads: int) -> SlamConfig:
+def cell_config(base: dict[str, Any], bag: BagInput) -> SlamConfig:
     config = SlamConfig.model_validate(base)
     apply_meta_defaults(config, bag.paths[0])
-    config.odometry.threads = threads
+    config.odometry.threads = REGISTRATION_THREADS
     return config
 
 
@@ -101,10 +102,10 @@ def filter_names(label: str) -> list[str]:
 
 
 def front_end_task(
-    bag: BagInput, filter_label: str, base: dict[str, Any], cache_dir: Path, threads: int
+    bag: BagInput, filter_label: str, base: dict[str, Any], cache_dir: Path
 ) -> FrontEndInfo:
     """The bag's front end under this filter: from the cache, else computed and stored."""
-    config = cell_config(base, bag, threads)
+    config = cell_config(base, bag)
     chain = chain_from_names(filter_names(filter_label))
     bag_hash = content_hash(bag.paths, memo=cache_dir / "bag_hashes")
     key = front_end_key(bag_hash, chain.config(), config)
@@ -135,7 +136,7 @@ def run_cell(
     its evaluation into `cells/ID/` (in one rename; cell.json last), and return its table row."""
     cells_dir, cache_dir = dirs
     t0 = time.perf_counter()
-    config = cell_config(base, bag, threads=0)
+    config = cell_config(base, bag)
     config.gnss.enabled = cell.gnss.enabled
     config.gnss.dropout = cell.gnss.dropout_specs(bag.rows, bag.name)
     config.output.plots = spec.cell_plots
