@@ -6,15 +6,17 @@
 2. A second GNSS scenario over the same 8 (bag, filter) pairs, in the 2-worker folder whose cache
    holds their front ends: goal >= 3x cheaper than the first sweep.
 
-Times are the whole command's wall time (cluster start, tables and plots included).
+Times are the whole command's wall time (cluster start, tables and plots included). The drives
+are 60 s long, so a cell takes about a minute, still less than the minutes a real bag takes.
 
-    .venv/bin/python scripts/bench_compare.py --out /tmp/bench_compare      # about 10 minutes
+    .venv/bin/python scripts/bench_compare.py --out /tmp/bench_compare      # about 20 minutes
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
+import json
 import shutil
 import subprocess
 import sys
@@ -33,10 +35,16 @@ def sh(args: list[str]) -> float:
 
 
 def simulated(out: Path, preset: str, seconds: float) -> Path:
-    if not (out / "meta.json").exists():
+    if not (out / "meta.json").exists() or _seconds(out) != seconds:
+        shutil.rmtree(out, ignore_errors=True)
         config = ROOT / "configs" / "simulator" / f"{preset}.yaml"
         sh([*SLAM, "simulate", str(out), "--config", str(config), "--seconds", str(seconds)])
     return out / "run.bag"
+
+
+def _seconds(sim: Path) -> float | None:
+    """The drive length a simulation folder was made with."""
+    return json.loads((sim / "meta.json").read_text())["config"]["drive"]["seconds"]
 
 
 def spec(path: Path, bags: list[Path], gnss: str) -> Path:
@@ -57,7 +65,7 @@ def cells_ok(out: Path) -> int:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("/tmp/bench_compare"))
-    parser.add_argument("--seconds", type=float, default=20.0, help="simulated drive length")
+    parser.add_argument("--seconds", type=float, default=60.0, help="simulated drive length")
     args = parser.parse_args()
     out = args.out
     out.mkdir(parents=True, exist_ok=True)

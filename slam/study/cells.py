@@ -51,13 +51,15 @@ class BagPlan:
 
 @dataclass(frozen=True)
 class BagInput:
-    """A bag ready to map: its files, its reference (none: its own GNSS), its rows polygon."""
+    """A bag ready to map: its files, its reference (none: its own GNSS), its rows polygon, the
+    hash of its content."""
 
     name: str
     paths: tuple[Path, ...]
     reference: tuple[Path, ...]
     rows: Path | None
     simulated: bool
+    content: str
 
 
 @dataclass(frozen=True)

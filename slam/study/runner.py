@@ -150,7 +150,7 @@ def _run_cells(
     token = uuid.uuid4().hex[:8]  # task keys unique to this run (a shared scheduler remembers)
     bags = {
         name: client.submit(
-            prepare_bag, plans[name], spec, bags_dir, key=f"bag-{slug(name)}-{token}"
+            prepare_bag, plans[name], spec, bags_dir, cache_dir, key=f"bag-{slug(name)}-{token}"
         )
         for name in sorted({c.bag for c in todo})
     }

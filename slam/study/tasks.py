@@ -44,39 +44,27 @@ class FrontEndInfo:
     seconds: float  # what computing it took (when it was computed)
 
 
-def prepare_bag(plan: BagPlan, spec: StudySpec, bags_dir: Path) -> BagInput:
+def prepare_bag(plan: BagPlan, spec: StudySpec, bags_dir: Path, cache_dir: Path) -> BagInput:
     """A recorded bag as it is; a simulated one made once into `bags_dir/NAME/` (in one rename,
-    so a folder there is always complete)."""
+    so a folder there is always complete). Either way hashed once, for the front-end cache."""
     if plan.path is not None:
-        entry = plan.entry
         beside = plan.path.parent / "reference_tum.txt"
-        reference = (
-            (spec.resolve(entry.reference),)
-            if entry.reference is not None
-            else ((beside,) if beside.exists() else ())
-        )
+        if plan.entry.reference is not None:
+            reference: tuple[Path, ...] = (spec.resolve(plan.entry.reference),)
+        else:
+            reference = (beside,) if beside.exists() else ()
         rows = plan.path.parent / "rows.geojson"
-        return BagInput(plan.name, (plan.path,), reference, rows if rows.exists() else None, False)
-    assert plan.entry.simulate is not None
-    folder = bags_dir / slug(plan.name)
-    config = sim_config(
-        spec.resolve(plan.entry.simulate),
-        {
-            "drive.seconds": plan.entry.seconds,
-            "lidar.columns": plan.entry.columns,
-            "seed": plan.seed,
-        },
-    )
-    if not folder.exists():
-        with atomic_path(folder) as tmp:
-            run_simulation(config, tmp, workers=1)  # a worker is one process: no pool inside it
-    return BagInput(
-        plan.name,
-        (folder / bag_name(config),),
-        (folder / "reference_tum.txt",),
-        folder / "rows.geojson",
-        True,
-    )
+        paths, simulated, rows_file = (plan.path,), False, rows if rows.exists() else None
+    else:
+        folder = bags_dir / slug(plan.name)
+        config = plan_sim_config(plan, spec)
+        if not folder.exists():
+            with atomic_path(folder) as tmp:
+                run_simulation(config, tmp, workers=1)  # a worker is one process: no pool in it
+        paths, simulated, rows_file = (folder / bag_name(config),), True, folder / "rows.geojson"
+        reference = (folder / "reference_tum.txt",)
+    content = content_hash(paths, memo=cache_dir / "bag_hashes")
+    return BagInput(plan.name, paths, reference, rows_file, simulated, content)
 
 
 def plan_sim_config(plan: BagPlan, spec: StudySpec) -> SimConfig:
@@ -107,8 +95,7 @@ def front_end_task(
     """The bag's front end under this filter: from the cache, else computed and stored."""
     config = cell_config(base, bag)
     chain = chain_from_names(filter_names(filter_label))
-    bag_hash = content_hash(bag.paths, memo=cache_dir / "bag_hashes")
-    key = front_end_key(bag_hash, chain.config(), config)
+    key = front_end_key(bag.content, chain.config(), config)
 
     def make() -> FrontEnd:
         mapper = Mapper(config, chain if chain.filters else None)
