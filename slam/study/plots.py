@@ -108,11 +108,21 @@ def plot_trajectories(rows: list[dict[str, Any]], cells_dir: Path, path: Path) -
     underlay = max(
         shown, key=lambda r: (r["filter"] == "none", r["gnss"] == "all", r.get("gnss_used") or 0)
     )
-    fig, (ax, err_ax) = plt.subplots(
-        2, 1, figsize=(10, 9), layout="constrained", height_ratios=(3, 2)
-    )
     with np.load(pictures[underlay["cell"]]) as data:
         m, ref = data["map_xyz"], data["reference_xy"]
+    series = []
+    for r in shown:
+        with np.load(pictures[r["cell"]]) as data:
+            series.append((r, data["estimate_xy"], data["error_t"], data["error_m"]))
+    tracks = [ref] + [xy for _, xy, _, _ in series]
+    low_xy = np.min([tr.min(axis=0) for tr in tracks], 0)
+    high_xy = np.max([tr.max(axis=0) for tr in tracks], 0)
+    margin = max(10.0, 0.15 * float(np.max(high_xy - low_xy)))  # the drive and what is beside it
+    span = high_xy - low_xy + 2 * margin
+    map_height = float(np.clip(10.0 * span[1] / span[0], 2.5, 8.0))  # a long row: a low panel
+    fig, (ax, err_ax) = plt.subplots(
+        2, 1, figsize=(10, map_height + 4.0), layout="constrained", height_ratios=(map_height, 3.5)
+    )
     if len(m):
         low, high = np.percentile(m[:, 2], [5, 99])
         ax.scatter(
@@ -121,17 +131,10 @@ def plot_trajectories(rows: list[dict[str, Any]], cells_dir: Path, path: Path) -
         )  # fmt: skip
     ax.plot(ref[:, 0], ref[:, 1], "k--", linewidth=1.2, label="reference")
     colors = plt.get_cmap("tab20")
-    tracks = [ref]
-    for k, r in enumerate(shown):
-        with np.load(pictures[r["cell"]]) as data:
-            xy, t, e = data["estimate_xy"], data["error_t"], data["error_m"]
+    for k, (r, xy, t, e) in enumerate(series):
         label = f"{r['filter']}, {r['gnss']} ({r['mean_m']:.3f} m)"
         ax.plot(xy[:, 0], xy[:, 1], color=colors(k % 20), linewidth=0.9, label=label)
         err_ax.plot(t, e, color=colors(k % 20), linewidth=0.9, label=label)
-        tracks.append(xy)
-    low_xy = np.min([tr.min(axis=0) for tr in tracks], 0)
-    high_xy = np.max([tr.max(axis=0) for tr in tracks], 0)
-    margin = max(10.0, 0.15 * float(np.max(high_xy - low_xy)))  # the drive and what is beside it
     ax.set_xlim(low_xy[0] - margin, high_xy[0] + margin)
     ax.set_ylim(low_xy[1] - margin, high_xy[1] + margin)
     ax.set_aspect("equal", adjustable="box")
