@@ -39,6 +39,7 @@ from slam.study.tasks import (
 )
 
 POLL = 0.5  # s between progress updates
+CELL_PRIORITY = 10**9  # a cell is short and writes a result: before any front end that waits
 
 
 @dataclass
@@ -157,7 +158,7 @@ def _run_cells(
     fronts = {
         (b, f): client.submit(
             front_end_task, bags[b], f, base, cache_dir,
-            key=f"front-{slug(b)}-{slug(f)}-{token}",
+            key=f"front-{slug(b)}-{slug(f)}-{token}", priority=_expected_cost(plans[b], f),
         )
         for b, f in sorted({(c.bag, c.filter) for c in todo})
     }  # fmt: skip
@@ -165,6 +166,7 @@ def _run_cells(
         client.submit(
             run_cell, cell, bags[cell.bag], fronts[(cell.bag, cell.filter)], spec, base,
             (cells_dir, cache_dir), identities[cell.id], key=f"cell-{cell.id}-{token}",
+            priority=CELL_PRIORITY,
         ): cell
         for cell in todo
     }  # fmt: skip
@@ -204,6 +206,18 @@ def _run_cells(
     except KeyboardInterrupt:
         client.cancel(list(futures) + list(fronts.values()) + list(bags.values()))
         raise
+
+
+def _expected_cost(plan: BagPlan, filter_label: str) -> int:
+    """A front end's expected cost, for Dask's priority: the longest first, so that no long one
+    is left to run alone at the end. A bigger bag costs more (a simulated one: its duration), and
+    a filter removes points that the registration would otherwise work on."""
+    if plan.path is not None:
+        files = [plan.path] if plan.path.is_file() else list(plan.path.rglob("*"))
+        size = sum(f.stat().st_size for f in files if f.is_file()) / 1e6
+    else:
+        size = 10.0 * (plan.entry.seconds or 1000.0)
+    return int(size * (1.0 if filter_label == "none" else 0.7))
 
 
 def _running(client: Any, token: str) -> int:
