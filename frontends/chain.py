@@ -111,6 +111,11 @@ def _chain_of(entries: list[dict[str, Any]]) -> FilterChain:
     )
 
 
+def split_names(text: str) -> list[str]:
+    """'min_height, dbscan' -> ['min_height', 'dbscan']: a chain as the command line writes it."""
+    return [n.strip() for n in text.split(",") if n.strip()]
+
+
 def chain_entries(names: list[str]) -> list[dict[str, Any]]:
     """Filters named on a command line: a preset name (configs/filters/) or a filter config file
     (`.yaml`) stands for its whole list with its parameters, any other name for that filter

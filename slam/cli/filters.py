@@ -11,7 +11,7 @@ import numpy as np
 import typer
 from rich.table import Table
 
-from frontends.chain import FilterChain, build_chain, presets
+from frontends.chain import FilterChain, build_chain, presets, split_names
 from frontends.registry import available
 from frontends.scoring import score, semantic_kitti_classes, simulator_labels
 from slam.cli.common import ScanTopicOption, console, reports_errors
@@ -42,7 +42,7 @@ FilterConfigOption = Annotated[
 
 
 def _chain(names: str | None, config: Path | None) -> FilterChain:
-    chosen = [n.strip() for n in names.split(",") if n.strip()] if names else None
+    chosen = split_names(names) if names else None
     if not chosen and config is None:
         raise SlamError("name the filters with --filter, or a preset with --config")
     chain = build_chain(chosen, config)

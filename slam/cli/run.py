@@ -8,7 +8,7 @@ from typing import Annotated, Any
 
 import typer
 
-from frontends.chain import chain_from_names
+from frontends.chain import chain_from_names, split_names
 from slam.cli.common import ConfigOption, console, reports_errors
 from slam.cli.progress import progress_bars
 from slam.config import load_config
@@ -73,16 +73,16 @@ def run(
     if gnss_dropout:
         cfg.gnss.dropout = [*cfg.gnss.dropout, *gnss_dropout]
     dropout = GnssDropout.from_specs(cfg.gnss.dropout)
-    chain = (
-        chain_from_names([n.strip() for n in filters.split(",") if n.strip()]) if filters else None
-    )
+    chain = chain_from_names(split_names(filters)) if filters else None
     apply_meta_defaults(cfg, paths[0])
     mapper = Mapper(cfg, chain, dropout)
     with open_source(paths, cfg.input) as source, progress_bars() as bar:
         result = mapper.run(source, bar("mapping"), bar("loop closures", "candidates"))
         fmt = source.format
     filters_used = chain.report() if chain is not None else []
-    report = run_report(paths, fmt, cfg, result, filters_used, dropout, time.perf_counter() - started)
+    report = run_report(
+        paths, fmt, cfg, result, filters_used, dropout, time.perf_counter() - started
+    )
     write_outputs(result, cfg, out, report)
     _print_summary(result, report, out)
 

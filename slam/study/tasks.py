@@ -15,7 +15,7 @@ import numpy as np
 from evaluation.evaluate import Evaluation, EvaluationOptions, evaluate
 from evaluation.files import read_trajectory, write_tum
 from evaluation.reference import GnssReferenceConfig, load_reference
-from frontends.chain import chain_from_names
+from frontends.chain import chain_from_names, split_names
 from slam.backend import FrontEnd, MapperResult, solve
 from slam.config import SlamConfig
 from slam.errors import SlamError
@@ -85,16 +85,12 @@ def cell_config(base: dict[str, Any], bag: BagInput) -> SlamConfig:
     return config
 
 
-def filter_names(label: str) -> list[str]:
-    return [n.strip() for n in label.split(",") if n.strip()]
-
-
 def front_end_task(
     bag: BagInput, filter_label: str, base: dict[str, Any], cache_dir: Path
 ) -> FrontEndInfo:
     """The bag's front end under this filter: from the cache, else computed and stored."""
     config = cell_config(base, bag)
-    chain = chain_from_names(filter_names(filter_label))
+    chain = chain_from_names(split_names(filter_label))
     key = front_end_key(bag.content, chain.config(), config)
 
     def make() -> FrontEnd:
