@@ -128,6 +128,7 @@ def cell_identity(cell: Cell, plan: BagPlan, spec: StudySpec, base: dict[str, An
         "gnss": asdict(cell.gnss),
         "config": base,
         "align": spec.align,
+        "cell_plots": spec.cell_plots,
     }
     return hashlib.blake2b(
         json.dumps(identity, sort_keys=True).encode(), digest_size=16
