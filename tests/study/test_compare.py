@@ -64,9 +64,11 @@ def write_spec(
     return spec
 
 
-def compare(spec: Path, out: Path, workers: int = 2) -> tuple[int, str]:
+def compare(spec: Path, out: Path, workers: int = 2, cache: Path | None = None) -> tuple[int, str]:
+    """`slam compare`; `cache`: another study's front ends (the tests share the first one's)."""
+    extra = ["--cache", str(cache)] if cache is not None else []
     result = CliRunner().invoke(
-        app, ["compare", str(spec), "--out", str(out), "--workers", str(workers)]
+        app, ["compare", str(spec), "--out", str(out), "--workers", str(workers), *extra]
     )
     return result.exit_code, result.output
 
@@ -137,17 +139,21 @@ def test_rerun_skips_new_scenario_reuses_the_cache_config_change_invalidates(
     assert rows["tiny__none__periodic"]["front_end_cached"] == "True"  # no scan matching again
     assert len(list((out / "cache" / "front_end").glob("*.pkl"))) == 2
 
-    changed = write_spec(tmp_path / "changed", tiny_bag, odometry="{voxel_size: 1.5}")
+    changed = write_spec(
+        tmp_path / "changed", tiny_bag, "[none]", "gnss: [none]\n", odometry="{voxel_size: 1.5}"
+    )
     code, output = compare(changed, out)
-    assert code == 0 and "8 done (0 from an earlier run)" in output, output
-    assert len(list((out / "cache" / "front_end").glob("*.pkl"))) == 4
-    assert {r["front_end_cached"] for r in read_rows(out)} == {"False"}
+    assert code == 0 and "1 cells: 1 done (0 from an earlier run)" in output, output
+    assert len(list((out / "cache" / "front_end").glob("*.pkl"))) == 3  # a new key
+    assert [r["front_end_cached"] for r in read_rows(out)] == ["False"]
 
 
-def test_a_failing_cell_is_recorded_and_the_others_finish(tiny_bag: Path, tmp_path: Path) -> None:
+def test_a_failing_cell_is_recorded_and_the_others_finish(
+    tiny_bag: Path, study: tuple[Path, Path], tmp_path: Path
+) -> None:
     gnss = "gnss:\n  - none\n  - {name: bad_region, dropout: ['region:missing.geojson']}\n"
     spec = write_spec(tmp_path, tiny_bag, filters="[none, no_such_filter]", gnss=gnss)
-    code, output = compare(spec, tmp_path / "out")
+    code, output = compare(spec, tmp_path / "out", cache=study[1] / "cache")
     assert code == 1, output
     rows = {(r["filter"], r["gnss"]): r for r in read_rows(tmp_path / "out")}
     assert rows[("none", "none")]["status"] == "ok"
@@ -158,12 +164,15 @@ def test_a_failing_cell_is_recorded_and_the_others_finish(tiny_bag: Path, tmp_pa
     assert (tmp_path / "out" / "cells" / "tiny__none__bad_region" / "error.txt").exists()
 
 
-def test_a_killed_run_resumes_without_half_written_cells(tiny_bag: Path, tmp_path: Path) -> None:
+def test_a_killed_run_resumes_without_half_written_cells(
+    tiny_bag: Path, study: tuple[Path, Path], tmp_path: Path
+) -> None:
     gnss = "gnss:\n  - none\n  - all\n  - {name: out, outages: [0.5, 1, 1.5, 2, 2.5, 3], outage_start: 0.5}\n"
     spec = write_spec(tmp_path, tiny_bag, filters="[none]", gnss=gnss)
     out = tmp_path / "out"
     run = subprocess.Popen(
-        [sys.executable, "-m", "slam", "compare", str(spec), "--out", str(out), "--workers", "1"],
+        [sys.executable, "-m", "slam", "compare", str(spec), "--out", str(out), "--workers", "1",
+         "--cache", str(study[1] / "cache")],
         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
     )  # fmt: skip
     deadline = time.monotonic() + 240
@@ -175,12 +184,14 @@ def test_a_killed_run_resumes_without_half_written_cells(tiny_bag: Path, tmp_pat
     finished = len(list(out.glob("cells/*/cell.json")))
     assert 1 <= finished < 8
     assert not (out / "results.csv").exists()  # no table passed off as complete
-    code, output = compare(spec, out, workers=1)
+    code, output = compare(spec, out, workers=1, cache=study[1] / "cache")
     assert code == 0 and f"8 done ({finished} from an earlier run)" in output, output
     assert not list(out.glob("cells/.*")) and len(read_rows(out)) == 8
 
 
-def test_an_existing_scheduler_runs_the_cells(tiny_bag: Path, tmp_path: Path) -> None:
+def test_an_existing_scheduler_runs_the_cells(
+    tiny_bag: Path, study: tuple[Path, Path], tmp_path: Path
+) -> None:
     from distributed import LocalCluster
 
     spec = write_spec(tmp_path, tiny_bag, filters="[none]", gnss="gnss: [none, all]\n")
@@ -196,6 +207,8 @@ def test_an_existing_scheduler_runs_the_cells(tiny_bag: Path, tmp_path: Path) ->
                 str(tmp_path / "out"),
                 "--scheduler",
                 cluster.scheduler_address,
+                "--cache",
+                str(study[1] / "cache"),
             ],
         )
         assert result.exit_code == 0, result.output
