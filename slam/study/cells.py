@@ -6,6 +6,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from slam.errors import SlamError
 from slam.study.spec import BagEntry, GnssEntry, StudySpec
@@ -71,6 +72,17 @@ class Cell:
     @property
     def id(self) -> str:
         return f"{slug(self.bag)}__{slug(self.filter)}__{slug(self.gnss.name)}"
+
+    def row(self, status: str) -> dict[str, Any]:
+        """The start of the cell's table row: what it is, and how it went."""
+        return {
+            "cell": self.id,
+            "bag": self.bag,
+            "filter": self.filter,
+            "gnss": self.gnss.name,
+            "outage_s": self.gnss.outage_seconds,
+            "status": status,
+        }
 
 
 def gnss_scenarios(spec: StudySpec) -> list[GnssScenario]:

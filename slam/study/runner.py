@@ -240,12 +240,7 @@ def _failed(cell: Cell, future: Any, cells_dir: Path, identity: str) -> dict[str
     error = future.exception()
     message = f"{type(error).__name__}: {error}".splitlines()[0]
     row = {
-        "cell": cell.id,
-        "bag": cell.bag,
-        "filter": cell.filter,
-        "gnss": cell.gnss.name,
-        "outage_s": cell.gnss.outage_seconds,
-        "status": "failed",
+        **cell.row("failed"),
         "error": message,
     }
     folder = cells_dir / cell.id

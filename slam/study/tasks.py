@@ -144,12 +144,7 @@ def run_cell(
         (tmp / "metrics.json").write_text(json.dumps(summary, indent=2))
         _write_picture_data(tmp, evaluation, points)
         row = {
-            "cell": cell.id,
-            "bag": cell.bag,
-            "filter": cell.filter,
-            "gnss": cell.gnss.name,
-            "outage_s": cell.gnss.outage_seconds,
-            "status": "ok",
+            **cell.row("ok"),
             "mean_m": summary["global_error"]["mean"],
             "final_m": summary["global_error"]["final"],
             "max_m": summary["global_error"]["max"],
