@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
@@ -56,16 +57,22 @@ def describe_error(error: ValidationError, path: Path | str | None) -> str:
     return f"{path or 'config'}: {where}: {reason}{more}"
 
 
+def read_yaml(path: Path | str, missing: str) -> Any:
+    """A YAML file's content; a missing file (`missing` says what it should have been) or bad
+    YAML is one line naming the file."""
+    try:
+        return yaml.safe_load(Path(path).read_text())
+    except FileNotFoundError as exc:
+        raise SlamError(f"{path}: {missing}") from exc
+    except yaml.YAMLError as exc:
+        raise SlamError(f"{path}: not valid YAML ({exc.__class__.__name__})") from exc
+
+
 def load_config(path: Path | None = None, **overrides: dict) -> SlamConfig:
     """Defaults, then the YAML file, then per-section overrides (e.g. from command-line flags)."""
     data: dict = {}
     if path is not None:
-        try:
-            data = yaml.safe_load(Path(path).read_text()) or {}
-        except FileNotFoundError as exc:
-            raise SlamError(f"{path}: no such config file") from exc
-        except yaml.YAMLError as exc:
-            raise SlamError(f"{path}: not valid YAML ({exc.__class__.__name__})") from exc
+        data = read_yaml(path, "no such config file") or {}
         if not isinstance(data, dict):
             raise SlamError(f"{path}: a config file must be a mapping of sections")
     for section, values in overrides.items():

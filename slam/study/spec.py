@@ -7,10 +7,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Literal
 
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from slam.config import describe_error
+from slam.config import describe_error, read_yaml
 from slam.errors import SlamError
 
 
@@ -89,12 +88,7 @@ class StudySpec(_Entry):
 
 
 def load_spec(path: Path) -> StudySpec:
-    try:
-        data = yaml.safe_load(Path(path).read_text())
-    except FileNotFoundError as exc:
-        raise SlamError(f"{path}: no such study spec") from exc
-    except yaml.YAMLError as exc:
-        raise SlamError(f"{path}: not valid YAML ({exc.__class__.__name__})") from exc
+    data = read_yaml(path, "no such study spec")
     if not isinstance(data, dict):
         raise SlamError(f"{path}: a study spec is a mapping (name, bags, filters, gnss, ...)")
     try:
