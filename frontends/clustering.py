@@ -4,8 +4,8 @@ silhouette, Calinski-Harabasz and Davies-Bouldin."""
 from __future__ import annotations
 
 import numpy as np
-from scipy.sparse.csgraph import connected_components
-from scipy.spatial import cKDTree
+from scipy.sparse import csr_matrix
+from scipy.spatial.distance import cdist
 
 from frontends.grid_density import EpsGrid
 
@@ -40,35 +40,25 @@ def dbscan_noise(
     return noise
 
 
-def dbscan_labels(
-    points: np.ndarray, eps: float, min_samples: int, workers: int = -1
-) -> np.ndarray:
+def dbscan_labels(points: np.ndarray, eps: float, min_samples: int) -> np.ndarray:
     """Cluster index of every point, -1 for noise. Border points join the cluster of their
-    nearest core point."""
-    labels = np.full(len(points), -1, np.int64)
+    nearest core point. Memory grows with the points, not with the pairs within eps."""
     if len(points) == 0:
-        return labels
-    core = EpsGrid(points, eps).core(min_samples)
-    core_idx = np.flatnonzero(core)
-    if core_idx.size == 0:
-        return labels
-    core_tree = cKDTree(points[core_idx])
-    graph = core_tree.sparse_distance_matrix(core_tree, eps, output_type="coo_matrix")
-    _, component = connected_components(graph, directed=False)
-    labels[core_idx] = component
-    rest = np.flatnonzero(~core)
-    if rest.size:
-        d, nearest = core_tree.query(points[rest], k=1, distance_upper_bound=eps, workers=workers)
-        near = np.isfinite(d)
-        labels[rest[near]] = component[nearest[near]]
-    return labels
+        return np.full(0, -1, np.int64)
+    return EpsGrid(points, eps).labels(min_samples)
 
 
 def cluster_scores(
-    points: np.ndarray, labels: np.ndarray, sample: int = 3000, seed: int = 0
+    points: np.ndarray,
+    labels: np.ndarray,
+    sample: int = 3000,
+    population: int = 20000,
+    seed: int = 0,
 ) -> dict[str, float | int]:
-    """Silhouette (on a sample of at most `sample` points), Calinski-Harabasz and Davies-Bouldin
-    of a labelling, noise (-1) left out; NaN where fewer than two clusters."""
+    """Silhouette, Calinski-Harabasz and Davies-Bouldin of a labelling, noise (-1) left out; NaN
+    where fewer than two clusters. Calinski-Harabasz and Davies-Bouldin use every point; the
+    silhouette is the mean over `sample` points of their distances to a random `population`
+    (which holds them), an unbiased estimate that keeps a map of millions of points cheap."""
     clustered = labels >= 0
     pts, lab = points[clustered], labels[clustered]
     ids, lab = np.unique(lab, return_inverse=True)
@@ -93,19 +83,32 @@ def cluster_scores(
     sep = np.linalg.norm(centroids[:, None] - centroids[None], axis=2)
     np.fill_diagonal(sep, np.inf)
     db = float(np.mean(np.max((spread[:, None] + spread[None]) / sep, axis=1)))
-    rng = np.random.default_rng(seed)
-    pick = rng.choice(len(pts), min(sample, len(pts)), replace=False)
-    d = np.linalg.norm(pts[pick][:, None] - pts[None], axis=2)  # sample × all
-    mean_to = np.stack([np.bincount(lab, weights=row, minlength=k) for row in d]) / counts[None]
-    own = lab[pick]
-    a = (
-        mean_to[np.arange(len(pick)), own] * counts[own] / np.maximum(counts[own] - 1, 1)
-    )  # self excluded
-    mean_to[np.arange(len(pick)), own] = np.inf
-    b = mean_to.min(axis=1)
-    s = np.where(counts[own] > 1, (b - a) / np.maximum(a, b), 0.0)
     return result | {
-        "silhouette": float(s.mean()),
+        "silhouette": _silhouette(pts, lab, k, sample, population, seed),
         "calinski_harabasz": float(ch),
         "davies_bouldin": db,
     }
+
+
+def _silhouette(
+    pts: np.ndarray, lab: np.ndarray, k: int, sample: int, population: int, seed: int
+) -> float:
+    rng = np.random.default_rng(seed)
+    pop = rng.choice(len(pts), min(population, len(pts)), replace=False)
+    pop_pts, pop_lab = pts[pop], lab[pop]
+    pop_counts = np.bincount(pop_lab, minlength=k)
+    member = csr_matrix((np.ones(len(pop)), (np.arange(len(pop)), pop_lab)), shape=(len(pop), k))
+    pick = np.arange(min(sample, len(pop)))  # the population is in random order already
+    values = []
+    for rows in np.array_split(pick, max(1, len(pick) // 256)):
+        d = cdist(pop_pts[rows], pop_pts)  # rows × population
+        sums = np.asarray((member.T @ d.T).T)  # rows × clusters
+        own = pop_lab[rows]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            mean_to = sums / pop_counts[None]
+        a = sums[np.arange(len(rows)), own] / np.maximum(pop_counts[own] - 1, 1)  # self excluded
+        mean_to[np.arange(len(rows)), own] = np.inf
+        mean_to[:, pop_counts == 0] = np.inf
+        b = mean_to.min(axis=1)
+        values.append(np.where(pop_counts[own] > 1, (b - a) / np.maximum(a, b), 0.0))
+    return float(np.concatenate(values).mean())

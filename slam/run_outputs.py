@@ -4,7 +4,6 @@ effective config and the run report."""
 
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 from typing import Any
@@ -15,7 +14,7 @@ from scipy.spatial.transform import Rotation
 from evaluation.files import write_tum
 from evaluation.trajectory import Trajectory
 from slam.config import SlamConfig, write_config
-from slam.io.atomic import atomic_path
+from slam.io.json_report import write_json
 from slam.mapper import MapperResult
 from slam.outputs.degeneracy_plot import render_degeneracy
 from slam.outputs.map_json import write_map_json
@@ -103,14 +102,5 @@ def write_outputs(
         **report.get("seconds", {}),
         **{f"write_{k}": v for k, v in seconds.items()},
     }
-    with atomic_path(out / "run.json") as tmp:
-        tmp.write_text(json.dumps(report, indent=2, default=_jsonable))
+    write_json(out / "run.json", report)
     return points
-
-
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    raise TypeError(f"{type(value).__name__} is not JSON serializable")

@@ -21,9 +21,6 @@ class DbscanConfig(FilterConfig):
     min_samples: int = Field(
         10, ge=1, description="points (itself included) that make a point core"
     )
-    workers: int = Field(
-        -1, description="threads for labelling clusters in `scores` (-1: all cores)"
-    )
 
 
 class Dbscan(Filter):
@@ -40,4 +37,4 @@ class Dbscan(Filter):
         """Silhouette, Calinski-Harabasz and Davies-Bouldin of the clustering of a scan or a map
         (with the fixed eps, as the study scored its maps)."""
         c: DbscanConfig = self.config
-        return cluster_scores(points, dbscan_labels(points, c.eps, c.min_samples, c.workers))
+        return cluster_scores(points, dbscan_labels(points, c.eps, c.min_samples))

@@ -12,6 +12,9 @@ from slam.cli import demo as demo_cmd
 from slam.cli import evaluate as evaluate_cmd
 from slam.cli import filters as filters_cmd
 from slam.cli import info as info_cmd
+from slam.cli import layers as layers_cmd
+from slam.cli import map2d as map2d_cmd
+from slam.cli import room as room_cmd
 from slam.cli import run as run_cmd
 from slam.cli import simulate as simulate_cmd
 from slam.cli.common import state
@@ -52,6 +55,9 @@ app.command("filters")(filters_cmd.filters)
 app.command("compare")(compare_cmd.compare)
 app.command("filter")(filters_cmd.filter_bag)
 app.command("score-filter")(filters_cmd.score_filter)
+app.command("map2d")(map2d_cmd.map2d)
+app.command("room")(room_cmd.room)
+app.command("layers")(layers_cmd.layers)
 
 
 def main() -> None:

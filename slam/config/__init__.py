@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
@@ -17,6 +17,8 @@ from slam.config.odometry import OdometryConfig
 from slam.config.output import OutputConfig
 from slam.errors import SlamError
 
+M = TypeVar("M", bound=BaseModel)
+
 __all__ = [
     "GnssConfig",
     "GraphConfig",
@@ -29,6 +31,7 @@ __all__ = [
     "SubmapConfig",
     "TimeFieldConfig",
     "load_config",
+    "load_model",
     "write_config",
 ]
 
@@ -85,7 +88,28 @@ def load_config(path: Path | None = None, **overrides: dict) -> SlamConfig:
         raise SlamError(describe_error(exc, path)) from exc
 
 
-def write_config(config: SlamConfig, path: Path) -> None:
+def load_model(model: type[M], path: Path | None = None, **overrides: Any) -> M:
+    """A config model: defaults, then the YAML file's keys, then the overrides that are set
+    (command-line flags; a dict override sets keys of a section)."""
+    data: dict = {}
+    if path is not None:
+        data = read_yaml(path, "no such config file") or {}
+        if not isinstance(data, dict):
+            raise SlamError(f"{path}: a config file must be a mapping of keys")
+    for key, value in overrides.items():
+        if isinstance(value, dict):
+            given = {k: v for k, v in value.items() if v is not None}
+            if given:
+                data[key] = {**(data.get(key) or {}), **given}
+        elif value is not None:
+            data[key] = value
+    try:
+        return model.model_validate(data)
+    except ValidationError as exc:
+        raise SlamError(describe_error(exc, path)) from exc
+
+
+def write_config(config: BaseModel, path: Path) -> None:
     """Write the effective config next to a result, so every result says how it was made."""
     from slam.io.atomic import atomic_path
 

@@ -166,8 +166,15 @@ class BagSource:
 
     def resolve_topic(self, kind: RecordKind, required: bool = True) -> str | None:
         """The configured topic of a kind, else the single topic of its message type."""
-        configured = getattr(self.config, f"{kind}_topic")
-        types = KIND_TYPES[kind]
+        return self.find_topic(
+            KIND_TYPES[kind], getattr(self.config, f"{kind}_topic"), KIND_FLAGS[kind], required
+        )
+
+    def find_topic(
+        self, types: tuple[str, ...], configured: str | None, flag: str, required: bool = True
+    ) -> str | None:
+        """`configured`, checked to be of one of `types`, else the single topic of those types
+        (several: an error naming `flag`, the option that chooses)."""
         if configured:
             conns = self.connections(configured)
             if conns[0].msgtype not in types:
@@ -182,11 +189,16 @@ class BagSource:
             if len(candidates) > 1:
                 raise SlamError(
                     f"{self.path}: several {msgtype} topics ({', '.join(candidates)}); "
-                    f"choose one with {KIND_FLAGS[kind]}"
+                    f"choose one with {flag}"
                 )
         if required:
             raise SlamError(f"{self.path}: no {' or '.join(types)} topic in the bag")
         return None
+
+    def messages(self, topic: str) -> Iterator[Any]:
+        """A topic's deserialized messages in bag order."""
+        for connection, _, rawdata in self.raw_messages(self.connections(topic)):
+            yield self.reader.deserialize(rawdata, connection.msgtype)
 
     # -- streaming -------------------------------------------------------------------------------
     def decode_message(self, connection: Connection, msg: Any) -> Record:

@@ -16,7 +16,13 @@ from rosbags.rosbag2 import Writer as Ros2Writer
 from rosbags.typesys import Stores, get_typestore
 
 from slam.io.atomic import atomic_path
-from slam.io.messages import imu_message, make_header, navsatfix_message
+from slam.io.messages import (
+    imu_message,
+    laserscan_message,
+    make_header,
+    navsatfix_message,
+    odometry_message,
+)
 from slam.io.pointcloud2 import make_pointcloud2
 from slam.io.records import GnssFix, ImuSample
 from slam.io.stamps import sec_to_ns
@@ -105,3 +111,15 @@ class BagWriter:
     def write_gnss(self, topic: str, fix: GnssFix) -> None:
         msg = navsatfix_message(self.typestore, fix, self._next_seq(topic))
         self.write(topic, "sensor_msgs/msg/NavSatFix", msg, fix.stamp)
+
+    def write_laserscan(self, topic: str, stamp: float, frame_id: str, **fields: Any) -> None:
+        """A LaserScan; `fields` are `laserscan_message`'s (angle_min, ranges, ...)."""
+        msg = laserscan_message(
+            self.typestore, stamp, frame_id, seq=self._next_seq(topic), **fields
+        )
+        self.write(topic, "sensor_msgs/msg/LaserScan", msg, stamp)
+
+    def write_odometry(self, topic: str, stamp: float, pose: np.ndarray) -> None:
+        """A planar Odometry at (x, y, yaw), odom to base_link."""
+        msg = odometry_message(self.typestore, stamp, pose, seq=self._next_seq(topic))
+        self.write(topic, "nav_msgs/msg/Odometry", msg, stamp)

@@ -59,3 +59,60 @@ def navsatfix_message(typestore: Any, fix: GnssFix, seq: int = 0) -> Any:
         position_covariance=fix.covariance.reshape(-1).astype(np.float64),
         position_covariance_type=int(fix.covariance_type),
     )
+
+
+def laserscan_message(
+    typestore: Any,
+    stamp: float,
+    frame_id: str,
+    angle_min: float,
+    angle_increment: float,
+    ranges: np.ndarray,
+    range_min: float,
+    range_max: float,
+    time_increment: float = 0.0,
+    scan_time: float = 0.0,
+    seq: int = 0,
+) -> Any:
+    """A `sensor_msgs/LaserScan`; ray i at `angle_min + i * angle_increment`."""
+    ranges = np.asarray(ranges, dtype=np.float32)
+    return typestore.types["sensor_msgs/msg/LaserScan"](
+        header=make_header(typestore, stamp, frame_id, seq),
+        angle_min=float(angle_min),
+        angle_max=float(angle_min + (ranges.size - 1) * angle_increment),
+        angle_increment=float(angle_increment),
+        time_increment=float(time_increment),
+        scan_time=float(scan_time),
+        range_min=float(range_min),
+        range_max=float(range_max),
+        ranges=ranges,
+        intensities=np.zeros(0, dtype=np.float32),
+    )
+
+
+def odometry_message(
+    typestore: Any,
+    stamp: float,
+    pose: np.ndarray,
+    frame_id: str = "odom",
+    child_frame_id: str = "base_link",
+    seq: int = 0,
+) -> Any:
+    """A planar `nav_msgs/Odometry` at (x, y, yaw), twist left zero."""
+    t = typestore.types
+    x, y, yaw = (float(v) for v in pose)
+    pose_msg = t["geometry_msgs/msg/Pose"](
+        position=t["geometry_msgs/msg/Point"](x=x, y=y, z=0.0),
+        orientation=t["geometry_msgs/msg/Quaternion"](
+            x=0.0, y=0.0, z=float(np.sin(yaw / 2)), w=float(np.cos(yaw / 2))
+        ),
+    )
+    zero = t["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0)
+    return t["nav_msgs/msg/Odometry"](
+        header=make_header(typestore, stamp, frame_id, seq),
+        child_frame_id=child_frame_id,
+        pose=t["geometry_msgs/msg/PoseWithCovariance"](pose=pose_msg, covariance=np.zeros(36)),
+        twist=t["geometry_msgs/msg/TwistWithCovariance"](
+            twist=t["geometry_msgs/msg/Twist"](linear=zero, angular=zero), covariance=np.zeros(36)
+        ),
+    )

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -73,29 +74,64 @@ def decode_pointcloud2(msg: Any, config: InputConfig, where: str) -> Scan:
     )
 
 
-def decode_laserscan(msg: Any, where: str) -> Scan:
-    """A planar scan to points in its frame (z = 0); invalid ranges dropped.
+@dataclass
+class LaserRays:
+    """A LaserScan's valid returns: ray i at `angles[i]`, `offsets[i]` seconds after the stamp
+    (the ROS convention: the stamp is the first ray). `index` is each ray's place in the message;
+    `dropped` counts the invalid ranges by reason."""
 
-    Ray i is at angle `angle_min + i * angle_increment` and time `i * time_increment` after the
-    stamp (the ROS convention: the stamp is the first ray).
-    """
+    stamp: float
+    frame_id: str
+    angles: np.ndarray
+    ranges: np.ndarray
+    offsets: np.ndarray
+    index: np.ndarray
+    dropped: dict[str, int]
+
+    def points(self) -> np.ndarray:
+        """(N, 2) in the scanner's frame."""
+        return np.column_stack(
+            [self.ranges * np.cos(self.angles), self.ranges * np.sin(self.angles)]
+        )
+
+
+def laser_rays(msg: Any) -> LaserRays:
+    """The valid rays of a `sensor_msgs/LaserScan`: finite and within [range_min, range_max]
+    (and above zero: the (0, 0) no-returns some drivers write)."""
     ranges = np.asarray(msg.ranges, dtype=np.float64)
-    angles = float(msg.angle_min) + np.arange(ranges.size) * float(msg.angle_increment)
-    valid = (
-        np.isfinite(ranges) & (ranges >= float(msg.range_min)) & (ranges <= float(msg.range_max))
-    )
+    rmin, rmax = float(msg.range_min), float(msg.range_max)
+    finite = np.isfinite(ranges)
+    reasons = {
+        "nan": np.isnan(ranges),
+        "inf": np.isinf(ranges),
+        "below_range_min": finite & ((ranges < rmin) | (ranges <= 0)),
+        "above_range_max": finite & (ranges > rmax),
+    }
+    valid = ~np.logical_or.reduce(list(reasons.values()))
     index = np.flatnonzero(valid)
-    r, a = ranges[index], angles[index]
-    points = np.column_stack([r * np.cos(a), r * np.sin(a), np.zeros_like(r)])
-    intensities = np.asarray(msg.intensities, dtype=np.float32)
     time_increment = float(msg.time_increment)
-    stamp = stamp_to_sec(msg.header.stamp)
-    return Scan(
-        stamp=stamp,
-        points=points,
+    return LaserRays(
+        stamp=stamp_to_sec(msg.header.stamp),
         frame_id=str(msg.header.frame_id),
-        intensity=intensities[index] if intensities.size == ranges.size else None,
-        time=index * time_increment if time_increment > 0 else None,
-        sweep_start=stamp,
-        source_index=index,
+        angles=float(msg.angle_min) + index * float(msg.angle_increment),
+        ranges=ranges[index],
+        offsets=index * time_increment if time_increment > 0 else np.zeros(index.size),
+        index=index,
+        dropped={k: int(v.sum()) for k, v in reasons.items()},
+    )
+
+
+def decode_laserscan(msg: Any, where: str) -> Scan:
+    """A planar scan to points in its frame (z = 0); invalid ranges dropped."""
+    rays = laser_rays(msg)
+    xy = rays.points()
+    intensities = np.asarray(msg.intensities, dtype=np.float32)
+    return Scan(
+        stamp=rays.stamp,
+        points=np.column_stack([xy, np.zeros(len(xy))]),
+        frame_id=rays.frame_id,
+        intensity=intensities[rays.index] if intensities.size == len(msg.ranges) else None,
+        time=rays.offsets if float(msg.time_increment) > 0 else None,
+        sweep_start=rays.stamp,
+        source_index=rays.index,
     )
