@@ -11,7 +11,7 @@ import numpy as np
 class Placement:
     pose: np.ndarray  # (x, y, yaw): scan frame to map frame
     rmse: float  # of the matched points' distances to their walls, m
-    matched: int
+    matched: int  # points within the robust scale of a wall at the end
     iterations: int
 
 
@@ -70,6 +70,8 @@ def icp_to_walls(
         if np.linalg.norm(step[:2]) < 1e-7 and abs(step[2]) < 1e-8:
             break
     dist, _ = nearest_on_segments(transform(points, pose), segments)
-    keep = dist <= max_distance
+    near = dist[dist <= max_distance]
+    scale = max(4.685 * 1.4826 * float(np.median(near)), min_scale) if near.size else min_scale
+    keep = dist <= scale
     rmse = float(np.sqrt(np.mean(dist[keep] ** 2))) if keep.any() else float("nan")
     return Placement(pose, rmse, int(keep.sum()), done)

@@ -174,6 +174,11 @@ def _sector_walls(
             raise ValueError(
                 f"no wall found in sector {k} (of 4) of the room: {len(group)} points there"
             )
+        if abs(fit.line.normal @ out) < np.cos(np.pi / 4):
+            raise ValueError(
+                f"no wall found in sector {k} (of 4) of the room: its best line runs "
+                f"along the sector, not across it"
+            )
         if searched is not group:  # found on the far half, fitted to the whole sector
             fit = refine_line(group, fit.line, config.inlier_distance)
         found.append((_facing(fit.line, out), int(fit.inliers.sum()), fit.rmse))

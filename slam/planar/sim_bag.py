@@ -55,12 +55,13 @@ def simulate_laser_bag(
     invalid: float = 0.01,
     fmt: BagFormat = "ros1",
     start: float = 1_700_000_000.0,
-) -> PlanarTrack:
+) -> tuple[PlanarTrack, dict[str, int]]:
     """Write /scan (LaserScan, laser frame = base frame) and /odom (exact odometry) to `path`;
-    returns the true track (times from 0)."""
+    returns the true track (bag times) and how many rays were made spurious or invalid."""
     rng = np.random.default_rng(seed)
     track = drive.track()
     end = track.stamps[-1] - scanner.scan_time
+    made = {"scans": 0, "spurious": 0, "invalid": 0}
     with BagWriter(path, fmt) as bag:
         for t in np.arange(0.0, track.stamps[-1], 1.0 / odom_rate):
             bag.write_odometry("/odom", start + t, track.pose_at(np.array([t]))[0])
@@ -71,6 +72,9 @@ def simulate_laser_bag(
             ranges[fake] = rng.uniform(scanner.range_min, 3.0, fake.sum())
             bad = rng.random(ranges.size) < invalid
             ranges[bad] = rng.choice([np.nan, np.inf, scanner.range_max + 5.0], bad.sum())
+            made["scans"] += 1
+            made["spurious"] += int((fake & ~bad).sum())
+            made["invalid"] += int(bad.sum())
             bag.write_laserscan(
                 "/scan",
                 start + t,
@@ -83,4 +87,4 @@ def simulate_laser_bag(
                 time_increment=scanner.time_increment,
                 scan_time=scanner.scan_time,
             )
-    return PlanarTrack(track.stamps + start, track.x, track.y, track.yaw)
+    return PlanarTrack(track.stamps + start, track.x, track.y, track.yaw), made

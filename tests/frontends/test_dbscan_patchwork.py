@@ -160,3 +160,44 @@ def test_range_grown_eps_keeps_a_far_wall_that_a_fixed_eps_calls_noise() -> None
     assert grown[is_stray].mean() > 0.9  # stray returns are still noise
     keep = get_filter("dbscan", {"eps": 0.3, "min_samples": 10, "eps_per_m": 0.04})(Scan(0.0, pts))
     np.testing.assert_array_equal(keep, ~grown)
+
+
+def brute_dbscan(pts: np.ndarray, eps: float, min_samples: int) -> np.ndarray:
+    """DBSCAN from its definition: core points joined within eps, border points to the cluster
+    of their nearest core point."""
+    d = np.linalg.norm(pts[:, None] - pts[None], axis=2)
+    core = (d <= eps).sum(axis=1) >= min_samples
+    labels = np.full(len(pts), -1)
+    cluster = 0
+    for seed in np.flatnonzero(core):
+        if labels[seed] >= 0:
+            continue
+        stack = [seed]
+        labels[seed] = cluster
+        while stack:
+            i = stack.pop()
+            for j in np.flatnonzero((d[i] <= eps) & core & (labels < 0)):
+                labels[j] = cluster
+                stack.append(j)
+        cluster += 1
+    for i in np.flatnonzero(~core):
+        near = np.flatnonzero(core & (d[i] <= eps))
+        if near.size:
+            labels[i] = labels[near[np.argmin(d[i, near])]]
+    return labels
+
+
+@pytest.mark.parametrize("flat", [False, True])
+def test_dbscan_labels_match_the_definition(flat: bool) -> None:
+    rng = np.random.default_rng(4)
+    centres = [(0, 0, 0), (2.5, 0, 0), (0, 2.5, 0), (2.5, 2.5, 0)]
+    pts = np.vstack(
+        [rng.normal(c, 0.35, (150, 3)) for c in centres] + [rng.uniform(-2, 5, (200, 3))]
+    )
+    if flat:
+        pts[:, 2] = 0.0  # a 2D map
+    for eps, min_samples in [(0.3, 5), (0.45, 8)]:
+        got, want = dbscan_labels(pts, eps, min_samples), brute_dbscan(pts, eps, min_samples)
+        np.testing.assert_array_equal(got < 0, want < 0)
+        pairs = set(zip(got[got >= 0], want[want >= 0]))
+        assert len(pairs) == len(set(got[got >= 0])) == len(set(want[want >= 0]))  # a bijection

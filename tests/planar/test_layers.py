@@ -1,0 +1,119 @@
+"""Layered scans (the swiftlet-house study): circles, ICP on a wall map, half-cups on a wall."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from slam.cli import app
+from slam.planar.circles import fit_circle
+from slam.planar.icp2d import icp_to_walls, transform
+from slam.planar.layers import LayersConfig, analyse_layers
+from slam.planar.sim2d import FloorPlan, PlanarScanner
+
+WALLS = np.array([[-1.2, 0.8, 1.2, 0.8], [1.2, 0.8, 1.2, -0.6], [-1.2, -0.6, -1.2, 0.8]])
+# half-cups stuck on the nest wall (y = 0.8): x, radius, from, to (m)
+CUPS = [(-0.6, 0.030, 0.04, 0.16), (0.0, 0.050, 0.06, 0.18), (0.6, 0.070, 0.02, 0.20)]
+HEIGHTS = [round(0.01 * k, 3) for k in range(25)]
+
+
+def layer_scans(moved: bool, seed: int = 0) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """One 0.1° scan per height, in the scanner's frame; with `moved`, the scanner is set down
+    a little off (±2 cm, ±0.6°) for each layer. Also the true poses."""
+    rng = np.random.default_rng(seed)
+    scanner = PlanarScanner(increment=np.deg2rad(0.1), noise=0.001, range_max=5)
+    scans, poses = [], []
+    for h in HEIGHTS:
+        cups = [[x, 0.8, r] for x, r, z0, z1 in CUPS if z0 <= h <= z1]
+        pose = rng.normal(0, [0.02, 0.02, 0.01]) if moved else np.zeros(3)
+        ranges = scanner.scan(FloorPlan(WALLS, cups), pose, rng)
+        ok = np.isfinite(ranges)
+        a = scanner.angles[ok]
+        scans.append(np.column_stack([ranges[ok] * np.cos(a), ranges[ok] * np.sin(a)]))
+        poses.append(pose)
+    return scans, poses
+
+
+def test_circle_fit_exact_and_on_a_short_noisy_arc() -> None:
+    a = np.linspace(0.3, 2.0, 30)
+    pts = np.column_stack([0.5 + 0.04 * np.cos(a), -1 + 0.04 * np.sin(a)])
+    c = fit_circle(pts)
+    assert c.centre == pytest.approx([0.5, -1.0], abs=1e-9) and c.radius == pytest.approx(0.04)
+    noisy = pts + np.random.default_rng(0).normal(0, 0.001, pts.shape)
+    on_line = fit_circle(noisy, (np.array([0.0, -1.0]), np.array([1.0, 0.0])))
+    assert on_line.centre[1] == pytest.approx(-1.0, abs=1e-12)  # kept on the line
+    assert on_line.radius == pytest.approx(0.04, abs=0.001)
+    assert fit_circle(pts[:2]) is None
+
+
+def test_icp_puts_a_scan_back_on_its_walls() -> None:
+    scans, poses = layer_scans(moved=True)
+    placement = icp_to_walls(scans[10], WALLS)  # a layer with all three cups
+    assert placement.pose[:2] == pytest.approx(poses[10][:2], abs=0.001)
+    assert placement.pose[2] == pytest.approx(poses[10][2], abs=0.001)
+    assert placement.rmse < 0.002
+    moved = transform(scans[10], placement.pose)
+    assert np.median(np.abs(moved[:, 1] - 0.8)[moved[:, 1] > 0.79]) < 0.002
+
+
+def test_half_cups_radii_within_3_mm_and_their_extent_over_the_layers() -> None:
+    scans, _ = layer_scans(moved=True, seed=1)
+    cloud, layers, objects = analyse_layers(scans, HEIGHTS, LayersConfig(), WALLS)
+    assert cloud.shape[1] == 3 and set(np.unique(cloud[:, 2])) == set(HEIGHTS)
+    assert len(objects) == len(CUPS)
+    for obj, (x, r, z0, z1) in zip(sorted(objects, key=lambda o: o.centres[0][0]), CUPS):
+        assert np.mean(obj.centres, axis=0) == pytest.approx([x, 0.8], abs=0.003)
+        assert np.max(np.abs(np.array(obj.radii) - r)) < 0.003
+        assert min(obj.heights) == pytest.approx(z0, abs=0.011)
+        assert max(obj.heights) == pytest.approx(z1, abs=0.011)
+    for layer in layers:  # every layer's wall is the nest wall, well fitted
+        assert abs(layer.wall.distance(np.array([[0.0, 0.8]]))[0]) < 0.002
+        assert layer.wall_rmse < 0.002
+
+
+def test_without_the_wall_map_a_moved_scanner_smears_the_objects() -> None:
+    """What ICP is for: set down off by centimetres, the layers no longer line up."""
+    scans, _ = layer_scans(moved=True, seed=1)
+    _, _, objects = analyse_layers(scans, HEIGHTS, LayersConfig())
+    assert len(objects) > len(CUPS)
+
+
+def write_csv(path: Path, points: np.ndarray) -> None:
+    angle = np.degrees(np.arctan2(points[:, 1], points[:, 0]))
+    dist = np.linalg.norm(points, axis=1) * 1000
+    path.write_text("".join(f"{a:.4f},{d:.2f}\n" for a, d in zip(angle, dist)))
+
+
+def test_layers_cli_with_csv_layers_heights_and_a_wall_map(tmp_path: Path) -> None:
+    scans, _ = layer_scans(moved=True, seed=2)
+    files = []
+    for k, scan in enumerate(scans):
+        files.append(tmp_path / f"layer{k:02d}.csv")
+        write_csv(files[-1], scan)
+    walls = tmp_path / "walls.csv"
+    walls.write_text("x1,y1,x2,y2\n" + "".join(",".join(map(str, w)) + "\n" for w in WALLS))
+    out = tmp_path / "nests"
+    args = ["layers", *map(str, files), "--height-step", "0.01", "--wall-map", str(walls)]
+    result = CliRunner().invoke(app, [*args, "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    report = json.loads((out / "layers.json").read_text())
+    radii = sorted(o["median_radius_m"] for o in report["objects"])
+    assert radii == pytest.approx([c[1] for c in CUPS], abs=0.003)
+    assert len(report["layers"]) == len(HEIGHTS)
+    assert all(lr["placement"]["rmse_m"] < 0.003 for lr in report["layers"])
+    rows = np.loadtxt(out / "objects.csv", delimiter=",", skiprows=1)
+    assert rows.shape == (3, 8)
+    assert (out / "layers.png").stat().st_size > 10_000 and (out / "cloud.ply").exists()
+    # heights must match the scans
+    bad = CliRunner().invoke(
+        app, [*args[:-4], "--heights", "0.1,0.2", "--out", str(tmp_path / "x")]
+    )
+    assert bad.exit_code == 2 and "2 heights for 25 scans" in bad.output
+    assert not (tmp_path / "x").exists()
+    walls.write_text("1,2,3\n")
+    bad = CliRunner().invoke(app, [*args, "--out", str(tmp_path / "x")])
+    assert bad.exit_code == 2 and "walls.csv" in bad.output
