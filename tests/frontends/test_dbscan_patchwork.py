@@ -199,5 +199,5 @@ def test_dbscan_labels_match_the_definition(flat: bool) -> None:
     for eps, min_samples in [(0.3, 5), (0.45, 8)]:
         got, want = dbscan_labels(pts, eps, min_samples), brute_dbscan(pts, eps, min_samples)
         np.testing.assert_array_equal(got < 0, want < 0)
-        pairs = set(zip(got[got >= 0], want[want >= 0]))
+        pairs = set(zip(got[got >= 0], want[want >= 0], strict=True))
         assert len(pairs) == len(set(got[got >= 0])) == len(set(want[want >= 0]))  # a bijection

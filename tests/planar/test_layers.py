@@ -65,7 +65,7 @@ def test_half_cups_radii_within_3_mm_and_their_extent_over_the_layers() -> None:
     cloud, layers, objects = analyse_layers(scans, HEIGHTS, LayersConfig(), WALLS)
     assert cloud.shape[1] == 3 and set(np.unique(cloud[:, 2])) == set(HEIGHTS)
     assert len(objects) == len(CUPS)
-    for obj, (x, r, z0, z1) in zip(sorted(objects, key=lambda o: o.centres[0][0]), CUPS):
+    for obj, (x, r, z0, z1) in zip(sorted(objects, key=lambda o: o.centres[0][0]), CUPS, strict=True):
         assert np.mean(obj.centres, axis=0) == pytest.approx([x, 0.8], abs=0.003)
         assert np.max(np.abs(np.array(obj.radii) - r)) < 0.003
         assert min(obj.heights) == pytest.approx(z0, abs=0.011)
@@ -85,7 +85,7 @@ def test_without_the_wall_map_a_moved_scanner_smears_the_objects() -> None:
 def write_csv(path: Path, points: np.ndarray) -> None:
     angle = np.degrees(np.arctan2(points[:, 1], points[:, 0]))
     dist = np.linalg.norm(points, axis=1) * 1000
-    path.write_text("".join(f"{a:.4f},{d:.2f}\n" for a, d in zip(angle, dist)))
+    path.write_text("".join(f"{a:.4f},{d:.2f}\n" for a, d in zip(angle, dist, strict=True)))
 
 
 def test_layers_cli_with_csv_layers_heights_and_a_wall_map(tmp_path: Path) -> None:

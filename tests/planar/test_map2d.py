@@ -79,7 +79,7 @@ def test_occupancy_grid_loads_as_map_server_reads_it(office_bag, mapped) -> None
         return int(image[image.shape[0] - 1 - row, col])  # row 0 of the image is the top
 
     track = sim["track"]
-    on_path = [pixel(x, y) for x, y in zip(track.x[::50], track.y[::50])]
+    on_path = [pixel(x, y) for x, y in zip(track.x[::50], track.y[::50], strict=True)]
     assert all(v == FREE for v in on_path)
     walls = [pixel(*p) for p in [(2.0, 0.0 + 0.01), (8.0 - 0.01, 2.5), (4.0 + 0.01, 1.0)]]
     assert walls == [OCCUPIED] * 3

@@ -116,7 +116,7 @@ def test_a_missing_wall_is_an_error() -> None:
 
 
 def write_ydlidar_csv(path: Path, angles: np.ndarray, ranges: np.ndarray) -> None:
-    rows = "\n".join(f"{math.degrees(a):.3f},{r * 1000:.1f},120" for a, r in zip(angles, ranges))
+    rows = "\n".join(f"{math.degrees(a):.3f},{r * 1000:.1f},120" for a, r in zip(angles, ranges, strict=True))
     path.write_text("Angle,Distance,Intensity\n" + rows + "\n")
 
 
