@@ -92,19 +92,26 @@ def plot_room(points: np.ndarray, room: Room, path: Path) -> None:
         ax.plot([x1, x2], [y1, y2], c="tab:gray", lw=0.8, ls=":")
     for wall in room.walls:
         (x1, y1), (x2, y2) = wall.segment.ends
-        ax.plot([x1, x2], [y1, y2], c="tab:blue", lw=1.5)
+        ax.plot([x1, x2], [y1, y2], c="tab:blue", lw=1)
         mid = 0.5 * (wall.segment.ends[0] + wall.segment.ends[1])
+        inward = mid + 0.25 * (room.centre - mid) / max(np.linalg.norm(room.centre - mid), 1e-9)
         ax.annotate(
             f"{wall.segment.length:.3f} m",
-            mid,
+            inward,
             color="tab:blue",
             fontsize=9,
             ha="center",
             va="center",
-            backgroundcolor="white",
         )
     if len(room.filled):
-        ax.scatter(room.filled[:, 0], room.filled[:, 1], s=3, c="tab:orange", label="filled gaps")
+        ax.scatter(
+            room.filled[:, 0],
+            room.filled[:, 1],
+            s=8,
+            c="tab:orange",
+            zorder=3,
+            label=f"filled gaps ({len(room.filled)} points)",
+        )
     ax.scatter([0], [0], marker="^", c="tab:green", s=60, label="scanner")
     a, b = room.dimensions
     ax.set_title(f"room {a:.3f} × {b:.3f} m, area {room.area:.2f} m²")
@@ -134,6 +141,11 @@ def plot_layers(layers: list[LayerResult], objects: list[TrackedObject], path: P
                 plt.Circle(circle.centre, circle.radius, fill=False, color=colour, lw=0.8)
             )
     top.set_aspect("equal")
+    centres = np.array([c for obj in objects for c in obj.centres])
+    if len(centres):  # the wall's stretch with the objects, not the whole room
+        reach = max(obj.max_radius for obj in objects)
+        top.set_xlim(centres[:, 0].min() - 4 * reach, centres[:, 0].max() + 4 * reach)
+        top.set_ylim(centres[:, 1].min() - 3 * reach, centres[:, 1].max() + 2 * reach)
     top.set_xlabel("x [m]")
     top.set_ylabel("y [m]")
     top.set_title(f"{len(layers)} layers from above, circles per object and layer")

@@ -13,29 +13,11 @@ from slam.cli import app
 from slam.planar.circles import fit_circle
 from slam.planar.icp2d import icp_to_walls, transform
 from slam.planar.layers import LayersConfig, analyse_layers
-from slam.planar.sim2d import FloorPlan, PlanarScanner
+from slam.planar.scenes import NEST_WALLS as WALLS
+from slam.planar.scenes import NESTS, layer_scans
 
-WALLS = np.array([[-1.2, 0.8, 1.2, 0.8], [1.2, 0.8, 1.2, -0.6], [-1.2, -0.6, -1.2, 0.8]])
-# half-cups stuck on the nest wall (y = 0.8): x, radius, from, to (m)
-CUPS = [(-0.6, 0.030, 0.04, 0.16), (0.0, 0.050, 0.06, 0.18), (0.6, 0.070, 0.02, 0.20)]
 HEIGHTS = [round(0.01 * k, 3) for k in range(25)]
-
-
-def layer_scans(moved: bool, seed: int = 0) -> tuple[list[np.ndarray], list[np.ndarray]]:
-    """One 0.1° scan per height, in the scanner's frame; with `moved`, the scanner is set down
-    a little off (±2 cm, ±0.6°) for each layer. Also the true poses."""
-    rng = np.random.default_rng(seed)
-    scanner = PlanarScanner(increment=np.deg2rad(0.1), noise=0.001, range_max=5)
-    scans, poses = [], []
-    for h in HEIGHTS:
-        cups = [[x, 0.8, r] for x, r, z0, z1 in CUPS if z0 <= h <= z1]
-        pose = rng.normal(0, [0.02, 0.02, 0.01]) if moved else np.zeros(3)
-        ranges = scanner.scan(FloorPlan(WALLS, cups), pose, rng)
-        ok = np.isfinite(ranges)
-        a = scanner.angles[ok]
-        scans.append(np.column_stack([ranges[ok] * np.cos(a), ranges[ok] * np.sin(a)]))
-        poses.append(pose)
-    return scans, poses
+CUPS = [(n.x, n.radius, n.bottom, n.top) for n in NESTS]
 
 
 def test_circle_fit_exact_and_on_a_short_noisy_arc() -> None:
@@ -51,7 +33,7 @@ def test_circle_fit_exact_and_on_a_short_noisy_arc() -> None:
 
 
 def test_icp_puts_a_scan_back_on_its_walls() -> None:
-    scans, poses = layer_scans(moved=True)
+    scans, poses = layer_scans(HEIGHTS, moved=True)
     placement = icp_to_walls(scans[10], WALLS)  # a layer with all three cups
     assert placement.pose[:2] == pytest.approx(poses[10][:2], abs=0.001)
     assert placement.pose[2] == pytest.approx(poses[10][2], abs=0.001)
@@ -61,11 +43,13 @@ def test_icp_puts_a_scan_back_on_its_walls() -> None:
 
 
 def test_half_cups_radii_within_3_mm_and_their_extent_over_the_layers() -> None:
-    scans, _ = layer_scans(moved=True, seed=1)
+    scans, _ = layer_scans(HEIGHTS, moved=True, seed=1)
     cloud, layers, objects = analyse_layers(scans, HEIGHTS, LayersConfig(), WALLS)
     assert cloud.shape[1] == 3 and set(np.unique(cloud[:, 2])) == set(HEIGHTS)
     assert len(objects) == len(CUPS)
-    for obj, (x, r, z0, z1) in zip(sorted(objects, key=lambda o: o.centres[0][0]), CUPS, strict=True):
+    for obj, (x, r, z0, z1) in zip(
+        sorted(objects, key=lambda o: o.centres[0][0]), CUPS, strict=True
+    ):
         assert np.mean(obj.centres, axis=0) == pytest.approx([x, 0.8], abs=0.003)
         assert np.max(np.abs(np.array(obj.radii) - r)) < 0.003
         assert min(obj.heights) == pytest.approx(z0, abs=0.011)
@@ -77,7 +61,7 @@ def test_half_cups_radii_within_3_mm_and_their_extent_over_the_layers() -> None:
 
 def test_without_the_wall_map_a_moved_scanner_smears_the_objects() -> None:
     """What ICP is for: set down off by centimetres, the layers no longer line up."""
-    scans, _ = layer_scans(moved=True, seed=1)
+    scans, _ = layer_scans(HEIGHTS, moved=True, seed=1)
     _, _, objects = analyse_layers(scans, HEIGHTS, LayersConfig())
     assert len(objects) > len(CUPS)
 
@@ -89,7 +73,7 @@ def write_csv(path: Path, points: np.ndarray) -> None:
 
 
 def test_layers_cli_with_csv_layers_heights_and_a_wall_map(tmp_path: Path) -> None:
-    scans, _ = layer_scans(moved=True, seed=2)
+    scans, _ = layer_scans(HEIGHTS, moved=True, seed=2)
     files = []
     for k, scan in enumerate(scans):
         files.append(tmp_path / f"layer{k:02d}.csv")

@@ -20,10 +20,10 @@ from slam.planar.laser_input import bag_laser_scans
 from slam.planar.map2d import Map2dConfig, build_map2d
 from slam.planar.occupancy import FREE, OCCUPIED, UNKNOWN, read_pgm
 from slam.planar.scan_map import project_scans
+from slam.planar.scenes import office
 from slam.planar.sim2d import PlanarScanner, distance_to_plan
 from slam.planar.sim_bag import LaserDrive, simulate_laser_bag
 from slam.planar.track import PlanarTrack
-from tests.planar.conftest import office_plan
 
 
 @pytest.fixture(scope="module")
@@ -91,7 +91,7 @@ def test_occupancy_grid_loads_as_map_server_reads_it(office_bag, mapped) -> None
 
 def test_each_beam_is_placed_from_the_pose_at_its_own_time(tmp_path: Path) -> None:
     """Spinning at 3 rad/s, a 0.1 s sweep turns 17°: beam times must be used."""
-    plan = office_plan()
+    plan = office()
     scanner = PlanarScanner(increment=np.deg2rad(1.0), noise=0.002, range_max=10)
     drive = LaserDrive(np.array([[1, 1], [3, 1.5]]), speed=0.5, spin_rate=3.0)
     track, _ = simulate_laser_bag(tmp_path / "spin.bag", plan, drive, scanner, seed=1, spurious=0)
@@ -136,7 +136,7 @@ def test_bad_input_is_one_line_and_writes_nothing(office_bag, tmp_path: Path) ->
 
 @pytest.mark.parametrize("fmt", ["ros2-sqlite3", "ros2-mcap"])
 def test_ros2_bags(fmt: str, tmp_path: Path) -> None:
-    plan = office_plan()
+    plan = office()
     scanner = PlanarScanner(increment=np.deg2rad(2.0), noise=0.005, range_max=10)
     drive = LaserDrive(np.array([[1, 1], [2.5, 1]]), speed=1.0)
     path = tmp_path / "drive"

@@ -13,17 +13,17 @@ from typer.testing import CliRunner
 from slam.cli import app
 from slam.planar.lines import Line, fit_line, iterations_needed, ransac_line, sequential_lines
 from slam.planar.room import RoomConfig, fit_room
-from slam.planar.sim2d import PlanarScanner
-from tests.planar.conftest import ROOM_H, ROOM_W, WINDOW, room_plan
+from slam.planar.scenes import ROOM_SCANNER as SCANNER_AT
+from slam.planar.scenes import ROOM_SIZE, WINDOW, study_room, ydlidar
 
-SCANNER_AT = np.array([2.3, 2.1])
+ROOM_W, ROOM_H = ROOM_SIZE
 
 
 def scan_room(seed: int = 0, noise: float = 0.01) -> tuple[np.ndarray, np.ndarray]:
     """Angles (rad) and ranges (m) of one YDLIDAR-like scan (0.5°) from inside the room, and the
     points in the scanner's frame; no-returns as range 0, as the YDLIDAR software writes them."""
-    scanner = PlanarScanner(increment=np.deg2rad(0.5), noise=noise, range_max=12)
-    ranges = scanner.scan(room_plan(), np.array([*SCANNER_AT, 0.0]), np.random.default_rng(seed))
+    scanner = ydlidar(noise)
+    ranges = scanner.scan(study_room(), np.array([*SCANNER_AT, 0.0]), np.random.default_rng(seed))
     return scanner.angles, np.where(np.isfinite(ranges), ranges, 0.0)
 
 
@@ -116,7 +116,9 @@ def test_a_missing_wall_is_an_error() -> None:
 
 
 def write_ydlidar_csv(path: Path, angles: np.ndarray, ranges: np.ndarray) -> None:
-    rows = "\n".join(f"{math.degrees(a):.3f},{r * 1000:.1f},120" for a, r in zip(angles, ranges, strict=True))
+    rows = "\n".join(
+        f"{math.degrees(a):.3f},{r * 1000:.1f},120" for a, r in zip(angles, ranges, strict=True)
+    )
     path.write_text("Angle,Distance,Intensity\n" + rows + "\n")
 
 
