@@ -154,3 +154,29 @@ def test_room_cli_bad_input_is_one_line(tmp_path: Path) -> None:
         app, ["room", str(bad), "--grouping", "octant", "--out", str(tmp_path / "o")]
     )
     assert result.exit_code == 2 and "grouping" in result.output
+
+
+def test_room_from_a_bag_topic(tmp_path: Path) -> None:
+    from slam.io.bag_writer import BagWriter
+
+    scanner = ydlidar()
+    bag = tmp_path / "room_ros2"  # a ROS2 bag folder
+    with BagWriter(bag, "ros2-sqlite3") as writer:
+        for k in range(2):
+            angles, ranges = scan_room(seed=k)
+            writer.write_laserscan(
+                "/ydlidar/scan",
+                10.0 + k,
+                "laser",
+                angle_min=angles[0],
+                angle_increment=scanner.increment,
+                ranges=ranges,
+                range_min=0.1,
+                range_max=12.0,
+            )
+    out = tmp_path / "room"
+    result = CliRunner().invoke(app, ["room", str(bag), "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    report = json.loads((out / "room.json").read_text())
+    assert report["counts"]["scans"] == 2
+    assert sorted(report["dimensions_m"]) == pytest.approx([ROOM_H, ROOM_W], rel=0.01)
