@@ -13,10 +13,15 @@ from slam.sim.simulation import simulate
 
 @pytest.fixture(scope="session")
 def sim_row(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """An 18 s row drive in high vegetation, 1024 columns: standstill, the headland with RTK, then
+    """An 18 s row drive in high vegetation, 512 columns: standstill, the headland with RTK, then
     into the corridor between the panels."""
     config = SimConfig.model_validate(
-        {"drive": {"seconds": 18.0}, "vegetation": {"level": "high"}, "seed": 2}
+        {
+            "drive": {"seconds": 18.0},
+            "vegetation": {"level": "high"},
+            "lidar": {"columns": 512},
+            "seed": 2,
+        }
     )
     out = tmp_path_factory.mktemp("sim_row")
     simulate(config, out)

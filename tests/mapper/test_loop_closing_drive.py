@@ -29,7 +29,7 @@ def serpentine(tmp_path_factory: pytest.TempPathFactory) -> Path:
             "seed": 4,
             "park": {"rows": 4, "row_length": 24.0},
             "vegetation": {"level": "low"},
-            "lidar": {"columns": 512},
+            "lidar": {"columns": 512, "beams": 32},  # half the rays: the suite stays short
             "drive": {
                 "scenario": "serpentine",
                 "corridors": 2,
