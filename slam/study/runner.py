@@ -54,7 +54,13 @@ class StudyResult:
 def study_client(scheduler: str | None, workers: int | None) -> Iterator[Any]:
     """A Dask client: of an existing scheduler, or of a local cluster of `workers` one-threaded
     processes (default one per core). A task's registration runs on its worker's one thread (see
-    `tasks.REGISTRATION_THREADS`), so N workers use N cores and no more."""
+    `tasks.REGISTRATION_THREADS`), so N workers use N cores and no more.
+
+    Dask starts its workers with MALLOC_TRIM_THRESHOLD_=65536, which also turns off glibc's
+    growing mmap threshold: every array over 128 KiB is then mapped, faulted in page by page and
+    unmapped again. Measured on a front end: 16 times the page faults, 4 times the system time,
+    27% longer, and the faults of two workers contend. Our workers start with glibc's defaults."""
+    import dask
     from distributed import Client, LocalCluster
 
     if scheduler is not None:
@@ -62,6 +68,7 @@ def study_client(scheduler: str | None, workers: int | None) -> Iterator[Any]:
             yield client
         return
     with (
+        dask.config.set({"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}),
         LocalCluster(
             n_workers=workers or os.cpu_count() or 1,
             threads_per_worker=1,

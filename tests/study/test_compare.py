@@ -215,3 +215,17 @@ def test_an_existing_scheduler_runs_the_cells(
         prefixes = list(cluster.scheduler.task_prefixes)  # the cluster given ran the cells
         assert any(str(p).startswith("cell") for p in prefixes), prefixes
     assert [r["status"] for r in read_rows(tmp_path / "out")] == ["ok", "ok"]
+
+
+def _worker_malloc_setting() -> str | None:
+    import os
+
+    return os.environ.get("MALLOC_TRIM_THRESHOLD_")
+
+
+def test_local_workers_start_with_glibc_malloc_defaults() -> None:
+    """Dask's MALLOC_TRIM_THRESHOLD_ makes every large array a fresh mapping (27% slower)."""
+    from slam.study.runner import study_client
+
+    with study_client(None, 1) as client:
+        assert list(client.run(_worker_malloc_setting).values()) == [None]
