@@ -19,8 +19,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from slam.outputs.ply import read_map_ply  # noqa: E402
+from slam.planar.laser_input import write_laser_csv  # noqa: E402
 from slam.planar.scenes import (  # noqa: E402
-    NEST_WALLS,
     NESTS,
     ROOM_SCANNER,
     ROOM_SIZE,
@@ -28,6 +28,7 @@ from slam.planar.scenes import (  # noqa: E402
     office,
     office_drive,
     study_room,
+    write_layer_files,
     ydlidar,
 )
 from slam.planar.sim2d import PlanarScanner, distance_to_plan  # noqa: E402
@@ -36,14 +37,6 @@ from slam.planar.sim_bag import simulate_laser_bag  # noqa: E402
 
 def slam(*args: str) -> None:
     subprocess.run([sys.executable, "-m", "slam", *args], check=True)
-
-
-def polar_csv(path: Path, points: np.ndarray) -> None:
-    """A YDLIDAR export: angle in degrees, distance in mm."""
-    angle = np.degrees(np.arctan2(points[:, 1], points[:, 0]))
-    dist = np.linalg.norm(points, axis=1) * 1000
-    rows = "".join(f"{a:.3f},{d:.1f}\n" for a, d in zip(angle, dist, strict=True))
-    path.write_text("angle,distance\n" + rows)
 
 
 def map2d_case(work: Path) -> tuple[Path, str]:
@@ -73,7 +66,7 @@ def room_case(work: Path) -> tuple[Path, str]:
     ok = np.isfinite(ranges)
     a = scanner.angles[ok]
     csv = work / "room.csv"
-    polar_csv(csv, np.column_stack([ranges[ok] * np.cos(a), ranges[ok] * np.sin(a)]))
+    write_laser_csv(csv, np.column_stack([ranges[ok] * np.cos(a), ranges[ok] * np.sin(a)]))
     out = work / "room"
     slam("room", str(csv), "--out", str(out))
     report = json.loads((out / "room.json").read_text())
@@ -91,12 +84,7 @@ def room_case(work: Path) -> tuple[Path, str]:
 def layers_case(work: Path) -> tuple[Path, str]:
     heights = [round(0.01 * k, 3) for k in range(25)]
     scans, _ = layer_scans(heights, moved=True, seed=1)
-    files = []
-    for k, scan in enumerate(scans):
-        files.append(work / f"layer{k:02d}.csv")
-        polar_csv(files[-1], scan)
-    walls = work / "walls.csv"
-    np.savetxt(walls, NEST_WALLS, delimiter=",", header="x1,y1,x2,y2", comments="")
+    files, walls = write_layer_files(work, scans)
     out = work / "layers"
     slam(
         "layers",

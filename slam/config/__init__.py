@@ -73,19 +73,7 @@ def read_yaml(path: Path | str, missing: str) -> Any:
 
 def load_config(path: Path | None = None, **overrides: dict) -> SlamConfig:
     """Defaults, then the YAML file, then per-section overrides (e.g. from command-line flags)."""
-    data: dict = {}
-    if path is not None:
-        data = read_yaml(path, "no such config file") or {}
-        if not isinstance(data, dict):
-            raise SlamError(f"{path}: a config file must be a mapping of sections")
-    for section, values in overrides.items():
-        merged = dict(data.get(section) or {})
-        merged.update({k: v for k, v in values.items() if v is not None})
-        data[section] = merged
-    try:
-        return SlamConfig.model_validate(data)
-    except ValidationError as exc:
-        raise SlamError(describe_error(exc, path)) from exc
+    return load_model(SlamConfig, path, **overrides)
 
 
 def load_model(model: type[M], path: Path | None = None, **overrides: Any) -> M:
@@ -95,7 +83,7 @@ def load_model(model: type[M], path: Path | None = None, **overrides: Any) -> M:
     if path is not None:
         data = read_yaml(path, "no such config file") or {}
         if not isinstance(data, dict):
-            raise SlamError(f"{path}: a config file must be a mapping of keys")
+            raise SlamError(f"{path}: a config file must be a mapping of keys (or sections)")
     for key, value in overrides.items():
         if isinstance(value, dict):
             given = {k: v for k, v in value.items() if v is not None}

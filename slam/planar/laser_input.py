@@ -84,6 +84,15 @@ def read_laser_csv(path: Path) -> tuple[np.ndarray, np.ndarray, int]:
     return np.deg2rad(data[keep, 0]), data[keep, 1] / 1000.0, int((~keep).sum())
 
 
+def write_laser_csv(path: Path, points: np.ndarray) -> None:
+    """Points (N, 2) in the scanner's frame as the YDLIDAR software exports a scan: a header,
+    then angle in degrees and distance in millimetres per row (what `read_laser_csv` reads)."""
+    angle = np.degrees(np.arctan2(points[:, 1], points[:, 0]))
+    dist = np.linalg.norm(points, axis=1) * 1000.0
+    rows = "".join(f"{a:.4f},{d:.2f}\n" for a, d in zip(angle, dist, strict=True))
+    path.write_text("angle,distance\n" + rows)
+
+
 def is_numeric_row(row: list[str]) -> bool:
     """Whether every cell of a CSV row is a number (not a header)."""
     try:

@@ -5,9 +5,11 @@ wall with half-cup nests."""
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
+from slam.planar.laser_input import write_laser_csv
 from slam.planar.sim2d import FloorPlan, PlanarScanner, box
 from slam.planar.sim_bag import LaserDrive
 
@@ -77,3 +79,15 @@ def layer_scans(
         scans.append(np.column_stack([ranges[ok] * np.cos(a), ranges[ok] * np.sin(a)]))
         poses.append(pose)
     return scans, poses
+
+
+def write_layer_files(folder: Path, scans: list[np.ndarray]) -> tuple[list[Path], Path]:
+    """The layers as YDLIDAR CSV files (layer00.csv, ...) and the nest wall map (walls.csv), as
+    `slam layers` reads them."""
+    files = []
+    for k, scan in enumerate(scans):
+        files.append(folder / f"layer{k:02d}.csv")
+        write_laser_csv(files[-1], scan)
+    walls = folder / "walls.csv"
+    walls.write_text("x1,y1,x2,y2\n" + "".join(",".join(map(str, w)) + "\n" for w in NEST_WALLS))
+    return files, walls

@@ -14,7 +14,7 @@ from slam.planar.circles import fit_circle
 from slam.planar.icp2d import icp_to_walls, transform
 from slam.planar.layers import LayersConfig, analyse_layers
 from slam.planar.scenes import NEST_WALLS as WALLS
-from slam.planar.scenes import NESTS, layer_scans
+from slam.planar.scenes import NESTS, layer_scans, write_layer_files
 
 HEIGHTS = [round(0.01 * k, 3) for k in range(25)]
 CUPS = [(n.x, n.radius, n.bottom, n.top) for n in NESTS]
@@ -66,20 +66,9 @@ def test_without_the_wall_map_a_moved_scanner_smears_the_objects() -> None:
     assert len(objects) > len(CUPS)
 
 
-def write_csv(path: Path, points: np.ndarray) -> None:
-    angle = np.degrees(np.arctan2(points[:, 1], points[:, 0]))
-    dist = np.linalg.norm(points, axis=1) * 1000
-    path.write_text("".join(f"{a:.4f},{d:.2f}\n" for a, d in zip(angle, dist, strict=True)))
-
-
 def test_layers_cli_with_csv_layers_heights_and_a_wall_map(tmp_path: Path) -> None:
     scans, _ = layer_scans(HEIGHTS, moved=True, seed=2)
-    files = []
-    for k, scan in enumerate(scans):
-        files.append(tmp_path / f"layer{k:02d}.csv")
-        write_csv(files[-1], scan)
-    walls = tmp_path / "walls.csv"
-    walls.write_text("x1,y1,x2,y2\n" + "".join(",".join(map(str, w)) + "\n" for w in WALLS))
+    files, walls = write_layer_files(tmp_path, scans)
     out = tmp_path / "nests"
     args = ["layers", *map(str, files), "--height-step", "0.01", "--wall-map", str(walls)]
     result = CliRunner().invoke(app, [*args, "--out", str(out)])
