@@ -253,34 +253,32 @@ class EpsGrid:
         self.eps = float(eps)
         self.eps2 = eps * eps * (1 + 1e-12)
 
+    def _original_order(self, sorted_values: np.ndarray) -> np.ndarray:
+        out = np.empty_like(sorted_values)
+        out[self.order] = sorted_values
+        return out
+
+    def _sorted_core(self, min_samples: int) -> np.ndarray:
+        every = np.ones(len(self.order), np.bool_)
+        return _count_at_least(
+            self.points, self.cell, self.starts, self.table, self.eps2, min_samples, every, every
+        )
+
     def noise(self, min_samples: int) -> np.ndarray:
         """DBSCAN's noise points (original order)."""
-        sorted_noise = _noise(
-            self.points, self.cell, self.starts, self.table, self.eps2, min_samples
+        return self._original_order(
+            _noise(self.points, self.cell, self.starts, self.table, self.eps2, min_samples)
         )
-        out = np.empty_like(sorted_noise)
-        out[self.order] = sorted_noise
-        return out
 
     def labels(self, min_samples: int) -> np.ndarray:
         """DBSCAN's cluster of every point (original order), numbered 0.., -1 for noise."""
-        every = np.ones(len(self.order), np.bool_)
-        core = _count_at_least(
-            self.points, self.cell, self.starts, self.table, self.eps2, min_samples, every, every
-        )
+        core = self._sorted_core(min_samples)
         roots = _core_components(self.points, core, self.eps)
         roots = _borders(self.points, self.cell, self.starts, self.table, self.eps2, core, roots)
-        out = np.full(len(roots), -1, np.int64)
         clustered = roots >= 0
-        out[self.order[clustered]] = np.unique(roots[clustered], return_inverse=True)[1]
-        return out
+        roots[clustered] = np.unique(roots[clustered], return_inverse=True)[1]
+        return self._original_order(roots)
 
     def core(self, min_samples: int) -> np.ndarray:
         """Per point (original order): at least `min_samples` points within eps, itself included."""
-        every = np.ones(len(self.order), np.bool_)
-        sorted_core = _count_at_least(
-            self.points, self.cell, self.starts, self.table, self.eps2, min_samples, every, every
-        )
-        out = np.empty_like(sorted_core)
-        out[self.order] = sorted_core
-        return out
+        return self._original_order(self._sorted_core(min_samples))
