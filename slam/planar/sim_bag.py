@@ -12,7 +12,7 @@ import numpy as np
 
 from slam.io.bag_writer import BagFormat, BagWriter
 from slam.planar.sim2d import FloorPlan, PlanarScanner
-from slam.planar.track import PlanarTrack
+from slam.planar.track import PlanarTrack, compose
 
 
 @dataclass
@@ -55,9 +55,11 @@ def simulate_laser_bag(
     invalid: float = 0.01,
     fmt: BagFormat = "ros1",
     start: float = 1_700_000_000.0,
+    laser_pose: np.ndarray | None = None,
 ) -> tuple[PlanarTrack, dict[str, int]]:
-    """Write /scan (LaserScan, laser frame = base frame) and /odom (exact odometry) to `path`;
-    returns the true track (bag times) and how many rays were made spurious or invalid."""
+    """Write /scan (LaserScan) and /odom (exact odometry of the base) to `path`; the scanner sits
+    at `laser_pose` (x, y, yaw) on the base (default: at its origin). Returns the base's true
+    track (bag times) and how many rays were made spurious or invalid."""
     rng = np.random.default_rng(seed)
     track = drive.track()
     end = track.stamps[-1] - scanner.scan_time
@@ -67,7 +69,10 @@ def simulate_laser_bag(
             bag.write_odometry("/odom", start + t, track.pose_at(np.array([t]))[0])
         for t in np.arange(0.0, end, 1.0 / scan_rate):
             ray_times = t + np.arange(len(scanner.angles)) * scanner.time_increment
-            ranges = scanner.scan(plan, track.pose_at(ray_times), rng)
+            poses = track.pose_at(ray_times)
+            if laser_pose is not None:
+                poses = compose(poses, np.asarray(laser_pose, dtype=np.float64))
+            ranges = scanner.scan(plan, poses, rng)
             fake = rng.random(ranges.size) < spurious
             ranges[fake] = rng.uniform(scanner.range_min, 3.0, fake.sum())
             bad = rng.random(ranges.size) < invalid

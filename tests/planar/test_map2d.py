@@ -144,3 +144,20 @@ def test_ros2_bags(fmt: str, tmp_path: Path) -> None:
     result = build_map2d([path], Map2dConfig())
     assert result.scan_map.counts["scans"] == 14
     assert np.mean(distance_to_plan(result.scan_map.points, plan) < 0.02) > 0.99
+
+
+def test_a_scanner_mounted_off_the_base_needs_its_laser_pose(tmp_path: Path) -> None:
+    plan = office()
+    scanner = PlanarScanner(increment=np.deg2rad(2.0), noise=0.005, range_max=10)
+    drive = LaserDrive(np.array([[1, 1], [3, 1], [3, 3]]), speed=1.0)
+    mount = (0.3, -0.1, 0.2)  # 30 cm ahead, 10 cm to the right, turned 11°
+    bag = tmp_path / "mounted.bag"
+    simulate_laser_bag(bag, plan, drive, scanner, seed=4, spurious=0, laser_pose=np.array(mount))
+    placed = build_map2d([bag], Map2dConfig(laser_pose=mount))
+    assert np.mean(distance_to_plan(placed.scan_map.points, plan) < 0.02) > 0.99
+    ignored = build_map2d([bag], Map2dConfig())
+    assert np.mean(distance_to_plan(ignored.scan_map.points, plan) < 0.02) < 0.5
+    result = CliRunner().invoke(
+        app, ["map2d", str(bag), "--laser-pose", "0.3,-0.1", "--out", str(tmp_path / "o")]
+    )
+    assert result.exit_code == 2 and "x,y,yaw" in result.output
