@@ -14,7 +14,8 @@ from slam.planar.circles import fit_circle
 from slam.planar.icp2d import icp_to_walls, transform
 from slam.planar.layers import LayersConfig, analyse_layers
 from slam.planar.scenes import NEST_WALLS as WALLS
-from slam.planar.scenes import NESTS, layer_scans, write_layer_files
+from slam.planar.scenes import NESTS, layer_scans, nest_layer, write_layer_files
+from slam.planar.sim2d import PlanarScanner
 
 HEIGHTS = [round(0.01 * k, 3) for k in range(25)]
 CUPS = [(n.x, n.radius, n.bottom, n.top) for n in NESTS]
@@ -90,3 +91,36 @@ def test_layers_cli_with_csv_layers_heights_and_a_wall_map(tmp_path: Path) -> No
     walls.write_text("1,2,3\n")
     bad = CliRunner().invoke(app, [*args, "--out", str(tmp_path / "x")])
     assert bad.exit_code == 2 and "walls.csv" in bad.output
+
+
+def test_layers_from_a_bag_with_a_heights_file(tmp_path: Path) -> None:
+    from slam.io.bag_writer import BagWriter
+
+    heights = HEIGHTS[::2]
+    scanner = PlanarScanner(increment=np.deg2rad(0.1), noise=0.001, range_max=5)
+    rng = np.random.default_rng(3)
+    bag = tmp_path / "layers.bag"
+    with BagWriter(bag, "ros1") as writer:
+        for k, h in enumerate(heights):  # one message per layer, no-returns as inf
+            writer.write_laserscan(
+                "/scan",
+                1.0 + k,
+                "laser",
+                angle_min=scanner.angle_min,
+                angle_increment=scanner.increment,
+                ranges=scanner.scan(nest_layer(h), np.zeros(3), rng),
+                range_min=0.05,
+                range_max=5.0,
+            )
+    listed = tmp_path / "heights.txt"
+    listed.write_text("\n".join(map(str, heights)) + "\n")
+    out = tmp_path / "nests"
+    result = CliRunner().invoke(
+        app, ["layers", str(bag), "--heights", str(listed), "--out", str(out)]
+    )
+    assert result.exit_code == 0, result.output
+    report = json.loads((out / "layers.json").read_text())
+    assert [lr["height"] for lr in report["layers"]] == heights
+    assert all(lr["points"] > 2000 for lr in report["layers"])
+    radii = sorted(o["median_radius_m"] for o in report["objects"])
+    assert radii == pytest.approx([c[1] for c in CUPS], abs=0.003)
