@@ -6,6 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from slam.planar.lines import nearest_segment
+
 
 @dataclass
 class Placement:
@@ -18,19 +20,6 @@ class Placement:
 def transform(points: np.ndarray, pose: np.ndarray) -> np.ndarray:
     c, s = np.cos(pose[2]), np.sin(pose[2])
     return points @ np.array([[c, s], [-s, c]]) + pose[:2]
-
-
-def nearest_on_segments(points: np.ndarray, segments: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """For each point: the distance to the nearest segment, and that segment's index."""
-    a, b = segments[:, :2], segments[:, 2:]
-    e = b - a
-    length2 = np.maximum(np.einsum("ij,ij->i", e, e), 1e-18)
-    rel = points[:, None] - a[None]  # (N, S, 2)
-    t = np.clip(np.einsum("nsk,sk->ns", rel, e) / length2, 0.0, 1.0)
-    closest = a[None] + t[..., None] * e[None]
-    dist = np.linalg.norm(points[:, None] - closest, axis=2)
-    which = dist.argmin(axis=1)
-    return dist[np.arange(len(points)), which], which
 
 
 def icp_to_walls(
@@ -54,7 +43,7 @@ def icp_to_walls(
     for _ in range(iterations):
         done += 1
         world = transform(points, pose)
-        dist, which = nearest_on_segments(world, segments)
+        dist, which = nearest_segment(world, segments)
         keep = dist <= max_distance
         if keep.sum() < 3:
             break
@@ -69,7 +58,7 @@ def icp_to_walls(
         pose += step
         if np.linalg.norm(step[:2]) < 1e-7 and abs(step[2]) < 1e-8:
             break
-    dist, _ = nearest_on_segments(transform(points, pose), segments)
+    dist, _ = nearest_segment(transform(points, pose), segments)
     near = dist[dist <= max_distance]
     scale = max(4.685 * 1.4826 * float(np.median(near)), min_scale) if near.size else min_scale
     keep = dist <= scale

@@ -228,3 +228,17 @@ def sequential_lines(
                 segments.append(Segment(found.line, float(t[lo]), float(t[hi]), int(hi - lo + 1)))
         remaining = remaining[~found.inliers]
     return segments
+
+
+def nearest_segment(points: np.ndarray, segments: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For each point (N, 2): the distance to the nearest of `segments` (x1, y1, x2, y2) and that
+    segment's index; one segment at a time, so memory stays with the points."""
+    best = np.full(len(points), np.inf)
+    which = np.zeros(len(points), np.int64)
+    for k, (x1, y1, x2, y2) in enumerate(np.asarray(segments, dtype=np.float64).reshape(-1, 4)):
+        a, e = np.array([x1, y1]), np.array([x2 - x1, y2 - y1])
+        t = np.clip((points - a) @ e / max(e @ e, 1e-18), 0.0, 1.0)
+        dist = np.linalg.norm(points - (a + t[:, None] * e), axis=1)
+        closer = dist < best
+        best[closer], which[closer] = dist[closer], k
+    return best, which

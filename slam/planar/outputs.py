@@ -19,17 +19,13 @@ from slam.planar.plots import plot_layers, plot_map2d, plot_occupancy, plot_room
 from slam.planar.room import Room, RoomConfig
 
 
-def _xyz(xy: np.ndarray, z: np.ndarray | float = 0.0) -> np.ndarray:
-    return np.column_stack([xy, np.broadcast_to(z, len(xy))])
-
-
 def write_map2d(result: Map2dResult, config: Map2dConfig, out: Path) -> dict[str, Any]:
     """map2d.png, map2d.pgm + map2d.yaml (map_server), occupancy.png, map2d_points.ply,
     map2d.json (counts, clustering scores, grid) and config.yaml."""
     with atomic_path(out) as tmp:
         tmp.mkdir()
         kept = result.scan_map.points[~result.noise]
-        write_map_ply(tmp / "map2d_points.ply", _xyz(kept), None)
+        write_map_ply(tmp / "map2d_points.ply", np.column_stack([kept, np.zeros(len(kept))]), None)
         pgm, meta = write_map_server(
             tmp / "map2d", result.grid, config.occupied_thresh, config.free_thresh
         )

@@ -7,6 +7,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from slam.planar.lines import nearest_segment
+
 
 @dataclass
 class FloorPlan:
@@ -89,12 +91,7 @@ class PlanarScanner:
 def distance_to_plan(points: np.ndarray, plan: FloorPlan) -> np.ndarray:
     """Each point's distance to the nearest wall or circle of the plan: how far a map is off."""
     points = np.asarray(points, dtype=np.float64)[:, :2]
-    best = np.full(len(points), np.inf)
-    if len(plan.segments):
-        a, e = plan.segments[:, :2], plan.segments[:, 2:] - plan.segments[:, :2]
-        for k in range(len(a)):  # one wall at a time: memory stays with the points
-            t = np.clip((points - a[k]) @ e[k] / max(e[k] @ e[k], 1e-18), 0.0, 1.0)
-            best = np.minimum(best, np.linalg.norm(points - (a[k] + t[:, None] * e[k]), axis=1))
+    best, _ = nearest_segment(points, plan.segments)
     for cx, cy, r in plan.circles:
         best = np.minimum(best, np.abs(np.linalg.norm(points - (cx, cy), axis=1) - r))
     return best
