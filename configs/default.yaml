@@ -87,6 +87,11 @@ loops:
   search_radius: 8.0  # m: anchors this far apart horizontally, plus the gate
   uncertainty_scale: 2.0  # multiplier on the graph's relative sigmas for the search and the gate (the odometry sigmas are calibrated on straight rows; turns and fast drives drift more)
   gate: 3.0  # sigmas of the relative uncertainty searched and accepted (the verification gate is chi-square on yaw and translation, at the probability of +-gate sigmas in 1-D)
+  place_recognition: false  # also take candidates from MapClosures' density-map features, wherever the estimate puts them (needs pip install 'solarslam[map_closures]'; verified like the rest)
+  place_density_resolution: 0.5  # m: cell of MapClosures' bird's-eye density image
+  place_density_threshold: 0.05  # density below which a cell counts as empty
+  place_hamming_threshold: 50  # largest Hamming distance of matched ORB features
+  place_min_inliers: 5  # RANSAC inliers a MapClosures match needs to be a candidate
   max_candidates: 3  # target submaps tried per query submap, nearest first
   target_voxel: 0.25  # m: target downsampling
   query_voxel: 0.4  # m: query downsampling

@@ -24,6 +24,7 @@ from slam.imu_graph import ImuInGraph, add_imu
 from slam.io.records import GnssFix
 from slam.loops import LoopSearch, closure_factor, search_loops
 from slam.odometry import step_sigmas
+from slam.place_recognition import place_matches
 from slam.placement import enu_alignment, level_transform
 from slam.submaps import Submap
 
@@ -102,6 +103,9 @@ def solve(
     loops = None
     if config.loops.enabled and len(front.submaps) >= 3:
         t0 = time.perf_counter()
+        place = (
+            place_matches(front.submaps, config.loops) if config.loops.place_recognition else None
+        )
         loops = search_loops(
             front.submaps,
             solution.poses,
@@ -110,6 +114,7 @@ def solve(
             graph.relative_covariance(solution),
             config.loops,
             loop_progress,
+            place,
         )
         if loops.accepted:
             for closure in loops.accepted:

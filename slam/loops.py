@@ -12,7 +12,7 @@ Fitness is scored off the ground, which fits at any shift and would hide which r
 from __future__ import annotations
 
 from collections import Counter
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from math import erf, sqrt
 
@@ -26,6 +26,7 @@ from scipy.stats import chi2
 
 from slam.config.loops import LoopConfig
 from slam.degeneracy import degeneracy_weighted_information
+from slam.place_recognition import PlaceMatch
 from slam.submaps import Submap
 from slam.voxel_hash import first_in_voxel
 
@@ -75,11 +76,19 @@ class LoopSearch:
     candidates: int
     accepted: list[LoopClosure] = field(default_factory=list)
     rejected: list[LoopRejection] = field(default_factory=list)
+    place_pairs: set[tuple[int, int]] | None = None  # pairs MapClosures proposed; None: not asked
 
     def summary(self) -> dict:
         """JSON-ready counts and the accepted closures, for run reports."""
+        place = None
+        if self.place_pairs is not None:
+            place = {
+                "proposed": len(self.place_pairs),
+                "accepted": sum((c.i, c.j) in self.place_pairs for c in self.accepted),
+            }
         return {
             "candidates": self.candidates,
+            "place_recognition": place,
             "accepted": len(self.accepted),
             "rejected": len(self.rejected),
             "rejected_by_reason": dict(Counter(r.reason for r in self.rejected)),
@@ -229,6 +238,7 @@ def verify(
     config: LoopConfig,
     i: int = -1,
     j: int = -1,
+    starts: Sequence[np.ndarray] = (),
 ) -> LoopClosure | LoopRejection:
     """Register the query (j's frame) onto the target (i's frame) from the estimate (j in i) and
     from offsets covering the gate; accept the best solution only if it fits, lies inside the gate
@@ -241,7 +251,8 @@ def verify(
 
     The gate is chi-square on (yaw, x, y, z) of the correction, with the innovation covariance:
     the relative covariance plus the closure's own noise (so a tight estimate does not reject
-    the registration's centimetres)."""
+    the registration's centimetres). `starts` (j in i, from place recognition) are tried first;
+    the gate still measures every solution from the estimate."""
     target = _downsample(target_points, config.target_voxel)
     query = _downsample(query_points, config.query_voxel, config.max_query_points)
     if target.shape[0] < 10 or query.shape[0] < 10:
@@ -275,9 +286,12 @@ def verify(
     point_to_plane = o3d.pipelines.registration.TransformationEstimationPointToPlane()
     criteria = o3d.pipelines.registration.ICPConvergenceCriteria(max_iteration=config.iterations)
     solutions: list[_Solution] = []
+    grid = []
     for offset in _hypotheses(covariance, config):
         start = estimate.copy()
         start[:3, 3] += estimate[:3, :2] @ offset
+        grid.append(start)
+    for start in [*starts, *grid]:
         if any(
             np.linalg.norm(s.pose[:3, 3] - start[:3, 3]) < config.distinct_distance
             for s in solutions
@@ -370,13 +384,15 @@ def search_loops(
     relative_covariance: Callable[[int, int], np.ndarray],
     config: LoopConfig,
     progress: Callable[[int, int], None] | None = None,
+    place: Sequence[PlaceMatch] | None = None,
 ) -> LoopSearch:
     """Candidates, then each verified against submap i and its neighbours, placed in i's frame
     through `poses` (the target then spans the query's extent even where i's does not); a
-    neighbour too close to j in time or travel is left out, lest j match its own pass."""
+    neighbour too close to j in time or travel is left out, lest j match its own pass.
+    `place` (MapClosures' matches) adds its pairs wherever the estimate puts them, and its
+    relative poses as starts."""
     pairs = _pairs(submaps, poses, travelled, stamps, relative_covariance, config)
     index = {s.anchor: k for k, s in enumerate(submaps)}
-    search = LoopSearch(candidates=len(pairs))
 
     def apart(a: int, b: int) -> bool:
         """Anchors a and b far enough apart in time and travel to be different passes."""
@@ -385,13 +401,26 @@ def search_loops(
             and abs(travelled[a] - travelled[b]) >= config.min_distance_gap
         )
 
+    starts: dict[tuple[int, int], list[np.ndarray]] = {}
+    for match in place or ():
+        if apart(match.i, match.j):
+            starts.setdefault((match.i, match.j), []).append(match.relative)
+    known = {(i, j) for i, j, _ in pairs}
+    for i, j in sorted(starts.keys() - known):
+        covariance = config.uncertainty_scale**2 * np.asarray(relative_covariance(i, j))
+        pairs.append((i, j, covariance))
+    search = LoopSearch(candidates=len(pairs), place_pairs=None if place is None else set(starts))
+
     for done, (i, j, covariance) in enumerate(pairs, start=1):
         k = index[i]
         frame = poses[i]
         near = [s for s in submaps[max(k - 1, 0) : k + 2] if s.anchor == i or apart(s.anchor, j)]
         target = np.concatenate([_in_frame(s, frame, poses) for s in near])
         estimate = np.linalg.solve(frame, poses[j])
-        result = verify(target, submaps[index[j]].points, estimate, covariance, config, i, j)
+        result = verify(
+            target, submaps[index[j]].points, estimate, covariance, config, i, j,
+            starts.get((i, j), ()),
+        )  # fmt: skip
         if isinstance(result, LoopClosure):
             search.accepted.append(result)
         else:

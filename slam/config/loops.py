@@ -36,6 +36,23 @@ class LoopConfig(BaseModel):
         description="sigmas of the relative uncertainty searched and accepted (the verification "
         "gate is chi-square on yaw and translation, at the probability of +-gate sigmas in 1-D)",
     )
+    place_recognition: bool = Field(
+        default=False,
+        description="also take candidates from MapClosures' density-map features, wherever the "
+        "estimate puts them (needs pip install 'solarslam[map_closures]'; verified like the rest)",
+    )
+    place_density_resolution: float = Field(
+        default=0.5, gt=0, description="m: cell of MapClosures' bird's-eye density image"
+    )
+    place_density_threshold: float = Field(
+        default=0.05, ge=0, lt=1, description="density below which a cell counts as empty"
+    )
+    place_hamming_threshold: int = Field(
+        default=50, ge=1, le=256, description="largest Hamming distance of matched ORB features"
+    )
+    place_min_inliers: int = Field(
+        default=5, ge=3, description="RANSAC inliers a MapClosures match needs to be a candidate"
+    )
     max_candidates: int = Field(
         default=3, ge=1, description="target submaps tried per query submap, nearest first"
     )
