@@ -17,7 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 from scipy.spatial.transform import Rotation
 
 from slam.degeneracy import adjoint
@@ -26,6 +26,7 @@ from slam.voxel_hash import key as _key
 from slam.voxel_hash import probe as _probe
 
 _FREE = 1.0  # m^-2: the information along a voxel's extended axes
+_BLOCKS = 16  # point blocks of the normal equations, shared among the threads
 
 
 @njit(cache=True, nogil=True)
@@ -94,19 +95,36 @@ def _refresh(count, s1, s2, mean, info, fresh, touched, n_touched, min_points, f
                 info[s, a, b] = acc
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, parallel=True)
 def _normal_equations(points, rot, trans, keys, slots, count, mean, info, inv, min_points, c2):
     """Gauss-Newton system for a left perturbation (rotation, translation) in the map frame:
-    q = exp(d) (R p + t), so dq/d(rotation) = -[q]x and dq/d(translation) = I."""  # noqa: D401
-    h = np.zeros((6, 6))
-    g = np.zeros(6)
+    q = exp(d) (R p + t), so dq/d(rotation) = -[q]x and dq/d(translation) = I. The points are
+    split into blocks summed on all threads (the refinement is a third of a scan's time)."""  # noqa: D401
+    n = points.shape[0]
+    blocks = min(_BLOCKS, max(n, 1))
+    hs = np.zeros((blocks, 6, 6))
+    gs = np.zeros((blocks, 6))
+    used = np.zeros(blocks, np.int64)
+    for k in prange(blocks):
+        used[k] = _block_equations(
+            points, k * n // blocks, (k + 1) * n // blocks, rot, trans, keys, slots, count,
+            mean, info, inv, min_points, c2, hs[k], gs[k],
+        )  # fmt: skip
+    return hs.sum(axis=0), gs.sum(axis=0), used.sum()
+
+
+@njit(cache=True, nogil=True)
+def _block_equations(
+    points, start, stop, rot, trans, keys, slots, count, mean, info, inv, min_points, c2, h, g
+):
+    """Add the points [start, stop) to h and g; returns how many had a voxel Gaussian."""  # noqa: D401
     used = 0
     b = np.empty((3, 3))  # -[q]x
     ob = np.empty((3, 3))  # info @ b
     q = np.empty(3)
     r = np.empty(3)
     orr = np.empty(3)
-    for p in range(points.shape[0]):
+    for p in range(start, stop):
         for a in range(3):
             q[a] = rot[a, 0] * points[p, 0] + rot[a, 1] * points[p, 1] + rot[a, 2] * points[p, 2]
             q[a] += trans[a]
@@ -144,7 +162,7 @@ def _normal_equations(points, rot, trans, keys, slots, count, mean, info, inv, m
             g[a] += w * (b[0, a] * orr[0] + b[1, a] * orr[1] + b[2, a] * orr[2])
             g[3 + a] += w * orr[a]
         used += 1
-    return h, g, used
+    return used
 
 
 def _exp(delta: np.ndarray) -> np.ndarray:

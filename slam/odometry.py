@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from kiss_icp.config import KISSConfig
 from kiss_icp.kiss_icp import KissICP
@@ -63,6 +64,8 @@ class Odometry:
         self.config = config
         self.sweep_period = sweep_period
         self.icp = KissICP(kiss_config(config))
+        if config.threads > 0:  # the refinement's threads, as KISS-ICP's
+            numba.set_num_threads(min(config.threads, numba.config.NUMBA_NUM_THREADS))
         self.gaussians = GaussianMap(config.refine_voxel, config.refine_radius)
         self.pose = np.eye(4)
         self._kiss_previous = np.eye(4)
