@@ -154,12 +154,14 @@ def main() -> None:
         "serpentine high": out / "sim_serpentine_high",
     }
     presets = {"row high": "row_high", "row open": "row_high", "row low": "row_low"}
-    bags = {
-        name: simulate(folder, presets.get(name, "serpentine_high"), args.seconds,
-                       "open" if name == "row open" else "park")
-        for name, folder in sims.items()
-    }  # fmt: skip
-    park = bags["row high"]
+    bags: dict[str, Path] = {}
+
+    def bag(sim: str) -> Path:
+        """The simulation's bag, simulated the first time a case asks for it."""
+        if sim not in bags:
+            bags[sim] = simulate(sims[sim], presets.get(sim, "serpentine_high"), args.seconds,
+                                 "open" if sim == "row open" else "park")  # fmt: skip
+        return bags[sim]
 
     def ends(sim: str) -> list[str]:
         return ["--gnss-dropout", f"region:{sims[sim] / 'rows.geojson'}"]
@@ -188,7 +190,7 @@ def main() -> None:
         if name not in args.cases:
             continue
         run = out / _slug(name)
-        reports[name] = slam_run(bags[sim], run, *extra)
+        reports[name] = slam_run(bag(sim), run, *extra)
         truth = sims[sim] / "reference_tum.txt"
         m = accuracy(run, truth, align)
         means[name] = m["global_error"]["mean"]
@@ -216,7 +218,7 @@ def main() -> None:
             for name in preset_cases:
                 sim, extra, align = cases[name]
                 run = out / f"{_slug(name)}_{preset}"
-                slam_run(bags[sim], run, *extra, "--filter", preset)
+                slam_run(bag(sim), run, *extra, "--filter", preset)
                 mean = accuracy(run, sims[sim] / "reference_tum.txt", align)["global_error"]["mean"]
                 cost = mean / means[name] - 1
                 worst = max(worst, cost)
@@ -230,6 +232,7 @@ def main() -> None:
     # Throughput on the same bag, in the same run: plain KISS-ICP and `slam run` alternate on the
     # first 600 scans, `slam run` measured by its own report (reading included in both).
     limit = 600
+    park = bag("row high")
     ratios = []
     for k in range(args.repeats):
         plain, _ = plain_kiss(park, limit)

@@ -1,5 +1,11 @@
-# The thesis' minimum-height filter: drop what is lower than 0.5 m above the ground under the sensor.
+# The thesis' minimum-height filter: drop what is lower than 0.5 m above the ground. The thesis
+# measured from a level plane under the sensor (`reference: sensor`, mount_height 1.0); that
+# plane rises and falls with the sensor over undulating ground, and the sheet it cuts through
+# the vegetation moves with it, which the scan matcher then holds still (5x the odometry error
+# on the simulated serpentine). Here the ground is the lowest return around each point.
 filters:
   - name: min_height
     height: 0.5
-    mount_height: 1.0
+    reference: local
+    ground_cell: 1.0
+    ground_window: 1

@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+from typing import Literal
+
 import numpy as np
 from pydantic import Field, model_validator
+from scipy.ndimage import minimum_filter
 from scipy.spatial import cKDTree
 
 from frontends.base import Filter, FilterConfig
@@ -57,13 +60,28 @@ class Crop(Filter):
 
 
 class MinHeightConfig(FilterConfig):
-    height: float = Field(0.5, description="m above the ground under the sensor")
-    mount_height: float = Field(1.0, gt=0, description="m, sensor above the ground")
+    height: float = Field(0.5, description="m above the ground")
+    reference: Literal["sensor", "local"] = Field(
+        "sensor",
+        description="which ground: 'sensor', a level plane mount_height under the sensor (the "
+        "thesis' filter); 'local', the lowest return around each point (follows the terrain)",
+    )
+    mount_height: float = Field(1.0, gt=0, description="m, sensor above the ground ('sensor')")
+    ground_cell: float = Field(1.0, gt=0, description="m: grid cell of the local ground")
+    ground_window: int = Field(
+        1, ge=0, description="cells each side whose lowest return is the local ground"
+    )
 
 
 class MinHeight(Filter):
-    """Drops points lower than `height` above the ground under the sensor; measured along
-    gravity where the scan carries it (from the IMU), else along the sensor's z axis."""
+    """Drops points lower than `height` above the ground; measured along gravity where the scan
+    carries it (from the IMU), else along the sensor's z axis.
+
+    The plane under the sensor rises and falls with the sensor: on undulating ground its cut
+    through the vegetation is a level sheet of returns that moves with the sensor, and the
+    scan matcher holds it still (on the simulated serpentine, odometry 0.145 m mean error
+    against 0.030 m unfiltered; 0.038 m cut at the true terrain). The local ground is where the
+    world puts it, whatever the sensor's height."""
 
     name = "min_height"
     Config = MinHeightConfig
@@ -71,7 +89,11 @@ class MinHeight(Filter):
     def keep(self, scan: Scan) -> np.ndarray:
         c: MinHeightConfig = self.config
         up = np.array([0.0, 0.0, 1.0]) if scan.gravity is None else -np.asarray(scan.gravity)
-        return scan.points @ up + c.mount_height >= c.height
+        up = up / np.linalg.norm(up)
+        height = scan.points @ up
+        if c.reference == "sensor":
+            return height + c.mount_height >= c.height
+        return height - local_ground(scan.points, up, c.ground_cell, c.ground_window) >= c.height
 
 
 class VoxelConfig(FilterConfig):
@@ -133,3 +155,21 @@ class StatisticalOutlier(Filter):
             r = np.linalg.norm(scan.points, axis=1)
             mean = mean / np.maximum(r / c.reference_range, 1.0) ** c.range_exponent
         return mean <= mean.mean() + c.std_ratio * mean.std()
+
+
+def local_ground(points: np.ndarray, up: np.ndarray, cell: float, window: int) -> np.ndarray:
+    """Per point, the height (along the unit `up`) of the lowest return within `window` cells of
+    its own on a level grid of `cell` metres: the ground where any is seen nearby, else the
+    lowest vegetation, never above the point itself."""
+    if len(points) == 0:
+        return np.zeros(0)
+    east = np.cross(up, [1.0, 0.0, 0.0] if abs(up[0]) < 0.9 else [0.0, 1.0, 0.0])
+    east /= np.linalg.norm(east)
+    level = points @ np.c_[east, np.cross(up, east)]
+    ij = np.floor(level / cell).astype(np.int64)
+    ij -= ij.min(axis=0) - window
+    lowest = np.full(ij.max(axis=0) + 1 + window, np.inf)
+    height = points @ up
+    np.minimum.at(lowest, (ij[:, 0], ij[:, 1]), height)
+    around = minimum_filter(lowest, size=2 * window + 1, mode="constant", cval=np.inf)
+    return around[ij[:, 0], ij[:, 1]]

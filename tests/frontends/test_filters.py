@@ -66,6 +66,52 @@ def test_min_height() -> None:
     assert not keep[lab["ground"][np.abs(scan.points[lab["ground"], 0]) < 10]].any()
 
 
+def _undulating(sensor_x: float, seed: int = 0) -> tuple[Scan, np.ndarray]:
+    """Ground undulating by +-0.3 m over 20 m, stems 0-0.9 m tall on it, seen by a sensor 1 m
+    above the ground at `sensor_x`; the points' true height above the ground."""
+    rng = np.random.default_rng(seed)
+
+    def terrain(x: np.ndarray) -> np.ndarray:
+        return 0.3 * np.sin(2 * np.pi * x / 20)
+
+    ground = rng.uniform(-25, 25, (20000, 2))
+    stems = rng.uniform(-25, 25, (20000, 2))
+    rise = rng.uniform(0, 0.9, 20000)
+    xy = np.r_[ground, stems]
+    above = np.r_[rng.normal(0, 0.01, 20000), rise]
+    world = np.c_[xy, terrain(xy[:, 0]) + above]
+    sensor = np.array([sensor_x, 0.0, terrain(np.array([sensor_x]))[0] + 1.0])
+    return Scan(0.0, world - sensor), above
+
+
+def test_min_height_from_the_local_ground_follows_the_terrain() -> None:
+    """The level plane under the sensor cuts the stems at heights that change with where the
+    sensor stands; the local ground cuts the same stems wherever it stands, about 0.5 m up."""
+    local, plane = [], []
+    for sensor_x in (0.0, 5.0, 15.0):  # a slope, a crest, a trough
+        scan, above = _undulating(sensor_x)
+        for masks, reference in ((local, "local"), (plane, "sensor")):
+            masks.append(get_filter("min_height", {"height": 0.5, "reference": reference})(scan))
+
+    def wrong(keep: np.ndarray) -> float:
+        return float(((keep & (above < 0.45)) | (~keep & (above >= 0.55))).mean())
+
+    # the lowest return of 3x3 m lies a little below the ground at the point where it slopes
+    assert max(wrong(k) for k in local) < 0.04 and min(above[k].min() for k in local) > 0.3
+    assert min(np.mean(local[0] == k) for k in local[1:]) > 0.98  # the same stems
+    assert max(wrong(k) for k in plane) > 0.2
+    assert min(np.mean(plane[0] == k) for k in plane[1:]) < 0.85
+
+
+def test_min_height_local_ground_is_the_lowest_return_nearby() -> None:
+    points = np.array([[0.2, 0.2, -1.0], [0.5, 0.5, 0.0], [1.5, 0.5, -0.2], [9.0, 9.0, 3.0]])
+    keep = get_filter("min_height", {"height": 0.5, "reference": "local", "ground_cell": 1.0})(
+        Scan(0.0, points)
+    )
+    # the ground is -1.0 for the first three (the third one cell over), the last point itself
+    np.testing.assert_array_equal(keep, [False, True, True, False])
+
+
 def test_ransac_ground_removes_sloped_ground_and_keeps_structure() -> None:
     scan, lab = scene()
     keep = get_filter("ransac_ground")(scan)
