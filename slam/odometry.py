@@ -130,8 +130,8 @@ class Odometry:
         return MotionPrior(previous @ motion, c.motion_prior_rotation, c.motion_prior_translation)
 
     def _cropped(self, scan: Scan) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
-        r = np.linalg.norm(scan.points, axis=1)
-        keep = (r >= self.config.min_range) & (r <= self.config.max_range)
+        r2 = np.einsum("ij,ij->i", scan.points, scan.points)
+        keep = (r2 >= self.config.min_range**2) & (r2 <= self.config.max_range**2)
         intensity = None if scan.intensity is None else scan.intensity[keep]
         return scan.points[keep], intensity, None if scan.time is None else scan.time[keep]
 

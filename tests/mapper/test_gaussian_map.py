@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from slam.gaussian_map import GaussianMap, MotionPrior
+from slam.gaussian_map import GaussianMap, MotionPrior, _so3_exp, _so3_log
 from slam.voxel_hash import first_in_voxel
 
 RNG = np.random.default_rng(7)
@@ -136,3 +136,13 @@ def test_first_in_voxel_keeps_one_real_point_per_cell() -> None:
     cells = np.floor(points[keep] / 0.5).astype(int)
     assert len({tuple(c) for c in cells}) == 64
     assert np.all(np.diff(keep) > 0)
+
+
+def test_rotation_exp_and_log_match_scipy() -> None:
+    rng = np.random.default_rng(0)
+    for scale in (1e-10, 1e-5, 0.1, 1.0):
+        for w in rng.normal(0, scale, (50, 3)):
+            if np.linalg.norm(w) > 3.0:
+                continue
+            np.testing.assert_allclose(_so3_exp(w), Rotation.from_rotvec(w).as_matrix(), atol=1e-12)
+            np.testing.assert_allclose(_so3_log(Rotation.from_rotvec(w).as_matrix()), w, atol=1e-8)
