@@ -10,6 +10,7 @@ against plain KISS-ICP on the same bag in the same run; KITTI's real-time factor
     .venv/bin/python scripts/bench_run.py --out /tmp/bench_run            # about 60 minutes
     .venv/bin/python scripts/bench_run.py --out /tmp/bench_run --seconds 40 --no-presets  # a look
     .venv/bin/python scripts/bench_run.py --out /tmp/bench_run --cases "row low, no GNSS"
+    .venv/bin/python scripts/bench_run.py --out /tmp/bench_run --cases --no-presets  # throughput
 """
 
 from __future__ import annotations
@@ -138,12 +139,19 @@ def main() -> None:
         "--no-presets", dest="presets", action="store_false", help="skip the filter presets"
     )
     parser.add_argument(
-        "--cases",
+        "--filters",
         nargs="+",
+        metavar="PRESET",
+        help="only these filter presets (default: every one in configs/filters)",
+    )
+    parser.add_argument(
+        "--cases",
+        nargs="*",
         choices=list(TARGETS),
         default=list(TARGETS),
         metavar="CASE",
-        help="run only these cases (the presets then only on those of them in PRESET_CASES)",
+        help="run only these cases (the presets then only on those of them in PRESET_CASES); "
+        "none at all: throughput and KITTI only",
     )
     args = parser.parse_args()
     out = args.out
@@ -208,7 +216,9 @@ def main() -> None:
     )
 
     if args.presets:
-        names = sorted(p.stem for p in (ROOT / "configs" / "filters").glob("*.yaml"))
+        names = args.filters or sorted(
+            p.stem for p in (ROOT / "configs" / "filters").glob("*.yaml")
+        )
         print(f"\nfilter presets against none (mean error; goal: at most {PRESET_COST:.0%} worse)")
         preset_cases = [c for c in PRESET_CASES if c in args.cases]
         print(f"{'preset':16s} " + " ".join(f"{c:>34s}" for c in preset_cases))
