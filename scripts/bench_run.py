@@ -215,7 +215,7 @@ def main() -> None:
         "0.095 m mean with GNSS at the row ends"
     )
 
-    if args.presets:
+    if args.presets and any(c in args.cases for c in PRESET_CASES):
         names = args.filters or sorted(
             p.stem for p in (ROOT / "configs" / "filters").glob("*.yaml")
         )
