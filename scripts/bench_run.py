@@ -254,10 +254,11 @@ def main() -> None:
         print(
             f"throughput pair {k + 1}: plain KISS-ICP {plain:5.1f} scans/s, slam run {ours:5.1f} scans/s"
         )
-    ratio = statistics.median(ratios)
-    print(
-        f"slam run / plain KISS-ICP throughput: {ratio:.2f}x (goal >= 0.8: {'met' if ratio >= 0.8 else 'NOT met'})"
-    )
+    if ratios:
+        ratio = statistics.median(ratios)
+        print(
+            f"slam run / plain KISS-ICP throughput: {ratio:.2f}x (goal >= 0.8: {'met' if ratio >= 0.8 else 'NOT met'})"
+        )
 
     if KITTI.is_dir():
         drive = out / "kitti" / "2011_09_26" / "2011_09_26_drive_0005_sync"
