@@ -26,6 +26,7 @@ from scipy.stats import chi2
 
 from slam.config.loops import LoopConfig
 from slam.degeneracy import degeneracy_weighted_information
+from slam.gaussian_map import GaussianMap
 from slam.place_recognition import PlaceMatch
 from slam.submaps import Submap
 from slam.voxel_hash import first_in_voxel
@@ -41,6 +42,9 @@ REASONS = (
 _GATED = [2, 3, 4, 5]  # yaw, x, y, z in GTSAM's (rotation, translation) tangent order
 _GROUND_CELL = 2.0  # m: cells whose lowest point is taken as the ground
 _MIN_SCORED = 50  # fewer non-ground points than this: score all points
+_REFINE_VOXEL = 0.5  # m: Gaussian voxels of the final alignment (the odometry's)
+_REFINE_MAP_SAMPLE = 0.15  # m: target point spacing for them
+_REFINE_SAMPLE = 0.25  # m: query point spacing aligned
 
 
 @dataclass
@@ -341,10 +345,27 @@ def verify(
                 rival_shift=apart,
                 **numbers,
             )
-    information = _closure_information(query, best.pose, tree, normals, config)
+    refined = _refined(target_points, query_points, best.pose, config)
+    information = _closure_information(query, refined, tree, normals, config)
     return LoopClosure(
-        i, j, best.pose, best.fitness, best.overlap, best.rmse, shift, sqrt(best.d2), information
+        i, j, refined, best.fitness, best.overlap, best.rmse, shift, sqrt(best.d2), information
     )
+
+
+def _refined(
+    target_points: np.ndarray, query_points: np.ndarray, pose: np.ndarray, config: LoopConfig
+) -> np.ndarray:
+    """The accepted solution aligned once more, against voxel Gaussians of the target (as the
+    odometry aligns scans): point-to-plane ICP on foliage seen from the other side of a row
+    leans on its near faces, the Gaussians lean on thin structure. Kept only if it stays
+    within the inlier distance of the ICP solution."""
+    gaussians = GaussianMap(_REFINE_VOXEL, radius=np.inf)
+    dense = target_points[first_in_voxel(target_points, _REFINE_MAP_SAMPLE)]
+    gaussians.insert(np.ascontiguousarray(dense, dtype=np.float64), np.zeros(3))
+    sample = query_points[first_in_voxel(query_points, _REFINE_SAMPLE)]
+    alignment = gaussians.align(sample, pose, iterations=20)
+    moved = np.linalg.norm(alignment.pose[:3, 3] - pose[:3, 3])
+    return alignment.pose if alignment.used >= 6 and moved <= config.inlier_distance else pose
 
 
 def _closure_information(

@@ -21,6 +21,7 @@ from kiss_icp.kiss_icp import KissICP
 
 from slam.config.odometry import OdometryConfig
 from slam.degeneracy import local_hessian
+from slam.forward_axis import ForwardAxis
 from slam.gaussian_map import GaussianMap, MotionPrior
 from slam.io.records import Scan
 from slam.voxel_hash import first_in_voxel
@@ -71,6 +72,7 @@ class Odometry:
         self._kiss_previous = np.eye(4)
         self._step = np.eye(4)
         self.steps = 0
+        self.forward = ForwardAxis(config.forward_axis)
 
     def pose_stamp(self, scan: Scan) -> float:
         """The instant the registered pose describes: the latest point when points are timed
@@ -90,9 +92,9 @@ class Odometry:
         if times is None or not self.config.deskew or np.ptp(times) <= 0:
             times = np.empty(0)  # KISS-ICP skips deskewing without times (zeros would give NaN)
         if prediction is not None:
-            self.icp.last_delta = prediction
+            self.icp.last_delta = self._held(prediction)
         elif self.config.refine and self.steps >= 2:
-            self.icp.last_delta = self._step  # deskew and predict with the refined motion
+            self.icp.last_delta = self._held(self._step)  # deskew and predict, refined motion
         deskewed, _ = self.icp.register_frame(points, times)
         if deskewed.shape[0] != points.shape[0]:  # a point deskewed onto the origin
             intensity = None
@@ -116,6 +118,7 @@ class Odometry:
             dense = _at_most(deskewed, self.config.refine_map_sample, 4 * self.config.refine_points)
             self.gaussians.insert(dense @ self.pose[:3, :3].T + self.pose[:3, 3], self.pose[:3, 3])
             self._step = np.linalg.inv(previous) @ self.pose
+            self.forward.observe(self._step)
         self.steps += 1
         return OdometryStep(self.pose_stamp(scan), self.pose.copy(), deskewed, intensity, hessian)
 
@@ -126,8 +129,12 @@ class Odometry:
         c = self.config
         if c.motion_prior_translation is None or (prediction is None and self.steps < 2):
             return None
-        motion = prediction if prediction is not None else self._step
+        motion = self._held(prediction if prediction is not None else self._step)
         return MotionPrior(previous @ motion, c.motion_prior_rotation, c.motion_prior_translation)
+
+    def _held(self, motion: np.ndarray) -> np.ndarray:
+        """The predicted motion, moving only forward where the vehicle is held to its wheels."""
+        return self.forward.along(motion) if self.config.nonholonomic else motion
 
     def _cropped(self, scan: Scan) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
         r2 = np.einsum("ij,ij->i", scan.points, scan.points)

@@ -84,6 +84,17 @@ class OdometryConfig(BaseModel):
         "guess, deskew motion and motion prior (else constant velocity; off by default: on "
         "the simulated serpentine its mean error is 0.034 m against 0.021 m, scripts/bench_run.py)",
     )
+    nonholonomic: bool = Field(
+        default=True,
+        description="a wheeled vehicle: the predicted motion (guess, deskew, motion prior) moves "
+        "only along its forward axis, never sideways or up, so that a sideways slip the scan "
+        "does not see (along a row's panel planes) is not carried into the next scan",
+    )
+    forward_axis: tuple[float, float, float] | None = Field(
+        default=None,
+        description="the vehicle's forward axis in the LiDAR frame (either sign); null = the "
+        "principal direction of the registered steps",
+    )
     degeneracy_threshold: float = Field(
         default=0.2,
         gt=0,

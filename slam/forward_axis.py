@@ -1,0 +1,54 @@
+"""The vehicle's forward axis in the sensor frame, so that predicted motion can keep a wheeled
+vehicle's non-holonomic constraint: it moves along that axis, not sideways and not up.
+
+In a solar row the scan barely constrains the pose along the panels' plane (its normals are all
+parallel): a constant-velocity guess there carries any sideways or vertical slip of one step
+into every later one. A mower's wheels allow neither, so the guess keeps only the step's forward
+part. The axis is the principal direction of the registered steps (the sensor may be mounted
+turned or tilted), or a configured one.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+LEARN_DISTANCE = 2.0  # m travelled before the learned axis is trusted
+
+
+class ForwardAxis:
+    def __init__(self, axis: tuple[float, float, float] | None = None) -> None:
+        self.fixed = None if axis is None else np.asarray(axis, dtype=np.float64)
+        if self.fixed is not None:
+            norm = float(np.linalg.norm(self.fixed))
+            if norm == 0:
+                raise ValueError("odometry.forward_axis: must not be zero")
+            self.fixed = self.fixed / norm
+        self.scatter = np.zeros((3, 3))
+        self.travelled = 0.0
+
+    def observe(self, step: np.ndarray) -> None:
+        """Learn from a registered step (4x4, sensor frame at its start)."""
+        t = step[:3, 3]
+        self.scatter += np.outer(t, t)
+        self.travelled += float(np.linalg.norm(t))
+
+    def axis(self) -> np.ndarray | None:
+        """Unit forward axis (its sign does not matter), None until it is known."""
+        if self.fixed is not None:
+            return self.fixed
+        if self.travelled < LEARN_DISTANCE:
+            return None
+        return np.linalg.eigh(self.scatter)[1][:, -1]
+
+    def along(self, step: np.ndarray) -> np.ndarray:
+        """The step with its translation projected on the forward axis turned by half the step's
+        rotation (an arc's chord), unchanged until the axis is known."""
+        axis = self.axis()
+        if axis is None:
+            return step
+        half = Rotation.from_matrix(step[:3, :3]).as_rotvec() / 2
+        axis = Rotation.from_rotvec(half).apply(axis)
+        out = step.copy()
+        out[:3, 3] = axis * float(axis @ step[:3, 3])
+        return out
