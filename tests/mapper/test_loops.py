@@ -18,6 +18,7 @@ from slam.loops import (
     LoopClosure,
     LoopRejection,
     LoopSearch,
+    _refined,
     closure_factor,
     closure_noise,
     find_candidates,
@@ -306,3 +307,12 @@ def test_closure_factor_is_exact_at_the_measurement_and_robust_far_from_it(kerne
     assert robust < 0.1 * plain
     # at 45 whitened sigmas the kernel's weight is small (a Gaussian's is 1 everywhere)
     assert closure_noise(config).robust().weight(45.0) < 0.1
+
+
+def test_the_final_gaussian_alignment_sharpens_a_solution_and_keeps_its_guard(middle) -> None:
+    target, query, truth = middle
+    off = truth @ pose(0.08, 0.1, 0.5, z=0.05)  # where ICP might stop: 14 cm, half a degree
+    refined = _refined(target, query, off, LoopConfig())
+    assert errors(truth, refined)[0] < 0.02
+    tight = LoopConfig(inlier_distance=0.01)  # it would move farther than this: ICP's pose kept
+    np.testing.assert_array_equal(_refined(target, query, off, tight), off)
