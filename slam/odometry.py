@@ -91,10 +91,9 @@ class Odometry:
             return OdometryStep(self.pose_stamp(scan), self.pose.copy(), np.zeros((0, 3)), None)
         if times is None or not self.config.deskew or np.ptp(times) <= 0:
             times = np.empty(0)  # KISS-ICP skips deskewing without times (zeros would give NaN)
-        if prediction is not None:
-            self.icp.last_delta = self._held(prediction)
-        elif self.config.refine and self.steps >= 2:
-            self.icp.last_delta = self._held(self._step)  # deskew and predict, refined motion
+        guess = self._guess(prediction)
+        if guess is not None:
+            self.icp.last_delta = guess
         deskewed, _ = self.icp.register_frame(points, times)
         if deskewed.shape[0] != points.shape[0]:  # a point deskewed onto the origin
             intensity = None
@@ -111,7 +110,7 @@ class Odometry:
                     self.pose,
                     self.config.refine_iterations,
                     self.config.refine_kernel,
-                    self._motion_prior(previous, prediction),
+                    self._motion_prior(previous, guess),
                 )
                 self.pose = alignment.pose
                 hessian = local_hessian(alignment.information, self.pose)
@@ -122,19 +121,21 @@ class Odometry:
         self.steps += 1
         return OdometryStep(self.pose_stamp(scan), self.pose.copy(), deskewed, intensity, hessian)
 
-    def _motion_prior(
-        self, previous: np.ndarray, prediction: np.ndarray | None
-    ) -> MotionPrior | None:
-        """The pose the motion predicts (the IMU's, else constant velocity), once it is known."""
-        c = self.config
-        if c.motion_prior_translation is None or (prediction is None and self.steps < 2):
+    def _guess(self, prediction: np.ndarray | None) -> np.ndarray | None:
+        """The motion since the last scan for matching, deskewing and the motion prior: the
+        IMU's, else the refined constant velocity once known (None: KISS-ICP's own), moving
+        only forward where the vehicle is held to its wheels."""
+        if prediction is None and not (self.config.refine and self.steps >= 2):
             return None
-        motion = self._held(prediction if prediction is not None else self._step)
-        return MotionPrior(previous @ motion, c.motion_prior_rotation, c.motion_prior_translation)
-
-    def _held(self, motion: np.ndarray) -> np.ndarray:
-        """The predicted motion, moving only forward where the vehicle is held to its wheels."""
+        motion = prediction if prediction is not None else self._step
         return self.forward.along(motion) if self.config.nonholonomic else motion
+
+    def _motion_prior(self, previous: np.ndarray, guess: np.ndarray | None) -> MotionPrior | None:
+        """The pose the guessed motion predicts, once it is known."""
+        c = self.config
+        if c.motion_prior_translation is None or guess is None:
+            return None
+        return MotionPrior(previous @ guess, c.motion_prior_rotation, c.motion_prior_translation)
 
     def _cropped(self, scan: Scan) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
         r2 = np.einsum("ij,ij->i", scan.points, scan.points)
