@@ -360,10 +360,8 @@ def _refined(
     leans on its near faces, the Gaussians lean on thin structure. Kept only if it stays
     within the inlier distance of the ICP solution."""
     gaussians = GaussianMap(_REFINE_VOXEL, radius=np.inf)
-    dense = target_points[first_in_voxel(target_points, _REFINE_MAP_SAMPLE)]
-    gaussians.insert(np.ascontiguousarray(dense, dtype=np.float64), np.zeros(3))
-    sample = query_points[first_in_voxel(query_points, _REFINE_SAMPLE)]
-    alignment = gaussians.align(sample, pose, iterations=20)
+    gaussians.insert(_downsample(target_points, _REFINE_MAP_SAMPLE), np.zeros(3))
+    alignment = gaussians.align(_downsample(query_points, _REFINE_SAMPLE), pose, iterations=20)
     moved = np.linalg.norm(alignment.pose[:3, 3] - pose[:3, 3])
     return alignment.pose if alignment.used >= 6 and moved <= config.inlier_distance else pose
 
