@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from slam.closure_consistency import solve_with_closures
 from slam.config import SlamConfig
 from slam.degeneracy import Degeneracy, degeneracy_weighted_information
 from slam.gnss_dropout import GnssDropout
@@ -22,7 +23,7 @@ from slam.graph import PoseGraph, Solution
 from slam.imu_factors import ImuTrack
 from slam.imu_graph import ImuInGraph, add_imu
 from slam.io.records import GnssFix
-from slam.loops import LoopSearch, closure_factor, search_loops
+from slam.loops import LoopSearch, search_loops
 from slam.odometry import step_sigmas
 from slam.place_recognition import place_matches
 from slam.placement import enu_alignment, level_transform
@@ -117,10 +118,7 @@ def solve(
             place,
         )
         if loops.accepted:
-            for closure in loops.accepted:
-                graph.add_factor(closure_factor(closure, config.loops))
-            graph.start_from(solution)
-            solution = graph.optimize()
+            solution = solve_with_closures(graph, solution, loops, config.loops)
         seconds["loops"] = time.perf_counter() - t0
     if selection is not None and frame != "enu" and selection.measurements:
         selection.reasons["unused: no heading from the fixes"] = selection.reasons.pop("used")

@@ -70,6 +70,10 @@ class PoseGraph:
         top = max(gtsam.Symbol(key).index() for key in factor.keys())
         self._add(int(top), factor)
 
+    def remove_factor(self, factor: gtsam.NonlinearFactor) -> None:
+        """Take back a factor added with `add_factor` (a closure found inconsistent)."""
+        self.factors = [(top, f) for top, f in self.factors if f is not factor]
+
     def _add(self, top: int, factor: gtsam.NonlinearFactor) -> None:
         self.factors.append((top, factor))
 

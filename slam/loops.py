@@ -31,6 +31,7 @@ from slam.place_recognition import PlaceMatch
 from slam.submaps import Submap
 from slam.voxel_hash import first_in_voxel
 
+INCONSISTENT = "inconsistent with the graph"  # found after the solve (closure_consistency)
 REASONS = (
     "registration failed",
     "no overlap",
@@ -38,6 +39,7 @@ REASONS = (
     "high rmse",
     "beyond uncertainty",
     "ambiguous (aliasing)",
+    INCONSISTENT,
 )
 _GATED = [2, 3, 4, 5]  # yaw, x, y, z in GTSAM's (rotation, translation) tangent order
 _GROUND_CELL = 2.0  # m: cells whose lowest point is taken as the ground
@@ -72,6 +74,7 @@ class LoopRejection:
     mahalanobis: float = float("nan")
     rival_fitness: float = float("nan")  # the ambiguous runner-up's
     rival_shift: float = float("nan")  # m: its distance from the best solution
+    residual: float = float("nan")  # sigmas off the solution with every closure (inconsistent)
     relative: np.ndarray | None = None  # 4x4: the best solution, when registration ran
 
 
@@ -112,7 +115,10 @@ class LoopSearch:
                     "i": r.i,
                     "j": r.j,
                     "reason": r.reason,
-                    **{k: _number(getattr(r, k)) for k in ("fitness", "shift", "mahalanobis")},
+                    **{
+                        k: _number(getattr(r, k))
+                        for k in ("fitness", "shift", "mahalanobis", "residual")
+                    },
                 }
                 for r in self.rejected
             ],

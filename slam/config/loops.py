@@ -119,6 +119,14 @@ class LoopConfig(BaseModel):
     min_weight: float = Field(
         default=0.001, gt=0, le=1, description="the least weight a loosened direction keeps"
     )
+    consistency_probability: float = Field(
+        default=0.999,
+        gt=0,
+        lt=1,
+        description="a closure whose residual on the solution with every closure fails the "
+        "chi-square test (6 axes, its own information) at this probability is dropped, the worst "
+        "first, and the graph solved again",
+    )
     kernel: Literal["cauchy", "huber"] = Field(
         default="cauchy", description="robust kernel of the closure factor"
     )

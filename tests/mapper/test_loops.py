@@ -275,6 +275,7 @@ def test_summary_counts_rejections_by_reason() -> None:
         "fitness": None,
         "shift": None,
         "mahalanobis": None,
+        "residual": None,
     }
 
 
