@@ -8,11 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from slam.config.graph import SubmapConfig
-from slam.voxel_hash import first_in_voxel
-
-# Accumulated points of an open submap are downsampled again once they pass this count, or twice
-# what the last downsampling left (most points of a new sweep fall in new cells).
-_COMPACT_AT = 2_000_000
+from slam.voxel_hash import VoxelSet, first_in_voxel
 
 
 @dataclass
@@ -37,8 +33,7 @@ class SubmapBuilder:
         self._travelled = 0.0
         self._previous: np.ndarray | None = None
         self._chunks: list[tuple[np.ndarray, np.ndarray | None]] = []
-        self._count = 0
-        self._compact_at = _COMPACT_AT
+        self._voxels = VoxelSet(config.voxel_size)
         self._last = -1
 
     def add(
@@ -53,31 +48,18 @@ class SubmapBuilder:
         relative = self._anchor_inv @ pose
         keep = first_in_voxel(points, self.config.voxel_size)  # thin first, then move fewer
         local = points[keep] @ relative[:3, :3].T + relative[:3, 3]
-        self._append(local, None if intensity is None else intensity[keep])
+        new = self._voxels.add(local)  # the first point of each voxel of the submap
+        self._chunks.append((local[new], None if intensity is None else intensity[keep][new]))
         self._last = index
-
-    def _append(self, points: np.ndarray, intensity: np.ndarray | None) -> None:
-        self._chunks.append((points, intensity))
-        self._count += points.shape[0]
-        if self._count > self._compact_at:
-            merged = self._merged()
-            self._chunks, self._count = [merged], merged[0].shape[0]
-            self._compact_at = max(_COMPACT_AT, 2 * self._count)
-
-    def _merged(self) -> tuple[np.ndarray, np.ndarray | None]:
-        """The chunks as one cloud, one point per voxel (the first seen; the map averages)."""
-        points = np.concatenate([p for p, _ in self._chunks])
-        has_intensity = all(i is not None for _, i in self._chunks)
-        keep = first_in_voxel(points, self.config.voxel_size)
-        intensity = np.concatenate([i for _, i in self._chunks])[keep] if has_intensity else None
-        return points[keep], intensity
 
     def _close(self) -> None:
         if self._anchor is None or not self._chunks:
             return
-        points, intensity = self._merged()
+        points = np.concatenate([p for p, _ in self._chunks])
+        has_intensity = all(i is not None for _, i in self._chunks)
+        intensity = np.concatenate([i for _, i in self._chunks]) if has_intensity else None
         self.submaps.append(Submap(self._anchor, self._last, points, intensity))
-        self._chunks, self._count, self._compact_at = [], 0, _COMPACT_AT
+        self._chunks, self._voxels = [], VoxelSet(self.config.voxel_size)
 
     def finish(self) -> list[Submap]:
         self._close()

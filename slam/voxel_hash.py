@@ -33,8 +33,8 @@ def probe(keys, key):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def _first_in_voxel(points, inv, keys):  # pragma: no cover - compiled
-    """Indices of the first point in each voxel (keys: a scratch table, all empty)."""
+def _insert_new(points, inv, keys):  # pragma: no cover - compiled
+    """Indices of the points whose voxel is not yet in `keys` (the first of each), entered."""
     out = np.empty(points.shape[0], np.int64)
     m = 0
     for p in range(points.shape[0]):
@@ -47,9 +47,39 @@ def _first_in_voxel(points, inv, keys):  # pragma: no cover - compiled
     return out[:m]
 
 
+@njit(cache=True, nogil=True)
+def _rehash(old, new):  # pragma: no cover - compiled
+    for k in old:
+        if k != EMPTY:
+            new[probe(new, k)] = k
+
+
+class VoxelSet:
+    """The voxels seen so far, growing as points come: `add` keeps the first point of every
+    voxel not seen before, so a cloud built scan by scan needs no re-thinning."""
+
+    def __init__(self, voxel: float, capacity: int = 1 << 16) -> None:
+        self.inv = 1.0 / voxel
+        self.keys = np.full(_table_size(capacity), EMPTY, np.int64)
+        self.count = 0
+
+    def add(self, points: np.ndarray) -> np.ndarray:
+        """Indices (in point order) of the points that open a new voxel."""
+        if 2 * (self.count + points.shape[0]) >= self.keys.shape[0]:  # at most half full
+            grown = np.full(_table_size(self.count + points.shape[0]), EMPTY, np.int64)
+            _rehash(self.keys, grown)
+            self.keys = grown
+        new = _insert_new(np.ascontiguousarray(points, np.float64), self.inv, self.keys)
+        self.count += new.shape[0]
+        return new
+
+
+def _table_size(entries: int) -> int:
+    """A power of two over twice the entries: linear probing stays short."""
+    return 1 << int(np.ceil(np.log2(2 * max(entries, 1) + 1)))
+
+
 def first_in_voxel(points: np.ndarray, voxel: float) -> np.ndarray:
     """Indices of the first point of each `voxel`-sized cell, in point order: an even spread of
     a scan at the cost of one pass (no averaging, so every kept point is a real return)."""
-    size = 1 << int(np.ceil(np.log2(2 * max(points.shape[0], 1) + 1)))
-    scratch = np.full(size, EMPTY, np.int64)
-    return _first_in_voxel(np.ascontiguousarray(points, np.float64), 1.0 / voxel, scratch)
+    return VoxelSet(voxel, points.shape[0]).add(points)
