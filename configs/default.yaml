@@ -37,7 +37,7 @@ odometry:
   sigma_translation_per_m: 0.005  # added translation noise per metre of the step
   sigma_rotation: 0.00015  # rad: odometry step rotation noise floor, per axis
   sigma_rotation_per_rad: 0.01  # added rotation noise per radian of the step
-  imu_prediction: false  # with an IMU, its motion since the last scan is the registration's initial guess, deskew motion and motion prior (else constant velocity; off by default: on the simulated serpentine its mean error is 0.034 m against 0.021 m, scripts/bench_run.py)
+  imu_prediction: true  # with an IMU, its motion since the last scan is the registration's initial guess, deskew motion and motion prior (else, and without an IMU, constant velocity)
   nonholonomic: true  # a wheeled vehicle: the predicted motion (guess, deskew, motion prior) moves only along its forward axis, never sideways or up, so that a sideways slip the scan does not see (along a row's panel planes) is not carried into the next scan
   forward_axis: null  # the vehicle's forward axis in the LiDAR frame (either sign); null = the principal direction of the registered steps
   degeneracy_threshold: 0.2  # whitened Hessian eigenvalue below which a direction counts as degenerate and its odometry weight is scaled by eigenvalue/threshold (1 = the scan's geometry alone is as firm as the sigmas above; simulated rows give 0.3-50, their weakest ~1)

@@ -79,10 +79,9 @@ class OdometryConfig(BaseModel):
         default=0.01, ge=0, description="added rotation noise per radian of the step"
     )
     imu_prediction: bool = Field(
-        default=False,
+        default=True,
         description="with an IMU, its motion since the last scan is the registration's initial "
-        "guess, deskew motion and motion prior (else constant velocity; off by default: on "
-        "the simulated serpentine its mean error is 0.034 m against 0.021 m, scripts/bench_run.py)",
+        "guess, deskew motion and motion prior (else, and without an IMU, constant velocity)",
     )
     nonholonomic: bool = Field(
         default=True,

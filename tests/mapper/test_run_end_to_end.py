@@ -64,13 +64,14 @@ def test_run_reports_degeneracy_and_loops(run_no_gnss: Path) -> None:
     assert len(per_scan["smallest_eigenvalue"]) == len(per_scan["direction"]) == nodes
     assert report["degeneracy"]["scans_measured"] >= nodes - 3
     assert report["degeneracy"]["smallest_eigenvalue"]["min"] > 0
-    assert report["imu"] is None and report["counts"]["imu_predicted_scans"] == 0  # opt-in
+    assert report["imu"] is None  # the IMU factors are opt-in; its prediction is not
+    assert report["counts"]["imu_predicted_scans"] >= nodes - 3  # all but the first scans
     assert report["submaps"] < 3 and report["loops"] is None  # too short a drive to close
 
 
 def test_imu_factors_and_prediction_when_enabled(sim_row: Path, tmp_path: Path) -> None:
     config = tmp_path / "imu.yaml"
-    config.write_text("imu: {enabled: true}\nodometry: {imu_prediction: true}\n")
+    config.write_text("imu: {enabled: true}\n")
     out = tmp_path / "run"
     report = run_slam(
         [str(sim_row / "run.bag"), "--out", str(out), "--no-gnss", "--config", str(config)]
