@@ -16,7 +16,14 @@ from scipy.stats import chi2
 
 from slam.config.loops import LoopConfig
 from slam.graph import PoseGraph, Solution
-from slam.loops import INCONSISTENT, LoopClosure, LoopRejection, LoopSearch, closure_factor
+from slam.loops import (
+    INCONSISTENT,
+    LoopClosure,
+    LoopRejection,
+    LoopSearch,
+    closure_factor,
+    closure_information,
+)
 
 
 def closure_residual(closure: LoopClosure, poses: np.ndarray, config: LoopConfig) -> float:
@@ -25,12 +32,7 @@ def closure_residual(closure: LoopClosure, poses: np.ndarray, config: LoopConfig
     measured = gtsam.Pose3(closure.relative)
     solved = gtsam.Pose3(np.linalg.solve(poses[closure.i], poses[closure.j]))
     xi = gtsam.Pose3.Logmap(measured.between(solved))
-    if closure.information is None:
-        sigmas = np.r_[[config.sigma_rotation] * 3, [config.sigma_translation] * 3]
-        information = np.diag(1.0 / sigmas**2)
-    else:
-        information = closure.information
-    return float(np.sqrt(max(xi @ information @ xi, 0.0)))
+    return float(np.sqrt(max(xi @ closure_information(closure, config) @ xi, 0.0)))
 
 
 def solve_with_closures(

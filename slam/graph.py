@@ -3,7 +3,7 @@ GNSS factors at their exact times; solved in one batch (Levenberg-Marquardt) or 
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -159,13 +159,23 @@ class PoseGraph:
             error = now
         return isam.calculateEstimate()
 
-    def write_g2o(self, path: Path, poses: np.ndarray) -> None:
-        """Nodes and odometry edges in g2o's SE3:QUAT format (g2o has no GNSS edge)."""
+    def write_g2o(
+        self,
+        path: Path,
+        poses: np.ndarray,
+        closures: Sequence[tuple[int, int, np.ndarray, np.ndarray]] = (),
+    ) -> None:
+        """Nodes, odometry edges and the loop closures' edges (i, j, j in i, 6x6 information;
+        g2o has no robust kernel) in g2o's SE3:QUAT format (g2o has no GNSS edge)."""
         values = gtsam.Values()
         for i, pose in enumerate(poses):
             values.insert(X(i), gtsam.Pose3(pose))
+        edges = gtsam.NonlinearFactorGraph(self.odometry_graph)
+        for i, j, relative, information in closures:
+            noise = gtsam.noiseModel.Gaussian.Information(np.asarray(information, np.float64))
+            edges.add(gtsam.BetweenFactorPose3(X(i), X(j), gtsam.Pose3(relative), noise))
         with atomic_path(path) as tmp:
-            gtsam.writeG2o(self.odometry_graph, values, str(tmp))
+            gtsam.writeG2o(edges, values, str(tmp))
 
 
 def _copy_value(source: gtsam.Values, key: int, target: gtsam.Values) -> None:

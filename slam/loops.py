@@ -455,23 +455,24 @@ def search_loops(
     return search
 
 
-def closure_noise(
-    config: LoopConfig, information: np.ndarray | None = None
-) -> gtsam.noiseModel.Base:
-    """The closure's information (default: the configured diagonal sigmas) under the robust
-    kernel: a closure that survived verification but still disagrees with the rest of the graph
-    pulls only weakly."""
+def closure_information(closure: LoopClosure, config: LoopConfig) -> np.ndarray:
+    """The closure factor's 6x6 information: the registration's, else the configured sigmas."""
+    if closure.information is not None:
+        return closure.information
     sigmas = np.r_[[config.sigma_rotation] * 3, [config.sigma_translation] * 3]
-    base = (
-        gtsam.noiseModel.Diagonal.Sigmas(sigmas)
-        if information is None
-        else gtsam.noiseModel.Gaussian.Information(information)
-    )
+    return np.diag(1.0 / sigmas**2)
+
+
+def closure_noise(config: LoopConfig, information: np.ndarray) -> gtsam.noiseModel.Base:
+    """The closure's information under the robust kernel: a closure that survived verification
+    but still disagrees with the rest of the graph pulls only weakly."""
     estimator = {
         "cauchy": gtsam.noiseModel.mEstimator.Cauchy,
         "huber": gtsam.noiseModel.mEstimator.Huber,
     }[config.kernel]
-    return gtsam.noiseModel.Robust.Create(estimator.Create(config.kernel_width), base)
+    return gtsam.noiseModel.Robust.Create(
+        estimator.Create(config.kernel_width), gtsam.noiseModel.Gaussian.Information(information)
+    )
 
 
 def closure_factor(closure: LoopClosure, config: LoopConfig) -> gtsam.BetweenFactorPose3:
@@ -479,5 +480,5 @@ def closure_factor(closure: LoopClosure, config: LoopConfig) -> gtsam.BetweenFac
         X(closure.i),
         X(closure.j),
         gtsam.Pose3(closure.relative),
-        closure_noise(config, closure.information),
+        closure_noise(config, closure_information(closure, config)),
     )

@@ -15,6 +15,7 @@ from evaluation.files import write_tum
 from evaluation.trajectory import Trajectory
 from slam.config import SlamConfig, write_config
 from slam.io.json_report import write_json
+from slam.loops import closure_information
 from slam.mapper import MapperResult
 from slam.outputs.degeneracy_plot import render_degeneracy
 from slam.outputs.map_json import write_map_json
@@ -60,7 +61,11 @@ def write_outputs(
     t0 = time.perf_counter()
     write_tum(trajectory(result.stamps, result.poses, "slam"), out / "trajectory_tum.txt")
     write_tum(trajectory(result.stamps, result.odometry, "odometry"), out / "odometry_tum.txt")
-    result.graph.write_g2o(out / "graph.g2o", result.poses)
+    closures = [
+        (c.i, c.j, c.relative, closure_information(c, config.loops))
+        for c in (result.loops.accepted if result.loops is not None else [])
+    ]
+    result.graph.write_g2o(out / "graph.g2o", result.poses, closures)
     write_config(config, out / "config.yaml")
     seconds["trajectories"] = time.perf_counter() - t0
     t0 = time.perf_counter()

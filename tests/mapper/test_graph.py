@@ -154,12 +154,18 @@ def test_fix_on_a_node_is_gtsams_gps_factor_arm() -> None:
     assert isinstance(on_b, gtsam.GPSFactorArm) and on_b.keys() == [X(4)]
 
 
-def test_g2o_holds_nodes_and_odometry_edges(tmp_path) -> None:
+def test_g2o_holds_nodes_odometry_and_closure_edges(tmp_path) -> None:
     truth = square()
     graph = build(truth)
-    graph.write_g2o(tmp_path / "graph.g2o", truth)
+    last = len(truth) - 1
+    closure = (0, last, np.linalg.solve(truth[0], truth[last]), np.diag([1e4] * 3 + [25.0] * 3))
+    graph.write_g2o(tmp_path / "graph.g2o", truth, [closure])
     lines = (tmp_path / "graph.g2o").read_text().splitlines()
     assert sum(line.startswith("VERTEX_SE3:QUAT") for line in lines) == len(truth)
-    assert sum(line.startswith("EDGE_SE3:QUAT") for line in lines) == len(truth) - 1
+    assert sum(line.startswith("EDGE_SE3:QUAT") for line in lines) == len(truth)
     read_graph, read_values = gtsam.readG2o(str(tmp_path / "graph.g2o"), True)
     assert read_values.size() == len(truth)
+    edge = read_graph.at(read_graph.size() - 1)
+    assert list(edge.keys()) == [0, last]  # g2o's plain integer ids
+    assert np.allclose(edge.measured().matrix(), closure[2], atol=1e-6)
+    assert edge.noiseModel().R()[5, 5] ** 2 == pytest.approx(25.0)

@@ -20,6 +20,7 @@ from slam.loops import (
     LoopSearch,
     _refined,
     closure_factor,
+    closure_information,
     closure_noise,
     find_candidates,
     search_loops,
@@ -307,7 +308,7 @@ def test_closure_factor_is_exact_at_the_measurement_and_robust_far_from_it(kerne
     robust, plain = both(4.5)  # one row off: 45 sigmas
     assert robust < 0.1 * plain
     # at 45 whitened sigmas the kernel's weight is small (a Gaussian's is 1 everywhere)
-    assert closure_noise(config).robust().weight(45.0) < 0.1
+    assert closure_noise(config, closure_information(closure, config)).robust().weight(45.0) < 0.1
 
 
 def test_the_final_gaussian_alignment_sharpens_a_solution_and_keeps_its_guard(middle) -> None:
