@@ -113,7 +113,7 @@ loops:
   sigma_translation: 0.1  # m: idem
   degenerate_ratio: 0.05  # a direction whose registration information (whitened by the sigmas) is below this fraction of the firmest direction's is loosened in proportion (along a row)
   min_weight: 0.001  # the least weight a loosened direction keeps
-  consistency_probability: 0.999  # a closure whose residual on the solution with every closure fails the chi-square test (6 axes, its own information) at this probability is dropped, the worst first, and the graph solved again
+  consistency_probability: 0.999  # a closure whose residual on the solution with every closure fails the chi-square test (6 axes, its own information) at this probability is dropped, the worst first, and the graph solved again (1: none is dropped)
   kernel: cauchy  # robust kernel of the closure factor
   kernel_width: 2.0  # robust kernel width in standard deviations
 output:

@@ -2,7 +2,8 @@
 
 The odometry is levelled by gravity and, where GNSS allows, turned into ENU; the graph gets the
 odometry steps (weighted by what each scan's geometry constrains), the IMU, the GNSS fixes, and
-is solved; loop closures found on that solution are added and the graph is solved again.
+is solved; loop closures found on that solution are added and the graph is solved again, each
+closure the solution contradicts dropped in turn (slam/closure_consistency.py).
 """
 
 from __future__ import annotations

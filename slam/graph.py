@@ -35,7 +35,7 @@ class PoseGraph:
         self.config = config
         self.initial = gtsam.Values()
         self.factors: list[tuple[int, gtsam.NonlinearFactor]] = []
-        self.odometry_graph = gtsam.NonlinearFactorGraph()  # what graph.g2o holds
+        self.odometry_graph = gtsam.NonlinearFactorGraph()  # graph.g2o (write_g2o adds closures)
         self.nodes = 0
 
     def add_node(self, pose: np.ndarray) -> int:
@@ -72,7 +72,10 @@ class PoseGraph:
 
     def remove_factor(self, factor: gtsam.NonlinearFactor) -> None:
         """Take back a factor added with `add_factor` (a closure found inconsistent)."""
-        self.factors = [(top, f) for top, f in self.factors if f is not factor]
+        kept = [(top, f) for top, f in self.factors if f is not factor]
+        if len(kept) == len(self.factors):
+            raise ValueError("remove_factor: the factor is not in the graph")
+        self.factors = kept
 
     def _add(self, top: int, factor: gtsam.NonlinearFactor) -> None:
         self.factors.append((top, factor))

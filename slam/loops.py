@@ -275,7 +275,7 @@ def verify(
     scored = _above_ground(query, config.ground_height)
     if scored.sum() < _MIN_SCORED:
         scored[:] = True
-    noise = np.r_[[config.sigma_rotation] * 3, [config.sigma_translation] * 3] ** 2
+    noise = _closure_sigmas(config) ** 2
     innovation = (np.asarray(covariance, dtype=np.float64) + np.diag(noise))[np.ix_(_GATED, _GATED)]
     bound = _gate_chi2(config, len(_GATED))
 
@@ -352,7 +352,7 @@ def verify(
                 **numbers,
             )
     refined = _refined(target_points, query_points, best.pose, config)
-    information = _closure_information(query, refined, tree, normals, config)
+    information = _registration_information(query, refined, tree, normals, config)
     return LoopClosure(
         i, j, refined, best.fitness, best.overlap, best.rmse, shift, sqrt(best.d2), information
     )
@@ -372,7 +372,7 @@ def _refined(
     return alignment.pose if alignment.used >= 6 and moved <= config.inlier_distance else pose
 
 
-def _closure_information(
+def _registration_information(
     query: np.ndarray, pose: np.ndarray, tree: cKDTree, normals: np.ndarray, config: LoopConfig
 ) -> np.ndarray:
     """The closure's information: the configured sigmas, loosened along the directions the
@@ -385,7 +385,7 @@ def _closure_information(
     m = normals[nearest[inlier]] @ pose[:3, :3]  # target normals in j's frame
     jac = np.hstack([np.cross(query[inlier], m), m])  # d(point-to-plane) / d(right perturbation)
     hessian = jac.T @ jac
-    sigmas = np.r_[[config.sigma_rotation] * 3, [config.sigma_translation] * 3]
+    sigmas = _closure_sigmas(config)
     whitened = sigmas[:, None] * hessian * sigmas[None, :]
     firmest = float(np.linalg.eigvalsh(whitened).max()) if inlier.any() else 0.0
     if firmest <= 0:
@@ -459,8 +459,12 @@ def closure_information(closure: LoopClosure, config: LoopConfig) -> np.ndarray:
     """The closure factor's 6x6 information: the registration's, else the configured sigmas."""
     if closure.information is not None:
         return closure.information
-    sigmas = np.r_[[config.sigma_rotation] * 3, [config.sigma_translation] * 3]
-    return np.diag(1.0 / sigmas**2)
+    return np.diag(1.0 / _closure_sigmas(config) ** 2)
+
+
+def _closure_sigmas(config: LoopConfig) -> np.ndarray:
+    """The configured closure sigmas, in GTSAM's (rotation, translation) order."""
+    return np.r_[[config.sigma_rotation] * 3, [config.sigma_translation] * 3]
 
 
 def closure_noise(config: LoopConfig, information: np.ndarray) -> gtsam.noiseModel.Base:

@@ -122,10 +122,10 @@ class LoopConfig(BaseModel):
     consistency_probability: float = Field(
         default=0.999,
         gt=0,
-        lt=1,
+        le=1,
         description="a closure whose residual on the solution with every closure fails the "
         "chi-square test (6 axes, its own information) at this probability is dropped, the worst "
-        "first, and the graph solved again",
+        "first, and the graph solved again (1: none is dropped)",
     )
     kernel: Literal["cauchy", "huber"] = Field(
         default="cauchy", description="robust kernel of the closure factor"

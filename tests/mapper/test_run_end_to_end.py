@@ -69,7 +69,9 @@ def test_run_reports_degeneracy_and_loops(run_no_gnss: Path) -> None:
     assert report["submaps"] < 3 and report["loops"] is None  # too short a drive to close
 
 
-def test_imu_factors_and_prediction_when_enabled(sim_row: Path, tmp_path: Path) -> None:
+def test_imu_factors_when_enabled_beside_the_default_prediction(
+    sim_row: Path, tmp_path: Path
+) -> None:
     config = tmp_path / "imu.yaml"
     config.write_text("imu: {enabled: true}\n")
     out = tmp_path / "run"

@@ -11,6 +11,7 @@ from slam.config import SubmapConfig
 from slam.gnss_factors import GnssMeasurement
 from slam.placement import enu_alignment, level_transform
 from slam.submaps import SubmapBuilder
+from slam.voxel_hash import first_in_voxel
 
 
 def pose(x: float, yaw: float = 0.0) -> np.ndarray:
@@ -38,6 +39,28 @@ def test_submaps_split_by_distance_and_keep_world_geometry() -> None:
         nearest = np.min(np.linalg.norm(placed[:200, None, :] - world[None], axis=2), axis=1)
         assert nearest.max() < 1e-9
         assert s.intensity is not None and s.intensity.min() >= s.anchor
+
+
+def test_a_submap_holds_the_first_point_of_each_of_its_voxels_with_its_own_intensity() -> None:
+    rng = np.random.default_rng(4)
+    world = rng.uniform(-10, 10, (4000, 3))
+    voxel = 0.5
+    builder = SubmapBuilder(SubmapConfig(distance=100.0, voxel_size=voxel))
+    poses = [pose(0.3 * i, 0.02 * i) for i in range(6)]
+    moved, ids = [], []
+    for i, p in enumerate(poses):
+        local = (world - p[:3, 3]) @ p[:3, :3]
+        point_id = np.arange(len(world), dtype=np.float64) + 10_000 * i  # each point its own id
+        builder.add(i, p, local, point_id)
+        keep = first_in_voxel(local, voxel)  # the sensor-frame thinning, then the anchor frame
+        relative = np.linalg.solve(poses[0], p)
+        moved.append(local[keep] @ relative[:3, :3].T + relative[:3, 3])
+        ids.append(point_id[keep])
+    (submap,) = builder.finish()
+    whole = np.concatenate(moved)
+    first = first_in_voxel(whole, voxel)  # one pass over every scan: the reference
+    assert np.array_equal(submap.points, whole[first])
+    assert np.array_equal(submap.intensity, np.concatenate(ids)[first])
 
 
 def test_level_transform_puts_gravity_down() -> None:
