@@ -11,7 +11,8 @@ turned or tilted), or a configured one.
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial.transform import Rotation
+
+from slam.so3 import so3_exp, so3_log
 
 LEARN_DISTANCE = 2.0  # m travelled before the learned axis is trusted
 
@@ -47,8 +48,8 @@ class ForwardAxis:
         axis = self.axis()
         if axis is None:
             return step
-        half = Rotation.from_matrix(step[:3, :3]).as_rotvec() / 2
-        axis = Rotation.from_rotvec(half).apply(axis)
+        half = so3_log(np.ascontiguousarray(step[:3, :3])) / 2
+        axis = so3_exp(half) @ axis
         out = step.copy()
         out[:3, 3] = axis * float(axis @ step[:3, 3])
         return out

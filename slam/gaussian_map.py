@@ -20,6 +20,7 @@ import numpy as np
 from numba import njit, prange
 
 from slam.degeneracy import adjoint
+from slam.so3 import so3_exp, so3_log
 from slam.voxel_hash import EMPTY as _EMPTY
 from slam.voxel_hash import key as _key
 from slam.voxel_hash import probe as _probe
@@ -164,31 +165,10 @@ def _block_equations(
     return used
 
 
-@njit(cache=True)
-def _so3_exp(w):  # pragma: no cover - compiled
-    """Rodrigues: the rotation matrix of rotation vector w (scipy's costs ~1 ms a call)."""
-    angle = np.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
-    k = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
-    if angle < 1e-8:
-        return np.eye(3) + k
-    return np.eye(3) + np.sin(angle) / angle * k + (1 - np.cos(angle)) / angle**2 * (k @ k)
-
-
-@njit(cache=True)
-def _so3_log(r):  # pragma: no cover - compiled
-    """The rotation vector of a rotation matrix (angles below pi, as between nearby poses)."""
-    cos = min(1.0, max(-1.0, (r[0, 0] + r[1, 1] + r[2, 2] - 1) / 2))
-    angle = np.arccos(cos)
-    v = np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])
-    if angle < 1e-8:
-        return v / 2
-    return v * angle / (2 * np.sin(angle))
-
-
 def _exp(delta: np.ndarray) -> np.ndarray:
     """SE(3) exponential for a small (rotation, translation) step, as a 4x4 matrix."""
     out = np.eye(4)
-    out[:3, :3] = _so3_exp(np.ascontiguousarray(delta[:3]))
+    out[:3, :3] = so3_exp(np.ascontiguousarray(delta[:3]))
     out[:3, 3] = delta[3:]
     return out
 
@@ -208,7 +188,7 @@ class MotionPrior:
         """The normal equations with the prior's term, for the left perturbation of `pose`:
         residual (rotation vector of R R_p^T, t - t_p), whose Jacobian is [[I, 0], [-[t]x, I]]."""
         error = np.r_[
-            _so3_log(np.ascontiguousarray(pose[:3, :3] @ self.pose[:3, :3].T)),
+            so3_log(np.ascontiguousarray(pose[:3, :3] @ self.pose[:3, :3].T)),
             pose[:3, 3] - self.pose[:3, 3],
         ]
         back = np.eye(4)

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from slam.gaussian_map import GaussianMap, MotionPrior, _so3_exp, _so3_log
+from slam.gaussian_map import GaussianMap, MotionPrior
+from slam.so3 import so3_exp, so3_log
 from slam.voxel_hash import first_in_voxel
 
 RNG = np.random.default_rng(7)
@@ -144,5 +145,5 @@ def test_rotation_exp_and_log_match_scipy() -> None:
         for w in rng.normal(0, scale, (50, 3)):
             if np.linalg.norm(w) > 3.0:
                 continue
-            np.testing.assert_allclose(_so3_exp(w), Rotation.from_rotvec(w).as_matrix(), atol=1e-12)
-            np.testing.assert_allclose(_so3_log(Rotation.from_rotvec(w).as_matrix()), w, atol=1e-8)
+            np.testing.assert_allclose(so3_exp(w), Rotation.from_rotvec(w).as_matrix(), atol=1e-12)
+            np.testing.assert_allclose(so3_log(Rotation.from_rotvec(w).as_matrix()), w, atol=1e-8)
