@@ -21,7 +21,7 @@ from slam.degeneracy import Degeneracy, degeneracy_weighted_information
 from slam.gnss_dropout import GnssDropout
 from slam.gnss_factors import GnssSelection, select_fixes
 from slam.graph import PoseGraph, Solution
-from slam.imu_factors import ImuTrack
+from slam.imu_factors import STANDARD_GRAVITY, ImuTrack
 from slam.imu_graph import ImuInGraph, add_imu
 from slam.io.records import GnssFix
 from slam.loops import LoopSearch, search_loops
@@ -92,11 +92,10 @@ def solve(
     graph = PoseGraph(config.graph)
     for pose in placed:
         graph.add_node(pose)
-    graph.add_prior(0, placed[0], _prior_sigmas(config, frame))
+    with_imu = config.imu.enabled and front.imu is not None and len(front.imu) >= 2
+    graph.add_prior(0, placed[0], _prior_sigmas(config, frame, with_imu))
     degeneracy = _add_odometry(graph, front, config)
-    imu = None
-    if config.imu.enabled and front.imu is not None and len(front.imu) >= 2:
-        imu = add_imu(graph, front.imu, front.stamps, placed, config)
+    imu = add_imu(graph, front.imu, front.stamps, placed, config) if with_imu else None
     if frame == "enu":
         for m in selection.measurements:
             graph.add_gnss(m, lever, config.gnss)
@@ -147,7 +146,10 @@ def travelled(poses: np.ndarray) -> np.ndarray:
     return np.r_[0.0, np.cumsum(steps)]
 
 
-def _prior_sigmas(config: SlamConfig, frame: str) -> np.ndarray:
+def _prior_sigmas(config: SlamConfig, frame: str, with_imu: bool) -> np.ndarray:
+    """The first pose's prior. Its tilt comes from the mean specific force at the start, which
+    carries the accelerometer's bias (0.1 m/s^2 tilts it by 0.6 deg); IMU factors tell bias from
+    tilt once the vehicle turns, so with them the tilt is held only as firmly as that bias."""
     g = config.graph
     if frame == "enu":  # heading and position from the fixes
         return np.array(
@@ -155,7 +157,10 @@ def _prior_sigmas(config: SlamConfig, frame: str) -> np.ndarray:
             + [g.gnss_prior_sigma_yaw]
             + [g.gnss_prior_sigma_translation] * 3
         )
-    return np.array([g.prior_sigma_rotation] * 3 + [g.prior_sigma_translation] * 3)
+    tilt = g.prior_sigma_rotation
+    if with_imu:
+        tilt = max(tilt, config.imu.accel_bias_sigma / STANDARD_GRAVITY)
+    return np.array([tilt] * 2 + [g.prior_sigma_rotation] + [g.prior_sigma_translation] * 3)
 
 
 def _add_odometry(graph: PoseGraph, front: FrontEnd, config: SlamConfig) -> list[Degeneracy | None]:

@@ -11,6 +11,8 @@ import pytest
 from gtsam.symbol_shorthand import B, V, X
 from scipy.spatial.transform import Rotation
 
+from slam.backend import FrontEnd, solve
+from slam.config import SlamConfig
 from slam.config.imu import ImuConfig
 from slam.imu_factors import (
     STANDARD_GRAVITY,
@@ -25,6 +27,7 @@ from slam.imu_factors import (
     velocity_prior,
 )
 from slam.io.records import ImuSample
+from slam.placement import level_transform
 from slam.sim.config import SimConfig
 from slam.sim.imu import Imu
 from slam.sim.scene import Scene
@@ -339,3 +342,44 @@ def test_priors_weigh_by_the_configured_sigmas() -> None:
         )
         assert 2.0 * bias_prior(4, config).error(values) == pytest.approx(1.0)
         values.erase(B(4))
+
+
+def test_imu_factors_level_the_map_despite_a_biased_accelerometer(drive: Drive) -> None:
+    """The map is first levelled by the mean specific force, which holds the accelerometer's
+    bias (here 0.1 m/s^2 sideways, ~0.6 deg of tilt). With IMU factors the first pose's tilt is
+    left to them: over a drive with a turn they tell bias from tilt, so the solved map is level
+    and the trajectory does not climb along the drive; pinned, it would keep the tilt."""
+    bias = np.array([0.06, -0.08, 0.0])
+    biased = track_of([replace(s, linear_acceleration=s.linear_acceleration + bias)
+                       for s in drive.samples])  # fmt: skip
+    stamps = EPOCH + np.arange(0.5, SECONDS - 0.5, 0.1)
+    truth = np.stack([drive.pose(t) for t in stamps])
+    rng = np.random.default_rng(5)
+    odometry = []
+    for pose in truth:  # the first pose's frame, jittered by a few mm and tenths of a mrad
+        jitter = gtsam.Pose3.Expmap(np.r_[rng.normal(0, 2e-4, 3), rng.normal(0, 3e-3, 3)])
+        odometry.append((gtsam.Pose3(np.linalg.inv(truth[0]) @ pose) * jitter).matrix())
+    odometry[0] = np.eye(4)
+    recent = biased.accel[(biased.stamps >= stamps[0] - 0.5) & (biased.stamps <= stamps[0])]
+    down = -recent.mean(axis=0)
+    front = FrontEnd(stamps, np.stack(odometry), [None] * len(stamps), [], [],
+                     down / np.linalg.norm(down), biased)  # fmt: skip
+    config = SlamConfig.model_validate(
+        {
+            "imu": {"enabled": True, "translation": list(drive.config.imu.offset)},
+            "loops": {"enabled": False},
+            "gnss": {"enabled": False},
+        }
+    )
+    poses = solve(front, config).poses
+
+    def tilt(estimate: np.ndarray, true: np.ndarray) -> float:
+        """Angle (rad) between the body-frame gravity of two poses."""
+        a, b = estimate[:3, :3].T @ [0, 0, -1.0], true[:3, :3].T @ [0, 0, -1.0]
+        return float(np.arccos(np.clip(a @ b, -1.0, 1.0)))
+
+    levelled_by_bias = tilt(level_transform(front.gravity), truth[0])
+    assert levelled_by_bias > 0.008  # what the biased mean gives
+    assert tilt(poses[0], truth[0]) < 0.25 * levelled_by_bias
+    climb = (poses[:, 2, 3] - poses[0, 2, 3]) - (truth[:, 2, 3] - truth[0, 2, 3])
+    assert np.abs(climb).max() < 0.05
