@@ -5,9 +5,11 @@ Two stages: KISS-ICP (coarse voxels, robust to a poor guess) gives each step; th
 (slam/gaussian_map.py) then aligns the deskewed sweep precisely, leaning on thin structure rather
 than foliage. The refined motion feeds back into KISS-ICP as its prediction and deskew motion.
 
-KISS-ICP deskews every sweep to the time of its latest point and estimates the sensor pose at that
-instant, so our pose stamp is `sweep_start + max(time)`, not `header.stamp` (which marks the start
-of an Ouster sweep): stamping with `header.stamp` would put the whole trajectory ~0.1 s late.
+Each sweep is deskewed (slam/deskew.py, on the true time scale: KISS-ICP's own rescales the times
+of whatever points a filter left to the whole step) to the time of its latest point, and the pose
+estimated at that instant, so our pose stamp is `sweep_start + max(time)`, not `header.stamp`
+(which marks the start of an Ouster sweep): stamping with `header.stamp` would put the whole
+trajectory ~0.1 s late.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from kiss_icp.kiss_icp import KissICP
 
 from slam.config.odometry import OdometryConfig
 from slam.degeneracy import local_hessian
+from slam.deskew import deskew
 from slam.forward_axis import ForwardAxis
 from slam.gaussian_map import GaussianMap, MotionPrior
 from slam.io.records import Scan
@@ -73,10 +76,11 @@ class Odometry:
         self._step = np.eye(4)
         self.steps = 0
         self.forward = ForwardAxis(config.forward_axis)
+        self._last_stamp: float | None = None  # the previous pose's instant
 
     def pose_stamp(self, scan: Scan) -> float:
         """The instant the registered pose describes: the latest point when points are timed
-        (KISS-ICP deskews to it), else the middle of the sweep."""
+        (the sweep is deskewed to it), else the middle of the sweep."""
         if scan.time is not None and scan.time.size and self.config.deskew:
             return float(scan.sweep_start + scan.time.max())
         return float(scan.sweep_start + 0.5 * self.sweep_period)
@@ -88,13 +92,21 @@ class Odometry:
         if points.shape[0] < MIN_POINTS:  # nothing to match (all out of range): keep moving
             self.pose = self.pose @ self._step
             self.steps += 1
-            return OdometryStep(self.pose_stamp(scan), self.pose.copy(), np.zeros((0, 3)), None)
-        if times is None or not self.config.deskew or np.ptp(times) <= 0:
-            times = np.empty(0)  # KISS-ICP skips deskewing without times (zeros would give NaN)
+            self._last_stamp = self.pose_stamp(scan)
+            return OdometryStep(self._last_stamp, self.pose.copy(), np.zeros((0, 3)), None)
+        stamp = self.pose_stamp(scan)
         guess = self._guess(prediction)
         if guess is not None:
             self.icp.last_delta = guess
-        deskewed, _ = self.icp.register_frame(points, times)
+        timed = times is not None and self.config.deskew and np.ptp(times) > 0
+        if timed and self._last_stamp is not None and stamp > self._last_stamp:
+            # ours, on the true time scale (slam/deskew.py); KISS-ICP gets no times and so
+            # leaves the points as they are
+            reference = stamp - float(scan.sweep_start)
+            duration = stamp - self._last_stamp
+            points = deskew(points, times, reference, duration, self.icp.last_delta)
+        self._last_stamp = stamp
+        deskewed, _ = self.icp.register_frame(points, np.empty(0))
         if deskewed.shape[0] != points.shape[0]:  # a point deskewed onto the origin
             intensity = None
         kiss = self.icp.last_pose
@@ -119,7 +131,7 @@ class Odometry:
             self._step = np.linalg.inv(previous) @ self.pose
             self.forward.observe(self._step)
         self.steps += 1
-        return OdometryStep(self.pose_stamp(scan), self.pose.copy(), deskewed, intensity, hessian)
+        return OdometryStep(stamp, self.pose.copy(), deskewed, intensity, hessian)
 
     def _guess(self, prediction: np.ndarray | None) -> np.ndarray | None:
         """The motion since the last scan for matching, deskewing and the motion prior: the
