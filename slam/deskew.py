@@ -33,7 +33,9 @@ def deskew(
 def _left_jacobian(omega: np.ndarray) -> np.ndarray:
     """SO(3)'s left Jacobian V(omega): a twist's translation part maps through it."""
     angle = float(np.linalg.norm(omega))
-    k = np.array([[0.0, -omega[2], omega[1]], [omega[2], 0.0, -omega[0]], [-omega[1], omega[0], 0.0]])
+    k = np.array(
+        [[0.0, -omega[2], omega[1]], [omega[2], 0.0, -omega[0]], [-omega[1], omega[0], 0.0]]
+    )
     if angle < 1e-8:
         return np.eye(3) + 0.5 * k
     a = (1 - np.cos(angle)) / angle**2
