@@ -175,6 +175,7 @@ class _FrontEndPass:
 
     def finish(self, fixes: list[GnssFix], counts: dict[str, int]) -> FrontEnd:
         counts["imu_predicted_scans"] = self.predicted
+        counts["kiss_icp_jumps"] = self.odometry.jumps
         return FrontEnd(
             np.array(self.stamps), np.stack(self.poses), self.hessians, self.submaps.finish(),
             fixes, self.gravity, self.imu if len(self.imu) else None, counts,

@@ -31,6 +31,8 @@ from slam.voxel_hash import first_in_voxel
 
 _RANGE_MARGIN = 2.0  # m: more than deskewing moves a point
 MIN_POINTS = 50  # fewer in range and a scan is not registered
+JUMP_SIGMAS = 40.0  # motion-prior sigmas (0.2 m, 0.1 rad by default) KISS-ICP's step may leave
+# the prediction by: a mower's speed changes by a centimetre a scan, its turn rate by milliradians
 
 
 @dataclass
@@ -77,6 +79,7 @@ class Odometry:
         self.steps = 0
         self.forward = ForwardAxis(config.forward_axis)
         self._last_stamp: float | None = None  # the previous pose's instant
+        self.jumps = 0  # scans whose KISS-ICP step was replaced by the prediction
 
     def pose_stamp(self, scan: Scan) -> float:
         """The instant the registered pose describes: the latest point when points are timed
@@ -111,7 +114,13 @@ class Odometry:
             intensity = None
         kiss = self.icp.last_pose
         previous = self.pose
-        self.pose = self.pose @ np.linalg.inv(self._kiss_previous) @ kiss  # KISS-ICP's step
+        step = np.linalg.inv(self._kiss_previous) @ kiss  # KISS-ICP's step
+        if guess is not None and self._jumped(step, guess):
+            step = guess  # the refinement starts from the prediction instead
+            kiss = self._kiss_previous @ guess
+            self.icp.last_pose = kiss  # and KISS-ICP goes on from there
+            self.jumps += 1
+        self.pose = previous @ step
         self._kiss_previous = kiss.copy()
         hessian = None
         if self.config.refine:
@@ -132,6 +141,20 @@ class Odometry:
             self.forward.observe(self._step)
         self.steps += 1
         return OdometryStep(stamp, self.pose.copy(), deskewed, intensity, hessian)
+
+    def _jumped(self, step: np.ndarray, guess: np.ndarray) -> bool:
+        """Whether KISS-ICP's step left the predicted one by more than JUMP_SIGMAS of the motion
+        prior: on a thin cloud (panel_pole at a row end) it can slip by metres in one scan, and
+        the refinement, started there, matches the wrong voxels and runs off by tens of metres."""
+        c = self.config
+        if c.motion_prior_translation is None:
+            return False
+        off = np.linalg.inv(guess) @ step
+        angle = float(np.arccos(np.clip((np.trace(off[:3, :3]) - 1) / 2, -1.0, 1.0)))
+        return bool(
+            np.linalg.norm(off[:3, 3]) > JUMP_SIGMAS * c.motion_prior_translation
+            or angle > JUMP_SIGMAS * c.motion_prior_rotation
+        )
 
     def _guess(self, prediction: np.ndarray | None) -> np.ndarray | None:
         """The motion since the last scan for matching, deskewing and the motion prior: the

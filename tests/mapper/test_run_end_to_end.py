@@ -66,6 +66,7 @@ def test_run_reports_degeneracy_and_loops(run_no_gnss: Path) -> None:
     assert report["degeneracy"]["smallest_eigenvalue"]["min"] > 0
     assert report["imu"] is None  # the IMU factors are opt-in; its prediction is not
     assert report["counts"]["imu_predicted_scans"] >= nodes - 3  # all but the first scans
+    assert report["counts"]["kiss_icp_jumps"] == 0  # a clean drive: KISS-ICP never slips
     assert report["submaps"] < 3 and report["loops"] is None  # too short a drive to close
 
 
