@@ -144,8 +144,9 @@ class Odometry:
 
     def _jumped(self, step: np.ndarray, guess: np.ndarray) -> bool:
         """Whether KISS-ICP's step left the predicted one by more than JUMP_SIGMAS of the motion
-        prior: on a thin cloud (panel_pole at a row end) it can slip by metres in one scan, and
-        the refinement, started there, matches the wrong voxels and runs off by tens of metres."""
+        prior. Its coarse matching slips along a row now and then; the refinement usually pulls
+        the pose back, but on a thin cloud (panel_pole at a row end) a slip of metres made it
+        match the wrong voxels and run off by tens of metres."""
         c = self.config
         if c.motion_prior_translation is None:
             return False
