@@ -27,6 +27,7 @@ from slam.deskew import deskew
 from slam.forward_axis import ForwardAxis
 from slam.gaussian_map import GaussianMap, MotionPrior
 from slam.io.records import Scan
+from slam.so3 import so3_log
 from slam.voxel_hash import first_in_voxel
 
 _RANGE_MARGIN = 2.0  # m: more than deskewing moves a point
@@ -151,7 +152,7 @@ class Odometry:
         if c.motion_prior_translation is None:
             return False
         off = np.linalg.inv(guess) @ step
-        angle = float(np.arccos(np.clip((np.trace(off[:3, :3]) - 1) / 2, -1.0, 1.0)))
+        angle = float(np.linalg.norm(so3_log(np.ascontiguousarray(off[:3, :3]))))
         return bool(
             np.linalg.norm(off[:3, 3]) > JUMP_SIGMAS * c.motion_prior_translation
             or angle > JUMP_SIGMAS * c.motion_prior_rotation
