@@ -148,13 +148,13 @@ class _FrontEndPass:
             counts["out_of_order_scans"] += 1  # later than the reorder window: skipped
             return
         t0 = time.perf_counter()
-        step = self.odometry.register(scan, self._predicted(stamp))
+        step = self.odometry.register(scan, self._predicted(stamp), len(self.stamps) == 1)
         t1 = time.perf_counter()
         if not self.stamps:
             self.gravity = scan.gravity
+            self.prediction.level(scan.gravity, step.stamp)
         if self.stamps and len(self.imu):
-            registered = np.linalg.inv(self.poses[-1]) @ step.pose
-            self.prediction.update(self.stamps[-1], step.stamp, registered)
+            self.prediction.update(self.stamps[-1], step.stamp, self.poses[-1], step.pose)
         self.submaps.add(len(self.stamps), step.pose, step.points, step.intensity)
         self.stamps.append(step.stamp)
         self.poses.append(step.pose)
@@ -163,13 +163,18 @@ class _FrontEndPass:
         self.seconds["submaps"] += time.perf_counter() - t1
 
     def _predicted(self, stamp: float) -> np.ndarray | None:
-        """The IMU's motion since the last scan, once two scans give a velocity."""
-        if not self.config.odometry.imu_prediction or len(self.stamps) < 2 or not len(self.imu):
+        """The IMU's motion since the last scan; for the first step only its rotation (no
+        velocity is known yet: the odometry leaves the translation to the scan)."""
+        if not self.config.odometry.imu_prediction or not self.stamps or not len(self.imu):
             return None
-        last_step = np.linalg.inv(self.poses[-2]) @ self.poses[-1]
-        motion = self.prediction.predict(
-            self.stamps[-1], stamp, last_step, self.stamps[-1] - self.stamps[-2]
-        )
+        if len(self.stamps) == 1:
+            motion = self.prediction.predict(self.stamps[-1], stamp, self.poses[-1], None, 0.0)
+        else:
+            last_step = np.linalg.inv(self.poses[-2]) @ self.poses[-1]
+            last_dt = self.stamps[-1] - self.stamps[-2]
+            motion = self.prediction.predict(
+                self.stamps[-1], stamp, self.poses[-1], last_step, last_dt
+            )
         self.predicted += motion is not None
         return motion
 

@@ -89,9 +89,13 @@ class Odometry:
             return float(scan.sweep_start + scan.time.max())
         return float(scan.sweep_start + 0.5 * self.sweep_period)
 
-    def register(self, scan: Scan, prediction: np.ndarray | None = None) -> OdometryStep:
+    def register(
+        self, scan: Scan, prediction: np.ndarray | None = None, rotation_only: bool = False
+    ) -> OdometryStep:
         """Register the next scan; `prediction` (the IMU's motion since the last scan, in the
-        sensor frame) replaces the constant-velocity guess, for matching and deskewing."""
+        sensor frame) replaces the constant-velocity guess, for matching and deskewing.
+        `rotation_only`: only its rotation is known (the first step: no velocity yet), so the
+        refinement is held to the gyro's rotation and its translation is left to the scan."""
         points, intensity, times = self._cropped(scan)
         if points.shape[0] < MIN_POINTS:  # nothing to match (all out of range): keep moving
             self.pose = self.pose @ self._step
@@ -116,7 +120,7 @@ class Odometry:
         kiss = self.icp.last_pose
         previous = self.pose
         step = np.linalg.inv(self._kiss_previous) @ kiss  # KISS-ICP's step
-        if guess is not None and self._jumped(step, guess):
+        if guess is not None and self._jumped(step, guess, rotation_only):
             step = guess  # the refinement starts from the prediction instead
             kiss = self._kiss_previous @ guess
             self.icp.last_pose = kiss  # and KISS-ICP goes on from there
@@ -132,7 +136,7 @@ class Odometry:
                     self.pose,
                     self.config.refine_iterations,
                     self.config.refine_kernel,
-                    self._motion_prior(previous, guess),
+                    self._motion_prior(previous, guess, rotation_only),
                 )
                 self.pose = alignment.pose
                 hessian = local_hessian(alignment.information, self.pose)
@@ -143,7 +147,7 @@ class Odometry:
         self.steps += 1
         return OdometryStep(stamp, self.pose.copy(), deskewed, intensity, hessian)
 
-    def _jumped(self, step: np.ndarray, guess: np.ndarray) -> bool:
+    def _jumped(self, step: np.ndarray, guess: np.ndarray, rotation_only: bool) -> bool:
         """Whether KISS-ICP's step left the predicted one by more than JUMP_SIGMAS of the motion
         prior. Its coarse matching slips along a row now and then; the refinement usually pulls
         the pose back, but on a thin cloud (panel_pole at a row end) a slip of metres made it
@@ -153,9 +157,9 @@ class Odometry:
             return False
         off = np.linalg.inv(guess) @ step
         angle = float(np.linalg.norm(so3_log(np.ascontiguousarray(off[:3, :3]))))
+        slipped = np.linalg.norm(off[:3, 3]) > JUMP_SIGMAS * c.motion_prior_translation
         return bool(
-            np.linalg.norm(off[:3, 3]) > JUMP_SIGMAS * c.motion_prior_translation
-            or angle > JUMP_SIGMAS * c.motion_prior_rotation
+            (slipped and not rotation_only) or angle > JUMP_SIGMAS * c.motion_prior_rotation
         )
 
     def _guess(self, prediction: np.ndarray | None) -> np.ndarray | None:
@@ -167,12 +171,16 @@ class Odometry:
         motion = prediction if prediction is not None else self._step
         return self.forward.along(motion) if self.config.nonholonomic else motion
 
-    def _motion_prior(self, previous: np.ndarray, guess: np.ndarray | None) -> MotionPrior | None:
-        """The pose the guessed motion predicts, once it is known."""
+    def _motion_prior(
+        self, previous: np.ndarray, guess: np.ndarray | None, rotation_only: bool
+    ) -> MotionPrior | None:
+        """The pose the guessed motion predicts, once it is known (its translation free where
+        only the rotation is)."""
         c = self.config
         if c.motion_prior_translation is None or guess is None:
             return None
-        return MotionPrior(previous @ guess, c.motion_prior_rotation, c.motion_prior_translation)
+        translation = np.inf if rotation_only else c.motion_prior_translation
+        return MotionPrior(previous @ guess, c.motion_prior_rotation, translation)
 
     def _cropped(self, scan: Scan) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
         points = np.ascontiguousarray(scan.points, np.float64)
