@@ -13,7 +13,8 @@ row (a filter that kept only panels and poles) each scan then slips on from the 
 metre in 1.5 s after a row end on the simulated serpentine. The accelerometer knows the vehicle
 did not speed up. So the velocity is integrated from the accelerometer (gravity from the first
 scan, in the odometry frame) and only pulled towards the registered motion over VELOCITY_TIME;
-a slowly varying acceleration offset (the accelerometer's bias, the odometry's tilt) is learnt
+the accelerometer's bias (in its own frame: it shows once a turn parts it from the tilt that the
+levelling took it for) and a slowly varying acceleration offset (the odometry's tilt) are learnt
 from the same residual, critically damped.
 """
 
