@@ -167,14 +167,11 @@ class _FrontEndPass:
         velocity is known yet: the odometry leaves the translation to the scan)."""
         if not self.config.odometry.imu_prediction or not self.stamps or not len(self.imu):
             return None
-        if len(self.stamps) == 1:
-            motion = self.prediction.predict(self.stamps[-1], stamp, self.poses[-1], None, 0.0)
-        else:
+        last_step, last_dt = None, 0.0
+        if len(self.stamps) >= 2:
             last_step = np.linalg.inv(self.poses[-2]) @ self.poses[-1]
             last_dt = self.stamps[-1] - self.stamps[-2]
-            motion = self.prediction.predict(
-                self.stamps[-1], stamp, self.poses[-1], last_step, last_dt
-            )
+        motion = self.prediction.predict(self.stamps[-1], stamp, self.poses[-1], last_step, last_dt)
         self.predicted += motion is not None
         return motion
 

@@ -48,10 +48,11 @@ class _Odometry:
         pose[:3, 3] += rng.normal(0.0, self.jitter, 3)
         return pose
 
-    def learnt(self, until: float) -> ImuMotionPrediction:
-        """A prediction levelled at the start and fed the true steps up to `until`."""
+    def learnt(self, until: float, levelled: bool = True) -> ImuMotionPrediction:
+        """A prediction levelled at the start (or without gravity: no accelerometer reading
+        before the first scan) and fed the registered steps up to `until`."""
         prediction = ImuMotionPrediction(self.drive.track, _config(self.drive))
-        prediction.level(self.down, self.start)
+        prediction.level(self.down if levelled else None, self.start)
         for k in range(round((until - self.start) / DT)):  # counted: stamps near 1.7e9 round
             a = self.start + k * DT
             prediction.update(a, a + DT, self.registered(a), self.registered(a + DT))
@@ -112,12 +113,7 @@ def test_a_slip_along_the_row_is_not_carried_on_as_velocity(drive: Drive) -> Non
 def test_without_gravity_the_last_step_predicts_the_translation(drive: Drive) -> None:  # noqa: F811
     t0 = EPOCH + 20.0047
     odometry = _Odometry(drive, t0 - 1.0)
-    prediction = ImuMotionPrediction(drive.track, _config(drive))
-    prediction.level(None, t0 - 1.0)  # no accelerometer reading before the first scan
-    a = t0 - 1.0
-    while a < t0 - 1e-9:
-        prediction.update(a, a + DT, odometry.pose(a), odometry.pose(a + DT))
-        a += DT
+    prediction = odometry.learnt(t0, levelled=False)
     last = np.array(np.eye(4))
     last[:3, 3] = [0.03, 0.0, 0.0]
     predicted = prediction.predict(t0, t0 + DT / 2, odometry.pose(t0), last, DT)
