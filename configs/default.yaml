@@ -32,6 +32,7 @@ odometry:
   refine_iterations: 12  # Gauss-Newton steps per scan
   motion_prior_translation: 0.005  # m: the refinement is held to the predicted pose with this sigma per step (a mower's speed changes by millimetres in 0.1 s), so a direction the scan does not constrain (an open field with the ground filtered out) keeps the motion instead of sliding by decimetres; null = no prior
   motion_prior_rotation: 0.0025  # rad: idem, for the rotation
+  motion_prior_lateral: 0.001  # m: idem, sideways and up, where the vehicle is held to its wheels (nonholonomic): it cannot slide, so the scan's sideways pull (3 mm a step in swaying high vegetation) is held to this; never looser than motion_prior_translation; null = that
   refine_radius: 60.0  # m: Gaussian map voxels kept around the sensor
   sigma_translation: 0.002  # m: odometry step noise floor, per axis
   sigma_translation_per_m: 0.005  # added translation noise per metre of the step
@@ -40,6 +41,7 @@ odometry:
   imu_prediction: true  # with an IMU, its motion since the last scan is the registration's initial guess, deskew motion and motion prior (else, and without an IMU, constant velocity)
   nonholonomic: true  # a wheeled vehicle: the predicted motion (guess, deskew, motion prior) moves only along its forward axis, never sideways or up, so that a sideways slip the scan does not see (along a row's panel planes) is not carried into the next scan
   forward_axis: null  # the vehicle's forward axis in the LiDAR frame (either sign); null = the principal direction of the registered steps
+  wheel_origin: null  # m: the point the vehicle turns and tilts about (between the rear wheels, on the ground) in the LiDAR frame: a sensor ahead of it swings sideways in a turn, one on a mast in a bump, and the predicted motion does too; null = the sensor itself
   degeneracy_threshold: 0.2  # whitened Hessian eigenvalue below which a direction counts as degenerate and its odometry weight is scaled by eigenvalue/threshold (1 = the scan's geometry alone is as firm as the sigmas above; simulated rows give 0.3-50, their weakest ~1)
   degeneracy_min_weight: 0.01  # the least weight a degenerate direction keeps
 submaps:

@@ -18,7 +18,12 @@ LEARN_DISTANCE = 2.0  # m travelled before the learned axis is trusted
 
 
 class ForwardAxis:
-    def __init__(self, axis: tuple[float, float, float] | None = None) -> None:
+    def __init__(
+        self,
+        axis: tuple[float, float, float] | None = None,
+        wheel_origin: tuple[float, float, float] | None = None,
+    ) -> None:
+        self.origin = np.zeros(3) if wheel_origin is None else np.asarray(wheel_origin, float)
         self.fixed = None if axis is None else np.asarray(axis, dtype=np.float64)
         if self.fixed is not None:
             norm = float(np.linalg.norm(self.fixed))
@@ -42,14 +47,22 @@ class ForwardAxis:
             return None
         return np.linalg.eigh(self.scatter)[1][:, -1]
 
-    def along(self, step: np.ndarray) -> np.ndarray:
-        """The step with its translation projected on the forward axis turned by half the step's
-        rotation (an arc's chord), unchanged until the axis is known."""
+    def chord(self, step: np.ndarray) -> np.ndarray | None:
+        """The direction a wheeled vehicle moves in over `step` (sensor frame at its start): the
+        forward axis turned by half the step's rotation (an arc's chord); None until known."""
         axis = self.axis()
         if axis is None:
-            return step
+            return None
         half = so3_log(np.ascontiguousarray(step[:3, :3])) / 2
-        axis = so3_exp(half) @ axis
+        return so3_exp(half) @ axis
+
+    def along(self, step: np.ndarray) -> np.ndarray:
+        """The step with the wheel origin's translation projected on its chord (the sensor
+        swings about that origin by (I - R) origin), unchanged until the axis is known."""
+        axis = self.chord(step)
+        if axis is None:
+            return step
+        swing = (np.eye(3) - step[:3, :3]) @ self.origin
         out = step.copy()
-        out[:3, 3] = axis * float(axis @ step[:3, 3])
+        out[:3, 3] = axis * float(axis @ (step[:3, 3] - swing)) + swing
         return out

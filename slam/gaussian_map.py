@@ -176,11 +176,26 @@ def _exp(delta: np.ndarray) -> np.ndarray:
 @dataclass
 class MotionPrior:
     """The predicted pose (sensor to map) and how far the scan may move the estimate from it:
-    sigmas per axis, isotropic for rotation and for translation (so in any frame)."""
+    sigmas per axis, isotropic for rotation; for translation isotropic too, or `sigma_lateral`
+    across the `forward` axis (map frame) where a wheeled vehicle cannot slide."""
 
     pose: np.ndarray  # 4x4
     sigma_rotation: float  # rad
     sigma_translation: float  # m
+    sigma_lateral: float | None = None  # m, sideways and up
+    forward: np.ndarray | None = None  # unit, map frame
+
+    def weight(self) -> np.ndarray:
+        """6x6 information of the residual (rotation vector, translation)."""
+        out = np.zeros((6, 6))
+        out[:3, :3] = np.eye(3) * self.sigma_rotation**-2
+        out[3:, 3:] = np.eye(3) * self.sigma_translation**-2
+        if self.sigma_lateral is not None and self.forward is not None:
+            along = np.outer(self.forward, self.forward)
+            out[3:, 3:] = along * self.sigma_translation**-2 + (np.eye(3) - along) * (
+                self.sigma_lateral**-2
+            )
+        return out
 
     def added_to(
         self, h: np.ndarray, g: np.ndarray, pose: np.ndarray
@@ -194,8 +209,7 @@ class MotionPrior:
         back = np.eye(4)
         back[:3, 3] = -pose[:3, 3]
         jacobian = adjoint(back)  # [[I, 0], [-[t]x, I]]
-        weight = np.r_[[self.sigma_rotation**-2] * 3, [self.sigma_translation**-2] * 3]
-        jw = jacobian.T * weight
+        jw = jacobian.T @ self.weight()
         return h + jw @ jacobian, g + jw @ error
 
 

@@ -78,7 +78,7 @@ class Odometry:
         self._kiss_previous = np.eye(4)
         self._step = np.eye(4)
         self.steps = 0
-        self.forward = ForwardAxis(config.forward_axis)
+        self.forward = ForwardAxis(config.forward_axis, config.wheel_origin)
         self._last_stamp: float | None = None  # the previous pose's instant
         self.jumps = 0  # scans whose KISS-ICP step was replaced by the prediction
 
@@ -175,12 +175,24 @@ class Odometry:
         self, previous: np.ndarray, guess: np.ndarray | None, rotation_only: bool
     ) -> MotionPrior | None:
         """The pose the guessed motion predicts, once it is known (its translation free where
-        only the rotation is)."""
+        only the rotation is; firmer sideways and up where the vehicle is held to its wheels)."""
         c = self.config
         if c.motion_prior_translation is None or guess is None:
             return None
-        translation = np.inf if rotation_only else c.motion_prior_translation
-        return MotionPrior(previous @ guess, c.motion_prior_rotation, translation)
+        pose = previous @ guess
+        if rotation_only:
+            return MotionPrior(pose, c.motion_prior_rotation, np.inf)
+        chord = self.forward.chord(guess) if c.nonholonomic else None
+        if chord is None or c.motion_prior_lateral is None:
+            return MotionPrior(pose, c.motion_prior_rotation, c.motion_prior_translation)
+        lateral = min(c.motion_prior_lateral, c.motion_prior_translation)
+        return MotionPrior(
+            pose,
+            c.motion_prior_rotation,
+            c.motion_prior_translation,
+            lateral,
+            previous[:3, :3] @ chord,
+        )
 
     def _cropped(self, scan: Scan) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
         points = np.ascontiguousarray(scan.points, np.float64)

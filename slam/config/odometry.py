@@ -59,6 +59,14 @@ class OdometryConfig(BaseModel):
     motion_prior_rotation: float = Field(
         default=0.0025, gt=0, description="rad: idem, for the rotation"
     )
+    motion_prior_lateral: float | None = Field(
+        default=0.001,
+        gt=0,
+        description="m: idem, sideways and up, where the vehicle is held to its wheels "
+        "(nonholonomic): it cannot slide, so the scan's sideways pull (3 mm a step in swaying "
+        "high vegetation) is held to this; never looser than motion_prior_translation; "
+        "null = that",
+    )
     refine_radius: float = Field(
         default=60.0, gt=0, description="m: Gaussian map voxels kept around the sensor"
     )
@@ -93,6 +101,12 @@ class OdometryConfig(BaseModel):
         default=None,
         description="the vehicle's forward axis in the LiDAR frame (either sign); null = the "
         "principal direction of the registered steps",
+    )
+    wheel_origin: tuple[float, float, float] | None = Field(
+        default=None,
+        description="m: the point the vehicle turns and tilts about (between the rear wheels, on "
+        "the ground) in the LiDAR frame: a sensor ahead of it swings sideways in a turn, one on "
+        "a mast in a bump, and the predicted motion does too; null = the sensor itself",
     )
     degeneracy_threshold: float = Field(
         default=0.2,

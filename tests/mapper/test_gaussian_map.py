@@ -147,3 +147,58 @@ def test_rotation_exp_and_log_match_scipy() -> None:
                 continue
             np.testing.assert_allclose(so3_exp(w), Rotation.from_rotvec(w).as_matrix(), atol=1e-12)
             np.testing.assert_allclose(so3_log(Rotation.from_rotvec(w).as_matrix()), w, atol=1e-8)
+
+
+def hedge_moved(scan_wall_points: int) -> tuple[GaussianMap, np.ndarray, np.ndarray]:
+    """A corridor mapped with its left wall; in the new scan that wall (a hedge) has swayed 3 cm
+    to the left and is seen by few points, the right wall not at all: the scan pulls the pose
+    weakly sideways, while the vehicle (the truth, also the prediction) did not slide."""
+    gmap = GaussianMap(voxel=0.5)
+    gmap.insert(corridor(), np.zeros(3))
+    seen = np.concatenate(
+        [
+            plane(20000, (-30, -3, -1.5), (1, 0, 0), (0, 1, 0), 60, 6),
+            plane(scan_wall_points, (-30, 3.03, -1.5), (1, 0, 0), (0, 0, 1), 60, 3),
+        ]
+    )
+    scan, truth = moved(seen, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+    return gmap, scan[first_in_voxel(scan, 0.25)], truth
+
+
+def test_a_lateral_prior_holds_a_wheeled_vehicle_from_sliding() -> None:
+    """Across its forward axis (map frame) the vehicle is held by the lateral sigma, along it by
+    the translation sigma: a 1 mm lateral prior keeps the hedge's sideways pull to a fraction of
+    what the isotropic 5 mm one lets through; an axis at 45 degrees holds less, one pointing
+    sideways nothing more."""
+    gmap, sample, truth = hedge_moved(200)
+
+    def slid(prior: MotionPrior) -> float:
+        pose = gmap.align(sample, truth, iterations=30, prior=prior).pose
+        return float(truth[1, 3] - pose[1, 3])  # towards the swayed hedge
+
+    def lateral(*forward: float) -> float:
+        return slid(
+            MotionPrior(truth, 0.0025, 0.005, 0.001, np.array(forward) / np.linalg.norm(forward))
+        )
+
+    isotropic = slid(MotionPrior(truth, 0.0025, 0.005))
+    assert isotropic > 0.01  # the hedge drags the pose by centimetres
+    along_x, diagonal, along_y = (
+        lateral(1.0, 0.0, 0.0),
+        lateral(1.0, 1.0, 0.0),
+        lateral(0.0, 1.0, 0.0),
+    )
+    assert 0 < along_x < 0.3 * isotropic
+    assert along_x < diagonal < 0.8 * isotropic
+    assert along_y > 0.9 * isotropic
+
+
+def test_the_lateral_weight_is_split_along_the_forward_axis() -> None:
+    forward = np.array([0.6, 0.8, 0.0])
+    weight = MotionPrior(np.eye(4), 0.002, 0.005, 0.001, forward).weight()
+    np.testing.assert_allclose(weight[:3, :3], np.eye(3) / 0.002**2)
+    np.testing.assert_allclose(forward @ weight[3:, 3:] @ forward, 0.005**-2)
+    across = np.array([-0.8, 0.6, 0.0])
+    np.testing.assert_allclose(across @ weight[3:, 3:] @ across, 0.001**-2)
+    np.testing.assert_allclose(weight[5, 5], 0.001**-2)  # up is across too
+    np.testing.assert_allclose(weight[:3, 3:], 0.0)
