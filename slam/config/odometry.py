@@ -60,12 +60,12 @@ class OdometryConfig(BaseModel):
         default=0.0025, gt=0, description="rad: idem, for the rotation"
     )
     motion_prior_lateral: float | None = Field(
-        default=0.001,
+        default=None,
         gt=0,
         description="m: idem, sideways and up, where the vehicle is held to its wheels "
-        "(nonholonomic): it cannot slide, so the scan's sideways pull (3 mm a step in swaying "
-        "high vegetation) is held to this; never looser than motion_prior_translation; "
-        "null = that",
+        "(nonholonomic); never looser than motion_prior_translation; null = that. Opt-in: 0.001 "
+        "halves the per-second error in swaying high vegetation, but the position then follows "
+        "the heading's errors and several filter presets drift further (scripts/bench_run.py)",
     )
     refine_radius: float = Field(
         default=60.0, gt=0, description="m: Gaussian map voxels kept around the sensor"

@@ -24,7 +24,7 @@ def prior(config: OdometryConfig, guess: np.ndarray):
 
 
 def test_across_the_chord_the_prior_is_the_lateral_sigma() -> None:
-    config = OdometryConfig(forward_axis=(1.0, 0.0, 0.0))
+    config = OdometryConfig(forward_axis=(1.0, 0.0, 0.0), motion_prior_lateral=0.001)
     held = prior(config, step(0.004))
     assert held.sigma_translation == config.motion_prior_translation
     assert held.sigma_lateral == config.motion_prior_lateral
@@ -51,9 +51,11 @@ def test_a_sensor_ahead_of_the_axle_swings_sideways_in_a_turn() -> None:
 @pytest.mark.parametrize(
     "config",
     [
-        OdometryConfig(forward_axis=(1.0, 0.0, 0.0), nonholonomic=False),
-        OdometryConfig(forward_axis=(1.0, 0.0, 0.0), motion_prior_lateral=None),
-        OdometryConfig(),  # the forward axis is not learnt yet
+        OdometryConfig(
+            forward_axis=(1.0, 0.0, 0.0), nonholonomic=False, motion_prior_lateral=0.001
+        ),
+        OdometryConfig(forward_axis=(1.0, 0.0, 0.0)),  # the default: isotropic
+        OdometryConfig(motion_prior_lateral=0.001),  # the forward axis is not learnt yet
     ],
 )
 def test_without_wheels_or_an_axis_the_prior_is_isotropic(config: OdometryConfig) -> None:
