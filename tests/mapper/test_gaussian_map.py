@@ -151,21 +151,20 @@ def test_rotation_exp_and_log_match_scipy() -> None:
             np.testing.assert_allclose(so3_log(Rotation.from_rotvec(w).as_matrix()), w, atol=1e-8)
 
 
-def hedge_moved(scan_wall_points: int, seed: int = 3) -> tuple[GaussianMap, np.ndarray, np.ndarray]:
+def hedge_moved() -> tuple[GaussianMap, np.ndarray]:
     """A corridor mapped with its left wall; in the new scan that wall (a hedge) has swayed 3 cm
     to the left and is seen by few points, the right wall not at all: the scan pulls the pose
-    weakly sideways, while the vehicle (the truth, also the prediction) did not slide."""
-    rng = np.random.default_rng(seed)  # its own: other modules draw from RNG in any order
+    weakly sideways, while the vehicle (at the origin, also the prediction) did not slide."""
+    rng = np.random.default_rng(3)  # its own: other modules draw from RNG in any order
     gmap = GaussianMap(voxel=0.5)
     gmap.insert(corridor(rng), np.zeros(3))
     seen = np.concatenate(
         [
             plane(20000, (-30, -3, -1.5), (1, 0, 0), (0, 1, 0), 60, 6, rng=rng),
-            plane(scan_wall_points, (-30, 3.03, -1.5), (1, 0, 0), (0, 0, 1), 60, 3, rng=rng),
+            plane(200, (-30, 3.03, -1.5), (1, 0, 0), (0, 0, 1), 60, 3, rng=rng),
         ]
     )
-    scan, truth = moved(seen, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
-    return gmap, scan[first_in_voxel(scan, 0.25)], truth
+    return gmap, seen[first_in_voxel(seen, 0.25)]
 
 
 def test_a_lateral_prior_holds_a_wheeled_vehicle_from_sliding() -> None:
@@ -173,7 +172,8 @@ def test_a_lateral_prior_holds_a_wheeled_vehicle_from_sliding() -> None:
     the translation sigma: a 1 mm lateral prior keeps the hedge's sideways pull to a fraction of
     what the isotropic 5 mm one lets through; an axis at 45 degrees holds less, one pointing
     sideways nothing more."""
-    gmap, sample, truth = hedge_moved(200)
+    gmap, sample = hedge_moved()
+    truth = np.eye(4)
 
     def slid(prior: MotionPrior) -> float:
         pose = gmap.align(sample, truth, iterations=30, prior=prior).pose
