@@ -11,6 +11,7 @@ against plain KISS-ICP on the same bag in the same run; KITTI's real-time factor
     .venv/bin/python scripts/bench_run.py --out /tmp/bench_run --seconds 40 --no-presets  # a look
     .venv/bin/python scripts/bench_run.py --out /tmp/bench_run --cases "row low, no GNSS"
     .venv/bin/python scripts/bench_run.py --out /tmp/bench_run --cases --no-presets  # throughput
+    .venv/bin/python scripts/bench_run.py --out /tmp/seed3 --seed 3 --no-presets  # unseen drives
 """
 
 from __future__ import annotations
@@ -52,9 +53,10 @@ def sh(args: list[str]) -> None:
     subprocess.run(args, check=True, cwd=ROOT, stdout=subprocess.DEVNULL)
 
 
-def simulate(out: Path, preset: str, seconds: float | None, gnss: str) -> Path:
+def simulate(out: Path, preset: str, seconds: float | None, gnss: str, seed: int | None) -> Path:
     if not (out / "meta.json").exists():
         extra = ["--seconds", str(seconds)] if seconds else []
+        extra += ["--seed", str(seed)] if seed is not None else []
         config = ROOT / "configs" / "simulator" / f"{preset}.yaml"
         sh([*SLAM, "simulate", str(out), "--config", str(config), "--gnss", gnss, *extra])
     return out / "run.bag"
@@ -136,6 +138,13 @@ def main() -> None:
     )
     parser.add_argument("--repeats", type=int, default=3, help="throughput pairs (median ratio)")
     parser.add_argument(
+        "--seed",
+        type=int,
+        default=None,
+        help="simulate every drive with this seed (another scene, vegetation and noise: drives "
+        "the defaults were not tuned on); default: each simulator preset's own",
+    )
+    parser.add_argument(
         "--no-presets", dest="presets", action="store_false", help="skip the filter presets"
     )
     parser.add_argument(
@@ -168,7 +177,7 @@ def main() -> None:
         """The simulation's bag, simulated the first time a case asks for it."""
         if sim not in bags:
             bags[sim] = simulate(sims[sim], presets.get(sim, "serpentine_high"), args.seconds,
-                                 "open" if sim == "row open" else "park")  # fmt: skip
+                                 "open" if sim == "row open" else "park", args.seed)  # fmt: skip
         return bags[sim]
 
     def ends(sim: str) -> list[str]:
