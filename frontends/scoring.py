@@ -46,11 +46,12 @@ class ClassScores:
         return out
 
 
-def simulator_labels(path: Path) -> tuple[np.ndarray, tuple[str, ...]]:
-    """labels.npz of `slam simulate`: (scans × points) classes in cloud order, and class names."""
+def simulator_labels(path: Path) -> tuple[np.ndarray, tuple[str, ...], np.ndarray]:
+    """labels.npz of `slam simulate`: (scans × points) classes in cloud order, class names, and
+    each scan's header stamp."""
     try:
         data = np.load(path)
-        return data["labels"], tuple(str(n) for n in data["class_names"])
+        return data["labels"], tuple(str(n) for n in data["class_names"]), data["stamps"]
     except (OSError, KeyError, ValueError) as exc:
         raise SlamError(f"{path}: not a simulator labels.npz ({exc})") from exc
 

@@ -22,6 +22,7 @@ import statistics
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -151,7 +152,16 @@ def main() -> None:
         "--filters",
         nargs="+",
         metavar="PRESET",
-        help="only these filter presets (default: every one in configs/filters)",
+        help="only these filter presets (default: every one in configs/filters; none: only the "
+        "oracles)",
+    )
+    parser.add_argument(
+        "--oracles",
+        nargs="*",
+        default=["ground", "vegetation"],
+        metavar="CLASSES",
+        help="after the presets, these simulated classes (comma-separated) removed exactly, by "
+        "the simulator's labels: the cost no filter removing them can beat; none: skip",
     )
     parser.add_argument(
         "--cases",
@@ -231,22 +241,35 @@ def main() -> None:
         print(f"\nfilter presets against none (mean error; goal: at most {PRESET_COST:.0%} worse)")
         preset_cases = [c for c in PRESET_CASES if c in args.cases]
         print(f"{'preset':16s} " + " ".join(f"{c:>34s}" for c in preset_cases))
-        worst = 0.0
-        for preset in (n for n in names if n != "none"):
-            cells = []
-            for name in preset_cases:
-                sim, extra, align = cases[name]
-                run = out / f"{_slug(name)}_{preset}"
-                slam_run(bag(sim), run, *extra, "--filter", preset)
-                mean = accuracy(run, sims[sim] / "reference_tum.txt", align)["global_error"]["mean"]
-                cost = mean / means[name] - 1
-                worst = max(worst, cost)
-                cells.append(f"{mean:.3f} ({cost:+.0%}) {'ok' if cost <= PRESET_COST else 'NO'}")
-            print(f"{preset:16s} " + " ".join(f"{c:>34s}" for c in cells))
-        print(
-            f"worst preset cost: {worst:+.0%} (goal <= {PRESET_COST:.0%}: "
-            f"{'met' if worst <= PRESET_COST else 'NOT met'})"
-        )
+
+        def cost(name: str, label: str, chain: str | Path) -> tuple[float, float]:
+            """The filtered run's mean error against none's, on the case `name`."""
+            sim, extra, align = cases[name]
+            run = out / f"{_slug(name)}_{_slug(label)}"
+            slam_run(bag(sim), run, *extra, "--filter", str(chain))
+            mean = accuracy(run, sims[sim] / "reference_tum.txt", align)["global_error"]["mean"]
+            return mean, mean / means[name] - 1
+
+        def row(label: str, chain_of: Callable[[str], str | Path]) -> list[float]:
+            costs = [cost(name, label, chain_of(name)) for name in preset_cases]
+            cells = [f"{m:.3f} ({c:+.0%}) {'ok' if c <= PRESET_COST else 'NO'}" for m, c in costs]
+            print(f"{label:16s} " + " ".join(f"{c:>34s}" for c in cells))
+            return [c for _, c in costs]
+
+        presets = [n for n in names if n != "none"]
+        if presets:
+            worst = max(max(row(preset, lambda _, p=preset: p)) for preset in presets)
+            print(
+                f"worst preset cost: {worst:+.0%} (goal <= {PRESET_COST:.0%}: "
+                f"{'met' if worst <= PRESET_COST else 'NOT met'})"
+            )
+        if args.oracles:
+            print(
+                "exact removal by the simulator's labels: the least a filter that removes these "
+                "classes can cost"
+            )
+        for classes in args.oracles:
+            row(f"labels -{classes}", lambda name, c=classes: _oracle(out, sims[cases[name][0]], c))
 
     # Throughput on the same bag, in the same run: plain KISS-ICP and `slam run` alternate on the
     # first 600 scans, `slam run` measured by its own report (reading included in both).
@@ -291,6 +314,16 @@ def main() -> None:
 
 def _slug(name: str) -> str:
     return "".join(c if c.isalnum() else "_" for c in name).strip("_")
+
+
+def _oracle(out: Path, sim: Path, classes: str) -> Path:
+    """A filter config dropping the simulation's points of `classes` (comma-separated)."""
+    path = out / f"labels_{_slug(classes)}_{sim.name}.yaml"
+    drop = ", ".join(c.strip() for c in classes.split(","))
+    path.write_text(
+        f"filters:\n  - name: labels\n    file: {sim / 'labels.npz'}\n    drop: [{drop}]\n"
+    )
+    return path
 
 
 def _limit_config(out: Path, scans: int) -> Path:

@@ -1,6 +1,7 @@
 """The filters that ship with solarslam."""
 
 from frontends.builtin.dbscan import Dbscan
+from frontends.builtin.labels import SimulatorLabels
 from frontends.builtin.panel_pole import PanelPole
 from frontends.builtin.patchwork import Patchwork
 from frontends.builtin.ransac_ground import RansacGround
@@ -16,4 +17,5 @@ BUILTIN_FILTERS = (
     Voxel,
     StatisticalOutlier,
     Patchwork,
+    SimulatorLabels,
 )

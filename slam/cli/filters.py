@@ -72,7 +72,8 @@ def filters() -> None:
         if not fields:
             table.add_row(name, "-", "", (cls.__doc__ or "").strip().splitlines()[0])
         for i, (key, info) in enumerate(fields.items()):
-            table.add_row(name if i == 0 else "", key, repr(info.default), info.description or "")
+            default = "required" if info.is_required() else repr(info.default)
+            table.add_row(name if i == 0 else "", key, default, info.description or "")
     console.print(table)
     console.print(f"presets ({Path('configs/filters')}): {', '.join(presets())}", highlight=False)
 
@@ -171,7 +172,7 @@ def score_filter(
                 return semantic_kitti_classes(np.fromfile(files[k], dtype=np.uint32))
         else:
             path = labels or Path(data).parent / "labels.npz"
-            table, class_names = simulator_labels(path)
+            table, class_names, _ = simulator_labels(path)
 
             def labels_of(k: int, scan: Scan) -> np.ndarray:
                 if k >= len(table):

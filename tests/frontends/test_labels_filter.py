@@ -1,0 +1,74 @@
+"""The oracle filter drops exactly the points the simulator labelled with the given classes."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from frontends.base import subset_scan
+from frontends.chain import chain_from_names
+from frontends.registry import get_filter
+from frontends.scoring import simulator_labels
+from slam.errors import SlamError
+from slam.io import Scan, open_source
+from tests.frontends.test_cli_filters import short_row
+
+
+@pytest.fixture(scope="module")
+def high_row(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return short_row(tmp_path_factory, "high", 3.0)
+
+
+def scans(bag: Path, every: int = 7) -> list[Scan]:
+    with open_source([bag]) as source:
+        return [s for k, s in enumerate(source.records(["scan"])) if k % every == 0]
+
+
+def test_labels_drop_exactly_the_named_classes(high_row: Path) -> None:
+    labels = high_row.parent / "labels.npz"
+    table, names, stamps = simulator_labels(labels)
+    oracle = get_filter("labels", {"file": str(labels), "drop": ["ground", "vegetation"]})
+    for scan in scans(high_row):
+        k = int(np.argmin(np.abs(stamps - scan.stamp)))
+        classes = table[k][scan.source_index]
+        keep = oracle(scan)
+        dropped = np.isin(classes, [names.index("ground"), names.index("vegetation")])
+        assert dropped.any() and (~dropped).any()  # the scene has both
+        np.testing.assert_array_equal(keep, ~dropped)
+
+
+def test_labels_follow_the_points_through_a_chain(high_row: Path, tmp_path: Path) -> None:
+    """After a crop the scan holds fewer points; the labels still belong to the right ones."""
+    labels = high_row.parent / "labels.npz"
+    preset = tmp_path / "oracle.yaml"
+    preset.write_text(
+        f"filters:\n  - name: crop\n    max_range: 8.0\n"
+        f"  - name: labels\n    file: {labels}\n    drop: [ground]\n"
+    )
+    chain = chain_from_names([str(preset)])
+    table, names, stamps = simulator_labels(labels)
+    for scan in scans(high_row):
+        kept = subset_scan(scan, chain(scan))
+        k = int(np.argmin(np.abs(stamps - scan.stamp)))
+        assert np.linalg.norm(kept.points, axis=1).max() <= 8.0
+        assert not (table[k][kept.source_index] == names.index("ground")).any()
+        near = np.linalg.norm(scan.points, axis=1) <= 8.0
+        not_ground = table[k][scan.source_index] != names.index("ground")
+        assert len(kept) == int((near & not_ground).sum())
+
+
+def test_labels_name_what_is_wrong(high_row: Path) -> None:
+    labels = high_row.parent / "labels.npz"
+    with pytest.raises(SlamError, match=r"no class grass \(classes: none, ground, vegetation"):
+        get_filter("labels", {"file": str(labels), "drop": ["grass"]})
+    with pytest.raises(SlamError, match="not a simulator labels.npz"):
+        get_filter("labels", {"file": str(high_row.parent / "missing.npz"), "drop": ["ground"]})
+    oracle = get_filter("labels", {"file": str(labels), "drop": ["ground"]})
+    scan = scans(high_row)[0]
+    with pytest.raises(SlamError, match="no labels for the scan at"):
+        oracle(replace(scan, stamp=scan.stamp + 0.05))
+    with pytest.raises(SlamError, match="source_index"):
+        oracle(replace(scan, source_index=None))
