@@ -2,7 +2,8 @@
 
 No real filter can beat it, so a preset's cost against `none` is read next to it: what removing
 the ground (or the vegetation) exactly costs the mapper is the least any ground filter can cost.
-It reads the simulation's labels.npz once, when built (the one filter that touches a file).
+It reads the simulation's labels.npz once, when built (the one filter that touches a file), and
+holds it: one byte per beam and column of every scan (134 MB for bench_run's 205 s serpentine).
 """
 
 from __future__ import annotations
