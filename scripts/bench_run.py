@@ -256,9 +256,9 @@ def main() -> None:
             print(f"{label:16s} " + " ".join(f"{c:>34s}" for c in cells))
             return [c for _, c in costs]
 
-        presets = [n for n in names if n != "none"]
-        if presets:
-            worst = max(max(row(preset, lambda _, p=preset: p)) for preset in presets)
+        filter_presets = [n for n in names if n != "none"]
+        if filter_presets:
+            worst = max(max(row(preset, lambda _, p=preset: p)) for preset in filter_presets)
             print(
                 f"worst preset cost: {worst:+.0%} (goal <= {PRESET_COST:.0%}: "
                 f"{'met' if worst <= PRESET_COST else 'NOT met'})"
