@@ -161,7 +161,7 @@ def main() -> None:
         default=["ground", "vegetation"],
         metavar="CLASSES",
         help="after the presets, these simulated classes (comma-separated) removed exactly, by "
-        "the simulator's labels: the cost no filter removing them can beat; none: skip",
+        "the simulator's labels: what a filter aiming at them costs when it is perfect; none: skip",
     )
     parser.add_argument(
         "--cases",
@@ -265,8 +265,8 @@ def main() -> None:
             )
         if args.oracles:
             print(
-                "exact removal by the simulator's labels: the least a filter that removes these "
-                "classes can cost"
+                "exact removal by the simulator's labels: what a perfect filter for these classes "
+                "costs"
             )
         for classes in args.oracles:
             row(f"labels -{classes}", lambda name, c=classes: _oracle(out, sims[cases[name][0]], c))

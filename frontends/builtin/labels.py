@@ -1,7 +1,8 @@
 """The oracle filter: drops the points of the classes the simulator says they belong to.
 
-No real filter can beat it, so a preset's cost against `none` is read next to it: what removing
-the ground (or the vegetation) exactly costs the mapper is the least any ground filter can cost.
+A preset's cost against `none` is read next to it: what removing exactly the ground (or the
+vegetation) costs the mapper is what a filter aiming at that class costs when it does its job
+perfectly; what the preset costs beyond it is the filter's own error.
 It reads the simulation's labels.npz once, when built (the one filter that touches a file), and
 holds it: one byte per beam and column of every scan (134 MB for bench_run's 205 s serpentine).
 """
