@@ -1,7 +1,8 @@
 """What a pre-filter is: a small class with a pydantic config and a pure call on a scan.
 
-`keep = f(scan)` returns a boolean mask over the scan's points. A filter does no I/O and keeps no
-state across scans, unless it says so with `stateful = True` (e.g. a ground model tracked over time).
+`keep = f(scan)` returns a boolean mask over the scan's points. A filter does no I/O (but for the
+oracle `labels`, which reads its labels file once, when built) and keeps no state across scans,
+unless it says so with `stateful = True` (e.g. a ground model tracked over time).
 """
 
 from __future__ import annotations

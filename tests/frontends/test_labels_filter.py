@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import replace
+from functools import cache
 from pathlib import Path
 
 import numpy as np
@@ -27,13 +28,21 @@ def scans(bag: Path, every: int = 7) -> list[Scan]:
         return [s for k, s in enumerate(source.records(["scan"])) if k % every == 0]
 
 
+labels_table = cache(simulator_labels)
+
+
+def classes_of(scan: Scan, labels: Path) -> np.ndarray:
+    """The simulated class of each of the scan's points, read from labels.npz directly."""
+    table, _, stamps = labels_table(labels)
+    return table[int(np.argmin(np.abs(stamps - scan.stamp)))][scan.source_index]
+
+
 def test_labels_drop_exactly_the_named_classes(high_row: Path) -> None:
     labels = high_row.parent / "labels.npz"
-    table, names, stamps = simulator_labels(labels)
+    names = simulator_labels(labels)[1]
     oracle = get_filter("labels", {"file": str(labels), "drop": ["ground", "vegetation"]})
     for scan in scans(high_row):
-        k = int(np.argmin(np.abs(stamps - scan.stamp)))
-        classes = table[k][scan.source_index]
+        classes = classes_of(scan, labels)
         keep = oracle(scan)
         dropped = np.isin(classes, [names.index("ground"), names.index("vegetation")])
         assert dropped.any() and (~dropped).any()  # the scene has both
@@ -49,15 +58,13 @@ def test_labels_follow_the_points_through_a_chain(high_row: Path, tmp_path: Path
         f"  - name: labels\n    file: {labels}\n    drop: [ground]\n"
     )
     chain = chain_from_names([str(preset)])
-    table, names, stamps = simulator_labels(labels)
+    ground = simulator_labels(labels)[1].index("ground")
     for scan in scans(high_row):
         kept = subset_scan(scan, chain(scan))
-        k = int(np.argmin(np.abs(stamps - scan.stamp)))
         assert np.linalg.norm(kept.points, axis=1).max() <= 8.0
-        assert not (table[k][kept.source_index] == names.index("ground")).any()
+        assert not (classes_of(kept, labels) == ground).any()
         near = np.linalg.norm(scan.points, axis=1) <= 8.0
-        not_ground = table[k][scan.source_index] != names.index("ground")
-        assert len(kept) == int((near & not_ground).sum())
+        assert len(kept) == int((near & (classes_of(scan, labels) != ground)).sum())
 
 
 def test_labels_name_what_is_wrong(high_row: Path) -> None:
