@@ -59,7 +59,11 @@ def associate(
 
 
 def estimate_time_offset(
-    est: Trajectory, ref: Trajectory, search: float = 1.0, max_gap: float = 0.25, max_epochs: int = 4000
+    est: Trajectory,
+    ref: Trajectory,
+    search: float = 1.0,
+    max_gap: float = 0.25,
+    max_epochs: int = 4000,
 ) -> float:
     """The constant offset (s) to add to the estimate's stamps that best matches the reference.
 
