@@ -7,7 +7,7 @@ and a return, a loop) without GNSS, where loop closures must be found and none f
 GNSS only at the row ends; every filter preset against `none` on the issue 7 drives; throughput
 against plain KISS-ICP on the same bag in the same run; KITTI's real-time factor and path length.
 
-    .venv/bin/python scripts/bench_run.py --out /tmp/bench_run            # about 60 minutes
+    .venv/bin/python scripts/bench_run.py --out /tmp/bench_run            # about 100 minutes
     .venv/bin/python scripts/bench_run.py --out /tmp/bench_run --seconds 40 --no-presets  # a look
     .venv/bin/python scripts/bench_run.py --out /tmp/bench_run --cases "row low, no GNSS"
     .venv/bin/python scripts/bench_run.py --out /tmp/bench_run --cases --no-presets  # throughput
