@@ -26,6 +26,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
+import yaml
 from kiss_icp.config import KISSConfig
 from kiss_icp.kiss_icp import KissICP
 
@@ -319,10 +320,9 @@ def _slug(name: str) -> str:
 def _oracle(out: Path, sim: Path, classes: str) -> Path:
     """A filter config dropping the simulation's points of `classes` (comma-separated)."""
     path = out / f"labels_{_slug(classes)}_{sim.name}.yaml"
-    drop = ", ".join(c.strip() for c in classes.split(","))
-    path.write_text(
-        f"filters:\n  - name: labels\n    file: {sim / 'labels.npz'}\n    drop: [{drop}]\n"
-    )
+    drop = [c.strip() for c in classes.split(",")]
+    oracle = {"name": "labels", "file": str(sim / "labels.npz"), "drop": drop}
+    path.write_text(yaml.safe_dump({"filters": [oracle]}))
     return path
 
 

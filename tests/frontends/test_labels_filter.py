@@ -39,7 +39,7 @@ def classes_of(scan: Scan, labels: Path) -> np.ndarray:
 
 def test_labels_drop_exactly_the_named_classes(high_row: Path) -> None:
     labels = high_row.parent / "labels.npz"
-    names = simulator_labels(labels)[1]
+    names = labels_table(labels)[1]
     oracle = get_filter("labels", {"file": str(labels), "drop": ["ground", "vegetation"]})
     for scan in scans(high_row):
         classes = classes_of(scan, labels)
@@ -58,7 +58,7 @@ def test_labels_follow_the_points_through_a_chain(high_row: Path, tmp_path: Path
         f"  - name: labels\n    file: {labels}\n    drop: [ground]\n"
     )
     chain = chain_from_names([str(preset)])
-    ground = simulator_labels(labels)[1].index("ground")
+    ground = labels_table(labels)[1].index("ground")
     for scan in scans(high_row):
         kept = subset_scan(scan, chain(scan))
         assert np.linalg.norm(kept.points, axis=1).max() <= 8.0
