@@ -175,6 +175,7 @@ def main() -> None:
     )
     args = parser.parse_args()
     out = args.out
+    out.mkdir(parents=True, exist_ok=True)  # the IMU case's config is written first
     sims = {
         "row high": out / "sim_park",
         "row open": out / "sim_open",
