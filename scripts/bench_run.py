@@ -276,9 +276,9 @@ def main() -> None:
     # Throughput on the same bag, in the same run: plain KISS-ICP and `slam run` alternate on the
     # first 600 scans, `slam run` measured by its own report (reading included in both).
     limit = 600
-    park = bag("row high")
     ratios = []
-    for k in range(args.repeats):
+    for k in range(args.repeats):  # the park is simulated only when it is timed
+        park = bag("row high")
         plain, _ = plain_kiss(park, limit)
         report = slam_run(
             park, out / "throughput", "--no-gnss", "--config", str(_limit_config(out, limit))
