@@ -5,7 +5,14 @@ from frontends.builtin.labels import SimulatorLabels
 from frontends.builtin.panel_pole import PanelPole
 from frontends.builtin.patchwork import Patchwork
 from frontends.builtin.ransac_ground import RansacGround
-from frontends.builtin.simple import Crop, MinHeight, NoFilter, StatisticalOutlier, Voxel
+from frontends.builtin.simple import (
+    Crop,
+    MinHeight,
+    NoFilter,
+    RandomSample,
+    StatisticalOutlier,
+    Voxel,
+)
 
 BUILTIN_FILTERS = (
     NoFilter,
@@ -15,6 +22,7 @@ BUILTIN_FILTERS = (
     PanelPole,
     Dbscan,
     Voxel,
+    RandomSample,
     StatisticalOutlier,
     Patchwork,
     SimulatorLabels,

@@ -1,4 +1,4 @@
-"""The simple filters: none, crop, min_height, voxel, statistical_outlier."""
+"""The simple filters: none, crop, min_height, voxel, random_sample, statistical_outlier."""
 
 from __future__ import annotations
 
@@ -117,6 +117,26 @@ class Voxel(Filter):
         keep = np.zeros(len(scan), bool)
         keep[first] = True
         return keep
+
+
+class RandomSampleConfig(FilterConfig):
+    fraction: float = Field(0.99, gt=0, le=1, description="share of each scan's points kept")
+    seed: int = Field(0, ge=0, description="another seed draws other points")
+
+
+class RandomSample(Filter):
+    """Keeps a random share of the points, drawn afresh for each scan (seeded by its stamp, so
+    a run is repeatable). Dropping a random 1% shows how much a score moves when a filter takes
+    points that hold nothing in particular: the resolution of a filter comparison on one drive."""
+
+    name = "random_sample"
+    Config = RandomSampleConfig
+
+    def keep(self, scan: Scan) -> np.ndarray:
+        c: RandomSampleConfig = self.config
+        nanoseconds = int(round(scan.stamp * 1e9)) % 2**63  # any stamp, even before 1970
+        rng = np.random.default_rng([c.seed, nanoseconds])
+        return rng.random(len(scan)) < c.fraction
 
 
 class StatisticalOutlierConfig(FilterConfig):

@@ -131,6 +131,24 @@ def test_voxel_keeps_one_point_per_voxel() -> None:
     np.testing.assert_array_equal(keep, [True, False, True, False, True])
 
 
+def test_random_sample_keeps_its_share_and_repeats_per_stamp() -> None:
+    points = np.random.default_rng(5).normal(size=(100_000, 3))
+    sample = get_filter("random_sample", {"fraction": 0.99})
+    keep = sample(Scan(12.5, points))
+    assert abs(keep.mean() - 0.99) < 0.002
+    # a new run draws the same points; another scan, or another seed, other ones
+    np.testing.assert_array_equal(
+        get_filter("random_sample", {"fraction": 0.99})(Scan(12.5, points)), keep
+    )
+    assert (sample(Scan(12.6, points)) != keep).sum() > 500
+    other_seed = get_filter("random_sample", {"fraction": 0.99, "seed": 1})(Scan(12.5, points))
+    assert (other_seed != keep).sum() > 500
+    assert get_filter("random_sample", {"fraction": 1.0})(Scan(-3.0, points)).all()
+    for bad in (0.0, 1.5):
+        with pytest.raises(SlamError, match="fraction"):
+            get_filter("random_sample", {"fraction": bad})
+
+
 def test_statistical_outlier_removes_isolated_points() -> None:
     scan, lab = scene()
     keep = get_filter("statistical_outlier", {"neighbors": 10, "std_ratio": 2.0})(scan)
