@@ -9,6 +9,9 @@ would close the gap; this prints both pairs side by side, from the same bag in t
 
     .venv/bin/python scripts/bench_true_rotation.py --out /tmp/true_rotation           # ~40 min
     .venv/bin/python scripts/bench_true_rotation.py --out /tmp/true_rotation --seed 3
+
+A run already in `--out` (its run.json written: `slam run` writes it last) is scored again, not
+repeated; delete the folder after changing the mapper.
 """
 
 from __future__ import annotations
@@ -76,17 +79,26 @@ def main() -> None:
     }
     print("serpentine high, no GNSS: mean error (m) and closures (false)")
     print(f"{'rotations':18s} {'none':>16s} {'labels -ground':>24s}")
+    results = {}
     for label, (prefix, slam) in rotations.items():
         cells, means = [], []
         for name, extra in filters.items():
             run = args.out / f"{prefix}_{name.split()[-1].strip('-')}"
-            command = [*slam, "run", str(bag), "--out", str(run), "--no-gnss", *extra]
-            subprocess.run(command, check=True, cwd=ROOT, stdout=subprocess.DEVNULL)
+            if not (run / "run.json").exists():
+                command = [*slam, "run", str(bag), "--out", str(run), "--no-gnss", *extra]
+                subprocess.run(command, check=True, cwd=ROOT, stdout=subprocess.DEVNULL)
             means.append(accuracy(run, truth, "start")["global_error"]["mean"])
             found, false = false_closures(run, truth)
             cost = f" ({means[-1] / means[0] - 1:+.0%})" if len(means) > 1 else ""
             cells.append(f"{means[-1]:.3f}{cost} {found} ({false})")
         print(f"{label:18s} {cells[0]:>16s} {cells[1]:>24s}")
+        results[label] = means
+    own_none = results["the mapper's own"][0]
+    best = min(means[1] for means in results.values())
+    print(
+        f"best without the ground against the mapper's own none: {best:.3f} "
+        f"({best / own_none - 1:+.0%}; goal for a filter <= +10%)"
+    )
 
 
 if __name__ == "__main__":
