@@ -73,19 +73,19 @@ def main() -> None:
     bag = simulate(sim, "serpentine_high", None, "park", args.seed)
     truth = sim / "reference_tum.txt"
     filters = {"none": [], "labels -ground": ["--filter", str(_oracle(args.out, sim, "ground"))]}
-    rotations = {  # label: (run folder prefix, command)
+    rotations = {  # label: (run folder prefix, the command that maps)
         "the mapper's own": ("own", SLAM),
         "true (held)": ("true", [sys.executable, str(Path(__file__).resolve()), CHILD, str(truth)]),
     }
     print("serpentine high, no GNSS: mean error (m) and closures (false)")
     print(f"{'rotations':18s} {'none':>16s} {'labels -ground':>24s}")
     results = {}
-    for label, (prefix, slam) in rotations.items():
+    for label, (prefix, mapper) in rotations.items():
         cells, means = [], []
         for name, extra in filters.items():
             run = args.out / f"{prefix}_{name.split()[-1].strip('-')}"
             if not (run / "run.json").exists():
-                command = [*slam, "run", str(bag), "--out", str(run), "--no-gnss", *extra]
+                command = [*mapper, "run", str(bag), "--out", str(run), "--no-gnss", *extra]
                 subprocess.run(command, check=True, cwd=ROOT, stdout=subprocess.DEVNULL)
             means.append(accuracy(run, truth, "start")["global_error"]["mean"])
             found, false = false_closures(run, truth)
@@ -94,7 +94,7 @@ def main() -> None:
         print(f"{label:18s} {cells[0]:>16s} {cells[1]:>24s}")
         results[label] = means
     own_none = results["the mapper's own"][0]
-    best = min(means[1] for means in results.values())
+    best = min(ground for _, ground in results.values())
     print(
         f"best without the ground against the mapper's own none: {best:.3f} "
         f"({best / own_none - 1:+.0%}; goal for a filter <= +10%)"
