@@ -14,7 +14,7 @@ from frontends.registry import available, get_filter
 from slam.errors import SlamError
 from slam.io.records import Scan
 
-from .lidar_walls import lidar_walls
+from .lidar_walls import lidar_ground_poles, lidar_walls
 
 
 def scene(seed: int = 0) -> tuple[Scan, dict[str, np.ndarray]]:
@@ -153,6 +153,22 @@ def test_statistical_outlier_removes_isolated_points() -> None:
     scan, lab = scene()
     keep = get_filter("statistical_outlier", {"neighbors": 10, "std_ratio": 2.0})(scan)
     assert not keep[lab["outlier"]].any() and keep[lab["panel"]].mean() > 0.95
+
+
+def test_voxel_outlier_preset_keeps_far_poles_and_drops_dust() -> None:
+    """A pole 12-18 m out is one column of returns, its neighbours far apart, yet no outlier;
+    the preset's outlier step is loose enough to keep it and still drop every stray return (at
+    std_ratio 2 it dropped 45% of these poles, and on the simulated serpentine two thirds of
+    the poles 10-20 m out, which cost the mapper +250%)."""
+    points, labels = lidar_ground_poles()
+    (outlier,) = [
+        f for f in chain_from_names(["voxel_outlier"]).filters if f.name == "statistical_outlier"
+    ]
+    keep = outlier(Scan(0.0, points))
+    assert keep[labels == 0].mean() > 0.99 and keep[labels == 1].mean() > 0.95
+    assert not keep[labels == 2].any()
+    strict = get_filter("statistical_outlier", {**outlier.config.model_dump(), "std_ratio": 2.0})
+    assert strict(Scan(0.0, points))[labels == 1].mean() < 0.7
 
 
 def test_chain_applies_in_order_and_maps_back() -> None:
