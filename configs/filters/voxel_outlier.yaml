@@ -5,7 +5,7 @@
 # through the poles it dropped). std_ratio 6, not the study's 2: a pole 10-20 m out is a single
 # column of returns, its neighbours far apart; at 2 the step dropped over half of those poles and a
 # quarter of the ground seen through the vegetation at 5-10 m (the serpentine without GNSS: +36%
-# against none, the outlier step alone +250%); a stray return stands far beyond both.
+# against none, the outlier step alone +254%); a stray return stands far beyond both.
 filters:
   - name: voxel
     size: 0.1

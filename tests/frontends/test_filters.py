@@ -159,7 +159,7 @@ def test_voxel_outlier_preset_keeps_far_poles_and_drops_dust() -> None:
     """A pole 12-18 m out is one column of returns, its neighbours far apart, yet no outlier;
     the preset's outlier step is loose enough to keep it and still drop every stray return (at
     std_ratio 2 it dropped 45% of these poles, and on the simulated serpentine two thirds of
-    the poles 10-20 m out, which cost the mapper +250%)."""
+    the poles 10-20 m out, which cost the mapper +254%)."""
     points, labels = lidar_ground_poles()
     (outlier,) = [
         f for f in chain_from_names(["voxel_outlier"]).filters if f.name == "statistical_outlier"
