@@ -11,6 +11,7 @@ import typer
 from rich.console import Console
 
 from slam.errors import SlamError
+from slam.io.output_folder import interrupt_message, reset_events
 
 console = Console()
 err_console = Console(stderr=True)
@@ -21,30 +22,45 @@ F = TypeVar("F", bound=Callable[..., Any])
 
 class _State:
     debug = False
+    depth = 0  # commands running: the demo calls others, and only the outermost reports
 
 
 state = _State()
 
 
 def reports_errors(func: F) -> F:
-    """Turn a `SlamError` into one line on stderr and exit code 2 (a traceback with --debug)."""
+    """Turn a `SlamError` into one line on stderr and exit code 2 (a traceback with --debug), and
+    a Ctrl-C into one line saying what the outputs hold, exit code 130."""
 
     @functools.wraps(func)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
+        if state.depth == 0:
+            reset_events()
+        state.depth += 1
         try:
             return func(*args, **kwargs)
         except SlamError as exc:
-            if state.debug:
+            if state.debug or state.depth > 1:
                 raise
             err_console.print(f"[bold red]error:[/] {exc}", highlight=False, soft_wrap=True)
             raise typer.Exit(EXIT_BAD_INPUT) from None
         except KeyboardInterrupt:
-            err_console.print("[yellow]interrupted[/]: nothing was written")
+            if state.depth > 1:
+                raise
+            err_console.print(
+                f"[yellow]interrupted[/]: {interrupt_message()}", highlight=False, soft_wrap=True
+            )
             raise typer.Exit(130) from None
+        finally:
+            state.depth -= 1
 
     return wrapper  # type: ignore[return-value]
 
 
+ForceOption = Annotated[
+    bool,
+    typer.Option("--force", help="Replace an output that holds other files (never an input)."),
+]
 ConfigOption = Annotated[
     Path | None, typer.Option("--config", "-c", help="YAML config file (see configs/).")
 ]

@@ -8,6 +8,7 @@ from typing import Annotated
 import typer
 
 from slam.cli.common import console, err_console, reports_errors
+from slam.io.output_folder import check_output
 from slam.study.plots import plot_study
 from slam.study.runner import run_study
 from slam.study.spec import load_spec
@@ -67,6 +68,7 @@ def compare(
     per cell DIR/cells/ID/ (a `slam run` folder with metrics.json).
     """
     spec = load_spec(spec_file)
+    check_output(out, "compare", [spec_file])
     try:
         result = run_study(spec, out, scheduler, workers, console, cache)
     except KeyboardInterrupt:

@@ -11,7 +11,8 @@ import typer
 from slam.cli import evaluate as evaluate_cmd
 from slam.cli import run as run_cmd
 from slam.cli import simulate as simulate_cmd
-from slam.cli.common import console, reports_errors
+from slam.cli.common import ForceOption, console, reports_errors
+from slam.io.output_folder import output
 
 DEMO_PRESET = Path(__file__).resolve().parents[2] / "configs" / "simulator" / "demo.yaml"
 
@@ -24,6 +25,7 @@ def demo(
     seconds: Annotated[
         float | None, typer.Option(min=5, help="Simulate only this long (default: the whole row).")
     ] = None,
+    force: ForceOption = False,
 ) -> None:
     """Simulate a drive through a solar park, map it with GNSS only at the row ends, and evaluate
     the map's trajectory against the simulator's truth.
@@ -31,14 +33,15 @@ def demo(
     Writes OUT/sim/ (bag, truth, rows.geojson), OUT/run/ (trajectory, map, run.json) and OUT/eval/
     (metrics.json, report.md, plots).
     """
-    sim, run_dir, eval_dir = out / "sim", out / "run", out / "eval"
-    console.rule("1/3  simulate a drive (configs/simulator/demo.yaml)")
-    simulate_cmd.simulate(sim, seconds=seconds, config=DEMO_PRESET)
-    bag = next(p for p in (sim / "run.bag", sim / "run") if p.exists())
-    console.rule("2/3  map it with GNSS only at the row ends")
-    run_cmd.run([bag], run_dir, gnss_dropout=[f"region:{sim / 'rows.geojson'}"])
-    console.rule("3/3  evaluate against the simulator's truth")
-    evaluate_cmd.evaluate([run_dir], eval_dir, align="none")
+    with output(out, "demo", force=force, kind="in_place"):
+        sim, run_dir, eval_dir = out / "sim", out / "run", out / "eval"
+        console.rule("1/3  simulate a drive (configs/simulator/demo.yaml)")
+        simulate_cmd.simulate(sim, seconds=seconds, config=DEMO_PRESET)
+        bag = next(p for p in (sim / "run.bag", sim / "run") if p.exists())
+        console.rule("2/3  map it with GNSS only at the row ends")
+        run_cmd.run([bag], run_dir, gnss_dropout=[f"region:{sim / 'rows.geojson'}"])
+        console.rule("3/3  evaluate against the simulator's truth")
+        evaluate_cmd.evaluate([run_dir], eval_dir, align="none")
     report = json.loads((run_dir / "run.json").read_text())
     used, fixes = report["gnss"]["used"], report["gnss"]["fixes"]
     console.print(

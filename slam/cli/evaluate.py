@@ -16,8 +16,9 @@ from evaluation.plots import plot_all
 from evaluation.reference import GnssReferenceConfig, load_reference
 from evaluation.report import markdown, write_metrics, write_report
 from evaluation.trajectory import QUALITIES
-from slam.cli.common import console, reports_errors
+from slam.cli.common import ForceOption, console, reports_errors
 from slam.errors import SlamError
+from slam.io.output_folder import check_output, output
 from slam.sim.meta import meta_origin, simulator_meta
 
 EXAMPLES = """
@@ -140,6 +141,7 @@ def evaluate(
         typer.Option(help="START-END seconds from the reference start without GNSS (repeatable)."),
     ] = None,
     plots: Annotated[bool, typer.Option("--plots/--no-plots", help="Write the figures.")] = True,
+    force: ForceOption = False,
 ) -> None:
     """Evaluate trajectories: global error over time, per-second error along and across track,
     APE/RPE as evo computes them, and errors split by GNSS availability.
@@ -156,6 +158,7 @@ def evaluate(
     lever = _floats(lever_arm, 3, "--lever-arm")
     origin_lla = _floats(origin, 3, "--origin")
     reference = reference or default_reference(estimates[0])
+    check_output(out, "evaluate", [*estimates, *reference], force)
     info = simulator_meta(reference[0]) if reference[0].suffix != ".txt" else None
     if info is not None:
         meta = reference[0].parent / "meta.json"
@@ -187,10 +190,10 @@ def evaluate(
             results.append(run_evaluation(est, ref, options, gnss))
         except ValueError as exc:
             raise SlamError(f"{path}: {exc}") from exc
-    out.mkdir(parents=True, exist_ok=True)
-    figures = plot_all(results, out) if plots else []
-    write_metrics(results, out / "metrics.json")
-    write_report(results, ref.name, figures, out / "report.md")
+    with output(out, "evaluate", [*estimates, *reference], force) as staging:
+        figures = plot_all(results, staging) if plots else []
+        write_metrics(results, staging / "metrics.json")
+        write_report(results, ref.name, figures, staging / "report.md")
     console.print(markdown(results, ref.name, []), highlight=False)
     console.print(
         f"wrote {out / 'metrics.json'}, {out / 'report.md'}"

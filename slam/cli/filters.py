@@ -14,7 +14,7 @@ from rich.table import Table
 from frontends.chain import FilterChain, build_chain, presets, split_names
 from frontends.registry import available
 from frontends.scoring import score, semantic_kitti_classes, simulator_labels
-from slam.cli.common import ScanTopicOption, console, reports_errors
+from slam.cli.common import ForceOption, ScanTopicOption, console, reports_errors
 from slam.cli.progress import progress_bar
 from slam.config.input import InputConfig
 from slam.errors import SlamError
@@ -22,6 +22,7 @@ from slam.io.bag_source import BagSource, decode_imu
 from slam.io.gravity import GravityTracker, attach_gravity
 from slam.io.kitti import KittiSource
 from slam.io.open_source import open_source
+from slam.io.output_folder import output
 from slam.io.pointcloud2 import subset_cloud
 from slam.io.records import Scan
 from slam.io.rewriter import rewrite_bag
@@ -87,6 +88,7 @@ def filter_bag(
     names: FilterOption = None,
     config: FilterConfigOption = None,
     scan_topic: ScanTopicOption = None,
+    force: ForceOption = False,
 ) -> None:
     """Rewrite a bag with its point clouds filtered; every other message and every timestamp
     unchanged, surviving points keep all their fields, clouds keep their header.
@@ -99,7 +101,11 @@ def filter_bag(
     """
     chain = _chain(names, config)
     input_config = InputConfig(scan_topic=scan_topic)
-    with BagSource([bag_in], input_config) as source:
+    inputs = [bag_in, *([config] if config is not None and config.exists() else [])]
+    with (
+        output(bag_out, "filter", inputs, force, kind="path") as staging,
+        BagSource([bag_in], input_config) as source,
+    ):
         topic = source.resolve_topic("scan")  # rewrite_bag insists on a PointCloud2 topic
         typestore = source.typestore
         where = f"{bag_in}: topic '{topic}'"
@@ -123,7 +129,7 @@ def filter_bag(
                 if done[0] % 50 == 0 or done[0] == total:
                     update(done[0], total)
 
-            stats = rewrite_bag(source, bag_out, topic, replace, advance, observe)
+            stats = rewrite_bag(source, staging, topic, replace, advance, observe)
     console.print(
         f"wrote {bag_out}: {stats.messages} messages, {stats.replaced} clouds filtered",
         highlight=False,

@@ -8,9 +8,10 @@ from typing import Annotated
 import numpy as np
 import typer
 
-from slam.cli.common import ConfigOption, console, reports_errors
+from slam.cli.common import ConfigOption, ForceOption, console, reports_errors
 from slam.config import load_model
 from slam.errors import SlamError
+from slam.io.output_folder import check_output, output
 from slam.planar.laser_input import is_numeric_row, scans_from
 from slam.planar.layers import LayersConfig, analyse_layers
 from slam.planar.outputs import write_layers
@@ -85,6 +86,7 @@ def layers(
     ] = None,
     voxel: Annotated[float | None, typer.Option(help="Voxel downsampling, m (0: off).")] = None,
     config: ConfigOption = None,
+    force: ForceOption = False,
 ) -> None:
     """2D scans at known heights into 3D: the wall and the round objects on it, per layer.
 
@@ -96,13 +98,18 @@ def layers(
     Writes layers.json, objects.csv, cloud.ply, layers.png and config.yaml.
     """
     cfg = load_model(LayersConfig, config, object_distance=object_distance, voxel=voxel)
+    read = [*inputs, *(p for p in (wall_map, config) if p is not None)]
+    if heights is not None and Path(heights).is_file():
+        read.append(Path(heights))
+    check_output(out, "layers", read, force)
     scans = list(scans_from(inputs, topic))
     if not scans:
         raise SlamError(f"{inputs[0]}: no scans")
     z = layer_heights(heights, height_step, height_start, len(scans))
     walls = read_wall_map(wall_map) if wall_map is not None else None
     cloud, results, objects = analyse_layers([p for _, p in scans], z, cfg, walls)
-    write_layers(cloud, results, objects, cfg, out)
+    with output(out, "layers", read, force) as staging:
+        write_layers(cloud, results, objects, cfg, staging)
     console.print(
         f"{len(results)} layers from {z[0]:.3f} to {z[-1]:.3f} m, {len(cloud)} points; "
         f"{len(objects)} objects: "

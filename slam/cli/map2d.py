@@ -7,10 +7,11 @@ from typing import Annotated
 
 import typer
 
-from slam.cli.common import ConfigOption, console, reports_errors
+from slam.cli.common import ConfigOption, ForceOption, console, reports_errors
 from slam.cli.progress import progress_bar
 from slam.config import load_model
 from slam.errors import SlamError
+from slam.io.output_folder import output
 from slam.planar.map2d import Map2dConfig, build_map2d
 from slam.planar.outputs import write_map2d
 
@@ -62,6 +63,7 @@ def map2d(
         float | None, typer.Option(help="Occupancy grid cell, m (default 0.05).")
     ] = None,
     config: ConfigOption = None,
+    force: ForceOption = False,
 ) -> None:
     """A 2D map from LaserScan + odometry: DBSCAN-denoised, scored, and an occupancy grid.
 
@@ -83,9 +85,11 @@ def map2d(
         resolution=resolution,
         dbscan={"eps": eps, "min_samples": min_samples},
     )
-    with progress_bar("scans to the map") as update:
-        result = build_map2d(paths, cfg, update)
-    report = write_map2d(result, cfg, out)
+    inputs = [*paths, *(p for p in (trajectory, config) if p is not None)]
+    with output(out, "map2d", inputs, force) as staging:
+        with progress_bar("scans to the map") as update:
+            result = build_map2d(paths, cfg, update)
+        report = write_map2d(result, cfg, staging)
     c, s = report["counts"], report["scores"]
     console.print(
         f"{c['scans']} scans, {c['valid']} of {c['beams']} beams valid, "

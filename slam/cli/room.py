@@ -8,9 +8,10 @@ from typing import Annotated
 import numpy as np
 import typer
 
-from slam.cli.common import ConfigOption, console, reports_errors
+from slam.cli.common import ConfigOption, ForceOption, console, reports_errors
 from slam.config import load_model
 from slam.errors import SlamError
+from slam.io.output_folder import check_output, output
 from slam.planar.laser_input import scans_from
 from slam.planar.outputs import write_room
 from slam.planar.room import RoomConfig, fit_room
@@ -56,6 +57,7 @@ def room(
         float | None, typer.Option(help="m without returns reported as a gap (default 0.10).")
     ] = None,
     config: ConfigOption = None,
+    force: ForceOption = False,
 ) -> None:
     """A room's walls, gaps and dimensions from 2D scans, by RANSAC line fitting.
 
@@ -74,6 +76,8 @@ def room(
         inlier_distance=inlier_distance,
         min_gap=min_gap,
     )
+    read = [*inputs, *([config] if config else [])]
+    check_output(out, "room", read, force)
     scans = list(scans_from(inputs, topic))
     if not scans:
         raise SlamError(f"{inputs[0]}: no scans")
@@ -83,7 +87,8 @@ def room(
     except ValueError as exc:
         raise SlamError(f"{inputs[0]}: {exc}") from exc
     counts = {"scans": len(scans), "points": int(len(points))}
-    report = write_room(points, fitted, cfg, counts, out)
+    with output(out, "room", read, force) as staging:
+        report = write_room(points, fitted, cfg, counts, staging)
     a, b = report["dimensions_m"]
     gaps = sum(len(w["gaps"]) for w in report["walls"])
     console.print(

@@ -9,11 +9,12 @@ from typing import Annotated, Any
 import typer
 
 from frontends.chain import chain_from_names, split_names
-from slam.cli.common import ConfigOption, console, reports_errors
+from slam.cli.common import ConfigOption, ForceOption, console, reports_errors
 from slam.cli.progress import progress_bars
 from slam.config import load_config
 from slam.gnss_dropout import GnssDropout
 from slam.io.open_source import open_source
+from slam.io.output_folder import output
 from slam.mapper import Mapper, MapperResult
 from slam.run_outputs import write_outputs
 from slam.run_report import run_report
@@ -59,6 +60,7 @@ def run(
             help="GNSS outage for studies, repeatable: time:A-B, region:F.geojson, keep:F.geojson, periodic:P/D.",
         ),
     ] = None,
+    force: ForceOption = False,
 ) -> None:
     """Map a recording: KISS-ICP odometry, a GTSAM pose graph with GNSS factors, a map.
 
@@ -76,15 +78,24 @@ def run(
     chain = chain_from_names(split_names(filters)) if filters else None
     apply_meta_defaults(cfg, paths[0])
     mapper = Mapper(cfg, chain, dropout)
-    with open_source(paths, cfg.input) as source, progress_bars() as bar:
-        result = mapper.run(source, bar("mapping"), bar("loop closures", "candidates"))
-        fmt = source.format
-    filters_used = chain.report() if chain is not None else []
-    report = run_report(
-        paths, fmt, cfg, result, filters_used, dropout, time.perf_counter() - started
-    )
-    write_outputs(result, cfg, out, report)
+    inputs = [*paths, *([config] if config else []), *_input_files(filters, cfg.gnss.dropout)]
+    with output(out, "run", inputs, force) as staging:
+        with open_source(paths, cfg.input) as source, progress_bars() as bar:
+            result = mapper.run(source, bar("mapping"), bar("loop closures", "candidates"))
+            fmt = source.format
+        filters_used = chain.report() if chain is not None else []
+        report = run_report(
+            paths, fmt, cfg, result, filters_used, dropout, time.perf_counter() - started
+        )
+        write_outputs(result, cfg, staging, report)
     _print_summary(result, report, out)
+
+
+def _input_files(filters: str | None, dropout: list[str]) -> list[Path]:
+    """The filter configs and GNSS regions the run reads: files its output must not replace."""
+    configs = [n for n in split_names(filters or "") if n.endswith((".yaml", ".yml"))]
+    regions = [s.split(":", 1)[1] for s in dropout if s.startswith(("region:", "keep:"))]
+    return [Path(p) for p in configs + regions]
 
 
 def _print_summary(result: MapperResult, report: dict[str, Any], out: Path) -> None:

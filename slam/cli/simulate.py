@@ -9,9 +9,10 @@ from typing import Annotated, Any, Literal
 import typer
 from rich.table import Table
 
-from slam.cli.common import console, reports_errors
+from slam.cli.common import ForceOption, console, reports_errors
 from slam.cli.progress import progress_bar
 from slam.errors import SlamError
+from slam.io.output_folder import output
 from slam.sim.config import sim_config
 from slam.sim.simulation import simulate as run_simulation
 
@@ -89,6 +90,7 @@ def simulate(
     stats: Annotated[
         bool, typer.Option("--stats", help="Print label statistics by class and range.")
     ] = False,
+    force: ForceOption = False,
 ) -> None:
     """Simulate a drive through a solar park: a bag any ROS tool opens, and its exact truth.
 
@@ -111,11 +113,15 @@ def simulate(
         },
     )
     n_workers = workers or min(2, os.cpu_count() or 1)
-    with progress_bar("simulating") as update:
-        result = run_simulation(cfg, out_dir, progress=update, workers=n_workers)
+    inputs = [config] if config else []
+    with (
+        output(out_dir, "simulate", inputs, force) as staging,
+        progress_bar("simulating") as update,
+    ):
+        result = run_simulation(cfg, staging, progress=update, workers=n_workers)
     q = result.gnss_quality
     console.print(
-        f"wrote [bold]{result.bag}[/]: {result.scans} scans, {result.imu} IMU samples, {result.gnss} fixes "
+        f"wrote [bold]{out_dir / result.bag.name}[/]: {result.scans} scans, {result.imu} IMU samples, {result.gnss} fixes "
         f"(fixed {q['fixed']}, float {q['float']}, single {q['single']}, none {q['none']}), {result.duration:.1f} s",
         highlight=False,
     )

@@ -1,5 +1,5 @@
-"""The 2D commands' result folders. Each appears complete or not at all (written under a
-temporary name, then renamed), with the effective config beside the results."""
+"""The 2D commands' result files, written into a folder the command staged (see
+`slam.io.output_folder`), with the effective config beside the results."""
 
 from __future__ import annotations
 
@@ -9,7 +9,6 @@ from typing import Any
 import numpy as np
 
 from slam.config import write_config
-from slam.io.atomic import atomic_path
 from slam.io.json_report import write_json
 from slam.outputs.ply import write_map_ply
 from slam.planar.layers import LayerResult, LayersConfig, TrackedObject
@@ -22,34 +21,30 @@ from slam.planar.room import Room, RoomConfig
 def write_map2d(result: Map2dResult, config: Map2dConfig, out: Path) -> dict[str, Any]:
     """map2d.png, map2d.pgm + map2d.yaml (map_server), occupancy.png, map2d_points.ply,
     map2d.json (counts, clustering scores, grid) and config.yaml."""
-    with atomic_path(out) as tmp:
-        tmp.mkdir()
-        kept = result.scan_map.points[~result.noise]
-        write_map_ply(tmp / "map2d_points.ply", np.column_stack([kept, np.zeros(len(kept))]), None)
-        pgm, meta = write_map_server(
-            tmp / "map2d", result.grid, config.occupied_thresh, config.free_thresh
-        )
-        plot_map2d(result.scan_map.points, result.noise, result.track, tmp / "map2d.png")
-        plot_occupancy(
-            result.grid, config.occupied_thresh, config.free_thresh, tmp / "occupancy.png"
-        )
-        write_config(config, tmp / "config.yaml")
-        rows, cols = result.grid.hits.shape
-        report = {
-            "counts": result.scan_map.counts
-            | {"map_points": int(len(result.noise)), "noise": int(result.noise.sum())},
-            "scores": result.scores,
-            "occupancy": {
-                "image": pgm.name,
-                "yaml": meta.name,
-                "resolution_m": result.grid.resolution,
-                "cells": [int(cols), int(rows)],
-                "origin": result.grid.origin.tolist(),
-            },
-            "odometry_poses": len(result.track),
-            "seconds": result.seconds,
-        }
-        write_json(tmp / "map2d.json", report)
+    kept = result.scan_map.points[~result.noise]
+    write_map_ply(out / "map2d_points.ply", np.column_stack([kept, np.zeros(len(kept))]), None)
+    pgm, meta = write_map_server(
+        out / "map2d", result.grid, config.occupied_thresh, config.free_thresh
+    )
+    plot_map2d(result.scan_map.points, result.noise, result.track, out / "map2d.png")
+    plot_occupancy(result.grid, config.occupied_thresh, config.free_thresh, out / "occupancy.png")
+    write_config(config, out / "config.yaml")
+    rows, cols = result.grid.hits.shape
+    report = {
+        "counts": result.scan_map.counts
+        | {"map_points": int(len(result.noise)), "noise": int(result.noise.sum())},
+        "scores": result.scores,
+        "occupancy": {
+            "image": pgm.name,
+            "yaml": meta.name,
+            "resolution_m": result.grid.resolution,
+            "cells": [int(cols), int(rows)],
+            "origin": result.grid.origin.tolist(),
+        },
+        "odometry_poses": len(result.track),
+        "seconds": result.seconds,
+    }
+    write_json(out / "map2d.json", report)
     return report
 
 
@@ -68,38 +63,36 @@ def write_room(
         "filled_points": int(len(room.filled)),
         "counts": counts,
     }
-    with atomic_path(out) as tmp:
-        tmp.mkdir()
-        write_json(tmp / "room.json", report)
-        header = "x1,y1,x2,y2,length_m,angle_deg,inliers,rmse_m,gap_m"
-        walls = [
-            [
-                *w.segment.ends.ravel(),
-                w.segment.length,
-                w.segment.line.angle_deg,
-                w.inliers,
-                w.rmse,
-                sum(g1 - g0 for g0, g1 in w.gaps),
-            ]
-            for w in room.walls
+    write_json(out / "room.json", report)
+    header = "x1,y1,x2,y2,length_m,angle_deg,inliers,rmse_m,gap_m"
+    walls = [
+        [
+            *w.segment.ends.ravel(),
+            w.segment.length,
+            w.segment.line.angle_deg,
+            w.inliers,
+            w.rmse,
+            sum(g1 - g0 for g0, g1 in w.gaps),
         ]
-        np.savetxt(tmp / "walls.csv", walls, delimiter=",", header=header, comments="", fmt="%.6f")
-        filled = np.vstack(
-            [
-                np.column_stack([points, np.zeros(len(points))]),
-                np.column_stack([room.filled, np.ones(len(room.filled))]),
-            ]
-        )
-        np.savetxt(
-            tmp / "room_filled.csv",
-            filled,
-            delimiter=",",
-            header="x,y,filled",
-            comments="",
-            fmt=["%.5f", "%.5f", "%d"],
-        )
-        plot_room(points, room, tmp / "room.png")
-        write_config(config, tmp / "config.yaml")
+        for w in room.walls
+    ]
+    np.savetxt(out / "walls.csv", walls, delimiter=",", header=header, comments="", fmt="%.6f")
+    filled = np.vstack(
+        [
+            np.column_stack([points, np.zeros(len(points))]),
+            np.column_stack([room.filled, np.ones(len(room.filled))]),
+        ]
+    )
+    np.savetxt(
+        out / "room_filled.csv",
+        filled,
+        delimiter=",",
+        header="x,y,filled",
+        comments="",
+        fmt=["%.5f", "%.5f", "%d"],
+    )
+    plot_room(points, room, out / "room.png")
+    write_config(config, out / "config.yaml")
     return report
 
 
@@ -142,30 +135,28 @@ def write_layers(
         "objects": [obj.to_dict() for obj in objects],
         "points": int(len(cloud)),
     }
-    with atomic_path(out) as tmp:
-        tmp.mkdir()
-        write_json(tmp / "layers.json", report)
-        rows = [
-            [
-                k,
-                *o.to_dict()["centre"],
-                min(o.heights),
-                max(o.heights),
-                len(o.heights),
-                o.max_radius,
-                float(np.median(o.radii)),
-            ]
-            for k, o in enumerate(objects)
+    write_json(out / "layers.json", report)
+    rows = [
+        [
+            k,
+            *o.to_dict()["centre"],
+            min(o.heights),
+            max(o.heights),
+            len(o.heights),
+            o.max_radius,
+            float(np.median(o.radii)),
         ]
-        np.savetxt(
-            tmp / "objects.csv",
-            np.array(rows).reshape(-1, 8),
-            delimiter=",",
-            header="object,x,y,height_from,height_to,layers,max_radius_m,median_radius_m",
-            comments="",
-            fmt=["%d"] + ["%.5f"] * 4 + ["%d"] + ["%.5f"] * 2,
-        )
-        write_map_ply(tmp / "cloud.ply", cloud, None)
-        plot_layers(layers, objects, tmp / "layers.png")
-        write_config(config, tmp / "config.yaml")
+        for k, o in enumerate(objects)
+    ]
+    np.savetxt(
+        out / "objects.csv",
+        np.array(rows).reshape(-1, 8),
+        delimiter=",",
+        header="object,x,y,height_from,height_to,layers,max_radius_m,median_radius_m",
+        comments="",
+        fmt=["%d"] + ["%.5f"] * 4 + ["%d"] + ["%.5f"] * 2,
+    )
+    write_map_ply(out / "cloud.ply", cloud, None)
+    plot_layers(layers, objects, out / "layers.png")
+    write_config(config, out / "config.yaml")
     return report

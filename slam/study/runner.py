@@ -27,6 +27,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from slam import __version__
 from slam.config import load_config
 from slam.io.atomic import atomic_path, remove_path
+from slam.io.output_folder import claim_folder
 from slam.study.cells import BagPlan, Cell, bag_plans, cells, gnss_scenarios, slug
 from slam.study.spec import StudySpec
 from slam.study.tasks import (
@@ -96,7 +97,7 @@ def run_study(
     plans = {p.name: p for p in bag_plans(spec)}
     grid = cells(list(plans.values()), spec, gnss_scenarios(spec))
     identities = {c.id: cell_identity(c, plans[c.bag], spec, base) for c in grid}  # checks inputs
-    out.mkdir(parents=True, exist_ok=True)
+    claim_folder(out, "compare")  # a study resumes in its folder, never replaces it
     cells_dir, bags_dir = out / "cells", out / "bags"
     for folder in (cells_dir, bags_dir):
         folder.mkdir(exist_ok=True)

@@ -17,6 +17,7 @@ from evaluation.association import associate
 from evaluation.evaluate import EvaluationOptions, evaluate
 from evaluation.files import read_trajectory
 from slam.cli import app
+from slam.io.output_folder import MARKER
 from slam.outputs.ply import read_map_ply
 
 from .conftest import run_slam
@@ -42,7 +43,8 @@ def errors(run: Path, sim: Path, align: str) -> dict:
 
 def test_run_writes_every_output_in_readable_formats(run_no_gnss: Path) -> None:
     assert OUTPUTS <= {p.name for p in run_no_gnss.iterdir()}
-    assert not [p for p in run_no_gnss.iterdir() if p.name.startswith(".")]  # no temp left
+    hidden = [p.name for p in run_no_gnss.iterdir() if p.name.startswith(".")]
+    assert hidden == [MARKER]  # the mark of a `slam run` result, and no temp left
     traj = file_interface.read_tum_trajectory_file(str(run_no_gnss / "trajectory_tum.txt"))
     report = json.loads((run_no_gnss / "run.json").read_text())
     assert traj.num_poses == report["counts"]["nodes"] == report["graph"]["nodes"]

@@ -42,6 +42,7 @@ def test_simulate_writes_everything_and_prints_stats(tmp_path: Path) -> None:
         "meta.json",
         "rows.geojson",
         "topdown.png",
+        ".solarslam.json",  # the mark of a `slam simulate` result
     }
     assert "vegetation" in result.output and "returns by class and range" in result.output
     meta = json.loads((out / "meta.json").read_text())

@@ -1,0 +1,221 @@
+"""A command's output: checked before any work, written under a hidden name, swapped in whole.
+
+The rule for every command that writes: a path that does not exist is created; a folder that
+holds a previous result of the same command (it carries a marker file) is replaced as a whole;
+anything else (a folder with other files, an input, the current directory, a file where a folder
+is wanted) is refused before the work starts. `force` replaces a non-empty folder or an existing
+file, never an input, the current directory, the home folder or the root.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import threading
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from pathlib import Path
+
+from slam import __version__
+from slam.errors import SlamError
+from slam.io.atomic import remove_path
+
+MARKER = ".solarslam.json"
+_events: list[str] = []  # what this process did to its outputs, for the interrupt message
+
+
+def interrupt_message() -> str:
+    """What the outputs look like after a Ctrl-C: each one complete, or as it was before."""
+    return "; ".join(_events) if _events else "nothing was written"
+
+
+def reset_events() -> None:
+    _events.clear()
+
+
+def _is_within(path: Path, folder: Path) -> bool:
+    return path == folder or folder in path.parents
+
+
+def _listing(folder: Path) -> str:
+    names = sorted(p.name for p in folder.iterdir())
+    shown = ", ".join(names[:3])
+    return shown + (f" and {len(names) - 3} more" if len(names) > 3 else "")
+
+
+def _marker_command(folder: Path) -> str | None:
+    try:
+        return str(json.loads((folder / MARKER).read_text())["command"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+
+
+def check_output(
+    final: Path,
+    command: str,
+    inputs: Sequence[Path] = (),
+    force: bool = False,
+    kind: str = "folder",
+) -> None:
+    """Refuse, with one line naming the path, every output that would lose a file the user had
+    or that cannot be written; `output` checks again when it starts writing."""
+    final = Path(final).expanduser()
+    where = final.resolve()
+    for given in inputs:
+        source = Path(given).expanduser().resolve()
+        if _is_within(source, where):
+            what = "is" if source == where else "holds"
+            raise SlamError(f"{final} {what} the input {given}: choose another output")
+    protected = {Path.cwd().resolve(): "the current directory", Path.home().resolve(): "home"}
+    for folder, name in protected.items():
+        if _is_within(folder, where):
+            raise SlamError(f"{final} is {name} or above it: choose a new folder for the output")
+    if where == Path(where.anchor):
+        raise SlamError(f"{final} is the file system's root: choose a new folder for the output")
+    if not final.exists() and not final.is_symlink():
+        _check_writable(final)
+        return
+    _check_writable(final)
+    if kind == "folder":
+        if not final.is_dir():
+            raise SlamError(f"{final} is a file, a folder is wanted: choose another output")
+        if not any(final.iterdir()) or force or _marker_command(final) == command:
+            return
+        other = _marker_command(final)
+        held = f"a `slam {other}` result" if other else f"other files ({_listing(final)})"
+        raise SlamError(
+            f"{final} holds {held}: choose a new folder, or --force to replace it as a whole"
+        )
+    if final.is_dir() and _marker_command(final) == command:
+        return  # a ROS2 bag folder this command wrote
+    if not force:
+        raise SlamError(f"{final} exists: choose another output, or --force to replace it")
+
+
+def _check_writable(final: Path) -> None:
+    """The nearest existing folder above `final` must be one this process can write in."""
+    above = final.parent
+    while not above.exists() and above != above.parent:
+        above = above.parent
+    if not above.is_dir():
+        raise SlamError(f"{final}: cannot write there ({above} is a file, not a folder)")
+    if not os.access(above, os.W_OK | os.X_OK):
+        raise SlamError(f"{final}: cannot write there ({above} is not writable)")
+
+
+def _clear_stale(final: Path) -> None:
+    """Remove hidden staging folders of runs that died (their process is gone)."""
+    for stale in final.parent.glob(f".{final.name}.partial-*"):
+        try:
+            os.kill(int(stale.name.rsplit("-", 1)[1]), 0)
+        except ProcessLookupError:
+            remove_path(stale)
+        except (ValueError, PermissionError):
+            continue
+
+
+@contextmanager
+def _signals_held() -> Iterator[None]:
+    """Hold SIGINT and SIGTERM back for the swap, so an interrupt lands before or after it (any
+    thread may receive a signal, so the handlers are swapped, not the thread's signal mask)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield  # only the main thread receives Python's signals
+        return
+    received: list[int] = []
+    held = [signal.SIGINT, signal.SIGTERM]
+    previous = [signal.getsignal(s) for s in held]
+    for s in held:
+        signal.signal(s, lambda signum, frame: received.append(signum))
+    try:
+        yield
+    finally:
+        for s, handler in zip(held, previous, strict=True):
+            signal.signal(s, handler if handler is not None else signal.SIG_DFL)
+        for signum in dict.fromkeys(received):
+            signal.raise_signal(signum)
+
+
+@contextmanager
+def output(
+    final: Path,
+    command: str,
+    inputs: Sequence[Path] = (),
+    force: bool = False,
+    kind: str = "folder",
+) -> Iterator[Path]:
+    """Check `final` at once, then yield the path to write. On success the result replaces
+    `final` whole, marked as this command's; on any failure or interrupt nothing of it remains
+    and `final` is as it was.
+
+    kind "folder": a created, empty folder in a hidden sibling, swapped in at the end;
+    "path": the same place not created, for a writer that makes its own file or bag folder;
+    "in_place": `final` itself, the previous result held aside meanwhile (for a command whose
+    steps record the paths they write, such as the demo).
+    """
+    final = Path(final).expanduser()
+    check_output(final, command, inputs, force, "path" if kind == "path" else "folder")
+    try:
+        final.parent.mkdir(parents=True, exist_ok=True)
+        _clear_stale(final)
+        staging = final.parent / f".{final.name}.partial-{os.getpid()}"
+        remove_path(staging)
+        staging.mkdir()
+    except OSError as exc:
+        raise SlamError(f"{final}: cannot write there ({exc.strerror or exc})") from None
+    existed = final.exists() or final.is_symlink()
+    previous = staging / ".previous"
+    result = final if kind == "in_place" else staging / final.name
+    committed = False
+    try:
+        if kind == "in_place":
+            with _signals_held():
+                if existed:
+                    os.replace(final, previous)
+                final.mkdir()
+        elif kind == "folder":
+            result.mkdir()
+        yield result
+        if not result.exists():
+            raise SlamError(f"{final}: the command wrote nothing")
+        if result.is_dir():
+            marker = {"command": command, "version": __version__}
+            (result / MARKER).write_text(json.dumps(marker) + "\n")
+        with _signals_held():
+            if kind != "in_place":
+                if existed:
+                    os.replace(final, previous)
+                os.replace(result, final)
+            remove_path(staging)
+            committed = True
+            _events.append(f"{final} was written complete")
+    except BaseException as exc:
+        if committed:
+            raise  # an interrupt held back during the swap, landing after it
+        with _signals_held():
+            held_aside = previous.exists() or previous.is_symlink()
+            if kind == "in_place" and (held_aside or not existed):
+                remove_path(final)
+                if held_aside:
+                    os.replace(previous, final)
+                _events[:] = [e for e in _events if not e.startswith(f"{final}/")]
+            remove_path(staging)
+        if isinstance(exc, KeyboardInterrupt):
+            kept = "keeps its previous result" if existed else "was not created"
+            _events.append(f"nothing new was written: {final} {kept}")
+        raise
+
+
+def claim_folder(final: Path, command: str, inputs: Sequence[Path] = ()) -> None:
+    """For a command that fills its folder step by step and resumes there (a study): `final` is
+    checked as `output` checks it, but never replaced; it is created and marked as the
+    command's, so that running the same command again goes on in it."""
+    final = Path(final).expanduser()
+    check_output(final, command, inputs)
+    try:
+        final.mkdir(parents=True, exist_ok=True)
+        if _marker_command(final) != command:
+            marker = {"command": command, "version": __version__}
+            (final / MARKER).write_text(json.dumps(marker) + "\n")
+    except OSError as exc:
+        raise SlamError(f"{final}: cannot write there ({exc.strerror or exc})") from None

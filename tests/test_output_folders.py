@@ -1,0 +1,198 @@
+"""Outputs never lose what the user had: inputs, other files and the current directory are
+refused before any work, a previous result is replaced whole, an interrupt leaves old or new."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from slam.cli import app
+from slam.errors import SlamError
+from slam.io import output_folder
+from slam.io.output_folder import MARKER, interrupt_message, output, reset_events
+from tests.bagmaker import write_sensor_bag
+from tests.planar.test_room import scan_room, write_ydlidar_csv
+from tests.test_cli_bad_input import assert_one_line_error
+
+runner = CliRunner()
+
+
+def run(*args: str):
+    return runner.invoke(app, [str(a) for a in args])
+
+
+def snapshot(folder: Path) -> dict[str, bytes]:
+    """Every file under `folder` (hidden ones too) with its bytes."""
+    return {str(p.relative_to(folder)): p.read_bytes() for p in folder.rglob("*") if p.is_file()}
+
+
+@pytest.fixture
+def room_scan(tmp_path: Path) -> Path:
+    path = tmp_path / "scans" / "scan0.csv"
+    path.parent.mkdir()
+    write_ydlidar_csv(path, *scan_room(0))
+    return path
+
+
+def test_an_output_folder_holding_the_input_is_refused_even_with_force(tmp_path: Path) -> None:
+    data = tmp_path / "data"
+    data.mkdir()
+    (data / "scout.bag").write_bytes(b"the user's recording")
+    (data / "notes.txt").write_text("mine\n")
+    before = snapshot(tmp_path)
+    for extra in ([], ["--force"]):
+        result = run("map2d", data / "scout.bag", "--out", data, *extra)
+        assert_one_line_error(result, str(data), "holds the input", "scout.bag")
+        result = run("filter", data / "scout.bag", data / "scout.bag", "--filter", "voxel", *extra)
+        assert_one_line_error(result, "is the input", "scout.bag")
+    result = run("map2d", data / "scout.bag", "--out", tmp_path, "--force")
+    assert_one_line_error(result, str(tmp_path), "holds the input")
+    assert snapshot(tmp_path) == before  # nothing touched, no staging folder left
+
+
+def test_the_current_directory_and_above_are_refused(
+    tmp_path: Path, room_scan: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    work = tmp_path / "user" / "work"
+    work.mkdir(parents=True)
+    (work / "mine.txt").write_text("mine\n")
+    monkeypatch.chdir(work)
+    before = snapshot(tmp_path)
+    for out in (".", str(work), "..", str(work.parent)):
+        result = run("room", room_scan, "--out", out, "--force")
+        assert_one_line_error(result, out, "current directory")
+    assert snapshot(tmp_path) == before
+
+
+def test_other_files_are_refused_and_force_replaces_the_folder_whole(
+    tmp_path: Path, room_scan: Path
+) -> None:
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "mine.txt").write_text("mine\n")
+    assert_one_line_error(run("room", room_scan, "--out", out), str(out), "mine.txt", "--force")
+    assert snapshot(out) == {"mine.txt": b"mine\n"}
+    result = run("room", room_scan, "--out", out, "--force")
+    assert result.exit_code == 0, result.output
+    assert not (out / "mine.txt").exists() and (out / "room.json").exists()
+    assert json.loads((out / MARKER).read_text())["command"] == "room"
+    (out / "old_plot.png").write_bytes(b"from an earlier run")  # a file the new run does not write
+    result = run("room", room_scan, "--out", out)  # a previous room result: replaced, not merged
+    assert result.exit_code == 0, result.output
+    assert not (out / "old_plot.png").exists() and (out / "room.json").exists()
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
+    other = run("map2d", room_scan, "--out", out)  # another command's result is not replaced
+    assert_one_line_error(other, str(out), "a `slam room` result")
+
+
+def test_a_file_where_a_folder_is_wanted_and_an_unwritable_place_are_refused(
+    tmp_path: Path, room_scan: Path
+) -> None:
+    blocker = tmp_path / "file.txt"
+    blocker.write_text("mine\n")
+    assert_one_line_error(run("room", room_scan, "--out", blocker), "file.txt", "is a file")
+    result = run("room", room_scan, "--out", blocker / "sub")
+    assert_one_line_error(result, "cannot write there", "is a file, not a folder")
+    assert blocker.read_text() == "mine\n"
+
+
+def test_an_unwritable_out_is_refused_before_the_mapping(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    bag = tmp_path / "run.bag"
+    write_sensor_bag(bag, "ros1", scans=2)
+
+    def no_mapping(*args: object) -> None:
+        raise AssertionError("the mapping started")
+
+    monkeypatch.setattr("slam.cli.run.Mapper.run", no_mapping)
+    result = run("run", bag, "--out", bag / "out")
+    assert_one_line_error(result, "cannot write there", "run.bag is a file")
+    if os.geteuid() != 0:  # root writes anywhere: the permission check only means something else
+        locked = tmp_path / "locked"
+        locked.mkdir(mode=0o555)
+        assert_one_line_error(run("run", bag, "--out", locked / "out"), "not writable")
+
+
+def test_simulate_does_not_overwrite_a_bag_it_did_not_write(tmp_path: Path) -> None:
+    (tmp_path / "run.bag").write_bytes(b"a recording from the park")
+    result = run("simulate", tmp_path, "--seconds", "0.2")
+    assert_one_line_error(result, str(tmp_path), "run.bag", "--force")
+    assert (tmp_path / "run.bag").read_bytes() == b"a recording from the park"
+
+
+def test_filter_refuses_an_existing_file_and_force_replaces_it(tmp_path: Path) -> None:
+    bag, target = tmp_path / "in.bag", tmp_path / "out.bag"
+    write_sensor_bag(bag, "ros1", scans=2)
+    target.write_bytes(b"another bag")
+    result = run("filter", bag, target, "--filter", "voxel")
+    assert_one_line_error(result, "out.bag exists", "--force")
+    assert target.read_bytes() == b"another bag"
+    result = run("filter", bag, target, "--filter", "voxel", "--force")
+    assert result.exit_code == 0, result.output
+    assert target.read_bytes()[:13] == b"#ROSBAG V2.0\n"
+
+
+def test_an_interrupt_while_writing_keeps_the_previous_result(
+    tmp_path: Path, room_scan: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    out = tmp_path / "out"
+    assert run("room", room_scan, "--out", out).exit_code == 0
+    before = snapshot(out)
+
+    def half_written(points, fitted, cfg, counts, staging: Path) -> None:
+        (staging / "room.json").write_text("{")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr("slam.cli.room.write_room", half_written)
+    result = run("room", room_scan, "--out", out)
+    assert result.exit_code == 130
+    lines = [line for line in result.output.splitlines() if line.strip()]
+    assert lines == [f"interrupted: nothing new was written: {out} keeps its previous result"]
+    assert snapshot(out) == before
+    fresh = tmp_path / "fresh"
+    result = run("room", room_scan, "--out", fresh)
+    assert f"{fresh} was not created" in result.output and not fresh.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "scans"]
+
+
+def test_an_interrupt_during_the_swap_lands_after_it(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    final = tmp_path / "result"
+    with output(final, "test") as staging:
+        (staging / "a.txt").write_text("old")
+    replace = os.replace
+
+    def interrupted_replace(src: Path, dst: Path) -> None:
+        os.kill(os.getpid(), signal.SIGINT)  # held back until the swap is over
+        replace(src, dst)
+
+    monkeypatch.setattr(output_folder.os, "replace", interrupted_replace)
+    reset_events()
+    with pytest.raises(KeyboardInterrupt), output(final, "test") as staging:
+        (staging / "b.txt").write_text("new")
+    assert sorted(p.name for p in final.iterdir()) == [MARKER, "b.txt"]
+    assert interrupt_message() == f"{final} was written complete"
+    assert [p.name for p in tmp_path.iterdir()] == ["result"]
+
+
+def test_a_failure_inside_leaves_nothing_and_the_old_result(tmp_path: Path) -> None:
+    final = tmp_path / "result"
+    with output(final, "test") as staging:
+        (staging / "a.txt").write_text("old")
+    with pytest.raises(SlamError), output(final, "test") as staging:
+        (staging / "b.txt").write_text("new")
+        raise SlamError("bad input")
+    assert sorted(p.name for p in final.iterdir()) == [MARKER, "a.txt"]
+    with pytest.raises(SlamError), output(final, "test", kind="in_place") as here:
+        assert here == final and not any(final.iterdir())  # the previous result is held aside
+        (final / "b.txt").write_text("new")
+        raise SlamError("a step failed")
+    assert sorted(p.name for p in final.iterdir()) == [MARKER, "a.txt"]
+    assert [p.name for p in tmp_path.iterdir()] == ["result"]
