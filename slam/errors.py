@@ -3,3 +3,16 @@
 
 class SlamError(Exception):
     """Bad input or a failed precondition, phrased for the user: names the file, topic or field."""
+
+
+def is_interrupt(exc: BaseException) -> bool:
+    """A Ctrl-C, also where a compiled function turned it into another error (numba raises a
+    SystemError whose cause is the KeyboardInterrupt)."""
+    seen: set[int] = set()
+    current: BaseException | None = exc
+    while current is not None and id(current) not in seen:
+        if isinstance(current, KeyboardInterrupt):
+            return True
+        seen.add(id(current))
+        current = current.__cause__ or current.__context__
+    return False

@@ -10,7 +10,7 @@ from typing import Annotated, Any, TypeVar
 import typer
 from rich.console import Console
 
-from slam.errors import SlamError
+from slam.errors import SlamError, is_interrupt
 from slam.io.output_folder import interrupt_message, reset_events
 
 console = Console()
@@ -44,8 +44,8 @@ def reports_errors(func: F) -> F:
                 raise
             err_console.print(f"[bold red]error:[/] {exc}", highlight=False, soft_wrap=True)
             raise typer.Exit(EXIT_BAD_INPUT) from None
-        except KeyboardInterrupt:
-            if state.depth > 1:
+        except BaseException as exc:
+            if state.depth > 1 or not is_interrupt(exc):
                 raise
             err_console.print(
                 f"[yellow]interrupted[/]: {interrupt_message()}", highlight=False, soft_wrap=True

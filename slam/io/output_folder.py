@@ -18,7 +18,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from slam import __version__
-from slam.errors import SlamError
+from slam.errors import SlamError, is_interrupt
 from slam.io.atomic import remove_path
 
 MARKER = ".solarslam.json"
@@ -200,7 +200,7 @@ def output(
                     os.replace(previous, final)
                 _events[:] = [e for e in _events if not e.startswith(f"{final}/")]
             remove_path(staging)
-        if isinstance(exc, KeyboardInterrupt):
+        if is_interrupt(exc):
             kept = "keeps its previous result" if existed else "was not created"
             _events.append(f"nothing new was written: {final} {kept}")
         raise
