@@ -57,11 +57,13 @@ graph:
   gnss_prior_sigma_tilt: 0.01  # rad: idem, roll and pitch (from gravity or the start)
 gnss:
   enabled: true  # use GNSS fixes when the input has them
-  origin: null  # ENU origin lat, lon, alt; null = the first good fix
+  origin: null  # ENU origin lat, lon, alt; null = the first good fix that agrees with the others
   lever_arm: null  # m: antenna in the LiDAR frame; null = from a simulator's meta.json, else 0
   min_status: 0  # lowest NavSatStatus used: 0 fix, 1 SBAS, 2 GBAS/RTK
   max_std: 0.1  # m: fixes with a larger horizontal std are rejected (RTK float reports ~0.15 m but is often off by half a metre, and slowly)
   correlation_time: 1.0  # s: fixes closer than this share their error; their variance is inflated so that together they weigh as one
+  max_speed: 5.0  # m/s: a fix farther from the majority of the fixes than this speed reaches (plus speed_sigmas of their std) is rejected as unreachable; a car needs ~40
+  speed_sigmas: 3.0  # slack of the speed gate in standard deviations of the two fixes' positions
   default_std: 1.0  # m: std used when a fix reports no covariance
   min_std: 0.005  # m: floor on the reported std (receivers are optimistic)
   kernel: cauchy

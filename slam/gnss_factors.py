@@ -1,5 +1,6 @@
-"""GNSS fixes as graph measurements: gated, placed in a local ENU frame, weighted by their own
-covariance, and attached at their exact time between the two scan nodes around them."""
+"""GNSS fixes as graph measurements: gated (their quality, then `gnss_gate`), placed in a local ENU
+frame, weighted by their own covariance, and attached at their exact time between the two scan
+nodes around them."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ import pymap3d
 
 from slam.config.gnss import GnssConfig
 from slam.gnss_dropout import GnssDropout
+from slam.gnss_gate import gate_fixes
 from slam.io.records import COVARIANCE_TYPE_UNKNOWN, GnssFix
 
 
@@ -83,21 +85,28 @@ def select_fixes(
 ) -> GnssSelection:
     """Gate every fix, convert the accepted ones to ENU and find their place between scan nodes.
 
-    The origin is the first fix that passes the quality gates, whatever the dropout, so that the
-    variants of a study share one frame.
+    The origin is the first fix that passes the quality gates and agrees with the other fixes
+    (see `gnss_gate`), whatever the dropout, so that the variants of a study share one frame.
     """
     reasons: Counter = Counter()
     if not fixes or scan_stamps.size == 0:
         return GnssSelection([], config.origin, reasons)
     stamps = np.array([f.stamp for f in fixes])
-    lat = np.array([f.latitude for f in fixes])
-    lon = np.array([f.longitude for f in fixes])
+    lla = np.array([[f.latitude, f.longitude, f.altitude] for f in fixes])
     gate = [_gate(f, config) for f in fixes]
+    good = np.flatnonzero([g is None for g in gate])
+    std = np.array([np.sqrt(np.trace(fix_covariance(fixes[i], config))) for i in good])
+    judged = gate_fixes(stamps[good], lla[good], std, config.max_speed, config.speed_sigmas)
+    for i, why in zip(good, judged.reasons, strict=True):
+        gate[i] = why
     origin = config.origin
-    if origin is None:
-        first = next((f for f, g in zip(fixes, gate, strict=True) if g is None), None)
-        origin = None if first is None else (first.latitude, first.longitude, first.altitude)
-    dropped = dropout.reasons(stamps - scan_stamps[0], lat, lon) if dropout else [None] * len(fixes)
+    if origin is None and judged.origin is not None:
+        origin = tuple(float(v) for v in lla[good[judged.origin]])
+    dropped = (
+        dropout.reasons(stamps - scan_stamps[0], lla[:, 0], lla[:, 1])
+        if dropout
+        else [None] * len(fixes)
+    )
     out: list[GnssMeasurement] = []
     for fix, why, drop in zip(fixes, gate, dropped, strict=True):
         if drop is not None:  # an outage hides every fix, good or bad

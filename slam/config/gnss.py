@@ -2,9 +2,14 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
+
+from slam.gnss_gate import MAX_SPEED, SPEED_SIGMAS
+
+Latitude = Annotated[float, Field(ge=-90, le=90)]
+Longitude = Annotated[float, Field(ge=-180, le=180)]
 
 
 class GnssConfig(BaseModel):
@@ -13,8 +18,9 @@ class GnssConfig(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     enabled: bool = Field(default=True, description="use GNSS fixes when the input has them")
-    origin: tuple[float, float, float] | None = Field(
-        default=None, description="ENU origin lat, lon, alt; null = the first good fix"
+    origin: tuple[Latitude, Longitude, float] | None = Field(
+        default=None,
+        description="ENU origin lat, lon, alt; null = the first good fix that agrees with the others",
     )
     lever_arm: tuple[float, float, float] | None = Field(
         default=None,
@@ -34,6 +40,17 @@ class GnssConfig(BaseModel):
         ge=0,
         description="s: fixes closer than this share their error; their variance is inflated so "
         "that together they weigh as one",
+    )
+    max_speed: float = Field(
+        default=MAX_SPEED,
+        gt=0,
+        description="m/s: a fix farther from the majority of the fixes than this speed reaches "
+        "(plus speed_sigmas of their std) is rejected as unreachable; a car needs ~40",
+    )
+    speed_sigmas: float = Field(
+        default=SPEED_SIGMAS,
+        ge=0,
+        description="slack of the speed gate in standard deviations of the two fixes' positions",
     )
     default_std: float = Field(
         default=1.0, gt=0, description="m: std used when a fix reports no covariance"

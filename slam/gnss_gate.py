@@ -1,0 +1,114 @@
+"""Which GNSS fixes can be true at all: the gate the mapper and the evaluation share.
+
+A receiver's garbage comes in two kinds. Impossible coordinates (latitude 91, NaN, a position at
+"null island" 0, 0, the default of many receivers before their first fix, an altitude no vehicle
+drives at) are named one by one. Fixes the vehicle cannot have reached (a jump of hundreds of
+kilometres, a cluster of multipath fixes tens of metres off) are found against the other fixes:
+two fixes agree when the distance between them could be driven at `max_speed` in the time between
+them, with `sigmas` times their combined std as slack. The fixes kept are the largest set of fixes
+that agree one after the other in time order, so neither a bad first fix nor a short run of bad
+fixes that agree among themselves can pull the others out: a fix is judged by the majority, not by
+the fix before it.
+
+The gate is against the fixes, not against the odometry: the odometry is what GNSS is there to
+correct (it drifts, and KISS-ICP slips now and then), so a fix that disagrees with it is not
+necessarily the wrong one. Metre-scale errors that pass the gate are left to the robust kernel.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pymap3d
+
+IMPOSSIBLE = "impossible coordinates"
+UNREACHABLE = "unreachable (speed)"
+MAX_SPEED = 5.0  # m/s: a mower, with margin; a car needs ~40
+SPEED_SIGMAS = 3.0
+ALTITUDES = (-1000.0, 10000.0)  # m above the ellipsoid: below the Dead Sea, above any road
+
+
+@dataclass
+class FixGate:
+    """The verdict on each fix (None: kept) and the fix the ENU origin is best taken from."""
+
+    reasons: list[str | None]
+    origin: int | None
+
+
+def impossible(lla: np.ndarray) -> np.ndarray:
+    """(N,) True where lat, lon, alt (N, 3) cannot be a position on Earth's surface."""
+    lat, lon, alt = lla.T
+    with np.errstate(invalid="ignore"):
+        return (
+            ~np.isfinite(lla).all(axis=1)
+            | (np.abs(lat) > 90.0)
+            | (np.abs(lon) > 180.0)
+            | ((lat == 0.0) & (lon == 0.0))
+            | (alt < ALTITUDES[0])
+            | (alt > ALTITUDES[1])
+        )
+
+
+def gate_fixes(
+    stamps: np.ndarray,
+    lla: np.ndarray,
+    std: np.ndarray,
+    max_speed: float = MAX_SPEED,
+    sigmas: float = SPEED_SIGMAS,
+) -> FixGate:
+    """Judge fixes (stamps (N,) s, lla (N, 3) degrees and metres, std (N,) m, the 3D position
+    std). The origin is the earliest kept fix: it agrees with the next kept one and, through them,
+    with the majority."""
+    reasons: list[str | None] = [None] * len(stamps)
+    bad = impossible(lla)
+    for i in np.flatnonzero(bad):
+        reasons[i] = IMPOSSIBLE
+    candidates = np.flatnonzero(~bad)
+    if candidates.size == 0:
+        return FixGate(reasons, None)
+    candidates = candidates[np.argsort(stamps[candidates], kind="stable")]
+    kept = _majority(
+        stamps[candidates], _positions(lla[candidates]), std[candidates], max_speed, sigmas
+    )
+    for i in candidates[~kept]:
+        reasons[i] = UNREACHABLE
+    return FixGate(reasons, int(candidates[np.flatnonzero(kept)[0]]))
+
+
+def _positions(lla: np.ndarray) -> np.ndarray:
+    """(N, 3) m in a tangent frame at the median fix: near the majority whatever the outliers."""
+    centre = np.median(lla, axis=0)
+    return np.column_stack(pymap3d.geodetic2enu(lla[:, 0], lla[:, 1], lla[:, 2], *centre))
+
+
+def _majority(
+    stamps: np.ndarray, pos: np.ndarray, std: np.ndarray, max_speed: float, sigmas: float
+) -> np.ndarray:
+    """(N,) True for the largest chain of time-ordered fixes in which each is reachable from the
+    one before. Runs of consecutive agreeing fixes are taken whole, so the chain is a longest path
+    over the runs (few: one or two per outlier), joined where a run's last fix reaches the next
+    run's first."""
+
+    def reachable(i: np.ndarray, j: np.ndarray) -> np.ndarray:
+        distance = np.linalg.norm(pos[j] - pos[i], axis=1)
+        slack = sigmas * np.hypot(std[i], std[j])
+        return distance <= max_speed * np.abs(stamps[j] - stamps[i]) + slack
+
+    n = len(stamps)
+    starts = np.r_[0, np.flatnonzero(~reachable(np.arange(n - 1), np.arange(1, n))) + 1]
+    ends = np.r_[starts[1:] - 1, n - 1]
+    best = ends - starts + 1  # fixes in the best chain that ends with each run
+    before = np.full(len(starts), -1)
+    for s in range(1, len(starts)):
+        joins = np.flatnonzero(reachable(ends[:s], np.full(s, starts[s])))
+        if joins.size:
+            r = joins[np.argmax(best[joins])]
+            before[s], best[s] = r, best[s] + best[r]
+    kept = np.zeros(n, dtype=bool)
+    s = int(np.argmax(best))
+    while s >= 0:
+        kept[starts[s] : ends[s] + 1] = True
+        s = int(before[s])
+    return kept

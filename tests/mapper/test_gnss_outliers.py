@@ -1,0 +1,131 @@
+"""Garbage fixes are named, not mapped: impossible coordinates, and positions the vehicle cannot
+have reached, judged against the majority of the fixes whatever fix comes first."""
+
+from __future__ import annotations
+
+import numpy as np
+import pydantic
+import pymap3d
+import pytest
+
+from slam.config import GnssConfig
+from slam.gnss_factors import select_fixes
+from slam.gnss_gate import IMPOSSIBLE, UNREACHABLE, gate_fixes, impossible
+from tests.mapper.test_gnss_selection import ORIGIN, SCANS, fix
+
+
+def drive(speed: float = 1.0, seconds: float = 10.0) -> tuple[np.ndarray, np.ndarray]:
+    """Fixes at 10 Hz along a line east at `speed`: stamps and lat, lon, alt."""
+    t = np.arange(0.0, seconds, 0.1)
+    lat, lon, alt = pymap3d.enu2geodetic(speed * t, 0.0 * t, 0.0 * t, *ORIGIN)
+    return t, np.c_[lat, lon, alt]
+
+
+def moved(lla: np.ndarray, east: float, north: float = 0.0) -> np.ndarray:
+    return np.array(pymap3d.enu2geodetic(east, north, 0.0, *lla))
+
+
+def judge(t: np.ndarray, lla: np.ndarray, std: float = 0.03) -> list[str | None]:
+    return gate_fixes(t, lla, np.full(len(t), std)).reasons
+
+
+def test_impossible_coordinates_are_named() -> None:
+    lla = np.array(
+        [
+            [48.3, 11.6, 480.0],
+            [91.0, 11.6, 480.0],
+            [48.3, -180.5, 480.0],
+            [0.0, 0.0, 0.0],  # null island: a receiver's default before its first fix
+            [48.3, 11.6, 25_000.0],
+            [48.3, 11.6, -6_000.0],
+            [np.nan, 11.6, 480.0],
+            [48.3, np.inf, 480.0],
+            [0.0, 11.6, 5.0],  # the equator is a place
+        ]
+    )
+    assert impossible(lla).tolist() == [False, True, True, True, True, True, True, True, False]
+
+
+def test_a_latitude_91_fix_is_impossible_and_the_others_kept() -> None:
+    t, lla = drive()
+    lla[40, 0] = 91.0
+    reasons = judge(t, lla)
+    assert reasons[40] == IMPOSSIBLE
+    assert reasons.count(None) == len(t) - 1
+
+
+def test_a_fix_300_km_away_in_the_middle_is_unreachable() -> None:
+    t, lla = drive()
+    lla[50] = moved(lla[50], 300e3)
+    reasons = judge(t, lla)
+    assert reasons[50] == UNREACHABLE
+    assert reasons.count(None) == len(t) - 1
+
+
+def test_a_bad_first_fix_is_rejected_and_the_origin_is_the_next() -> None:
+    t, lla = drive()
+    lla[0] = moved(lla[0], 2e3, -800.0)
+    gate = gate_fixes(t, lla, np.full(len(t), 0.03))
+    assert gate.reasons[0] == UNREACHABLE and gate.reasons.count(None) == len(t) - 1
+    assert gate.origin == 1
+
+
+def test_a_run_of_bad_fixes_that_agree_among_themselves_is_rejected() -> None:
+    """Five consecutive multipath fixes 40 m north, consistent with each other: each is
+    reachable from the one before it, but not from the majority."""
+    t, lla = drive()
+    for k in range(30, 35):
+        lla[k] = moved(lla[k], 0.0, 40.0)
+    reasons = judge(t, lla)
+    assert [reasons[k] for k in range(28, 37)] == [None, None, *[UNREACHABLE] * 5, None, None]
+    assert reasons.count(None) == len(t) - 5
+
+
+def test_a_bad_first_run_does_not_become_the_truth() -> None:
+    """Three bad fixes first (a receiver still converging, 100 m off), then the drive."""
+    t, lla = drive()
+    for k in range(3):
+        lla[k] = moved(lla[k], -100.0, 0.0)
+    gate = gate_fixes(t, lla, np.full(len(t), 0.03))
+    assert gate.reasons[:4] == [UNREACHABLE] * 3 + [None] and gate.origin == 3
+
+
+def test_fast_but_possible_motion_is_kept() -> None:
+    """4.5 m/s east, 20 s without fixes in which it covers 60 m, then 4.5 m/s north: all
+    reachable at the 5 m/s default."""
+    t, lla = drive(speed=4.5)
+    north = np.array(pymap3d.enu2geodetic(4.5 * t[-1] + 60.0, 4.5 * t, 0.0 * t, *ORIGIN)).T
+    assert judge(np.r_[t, t + t[-1] + 20.0], np.r_[lla, north]) == [None] * (2 * len(t))
+
+
+def test_noisy_fixes_get_their_std_as_slack() -> None:
+    """Single fixes with 1 m std jump by metres between epochs at walking speed: kept."""
+    t, lla = drive(speed=0.5)
+    rng = np.random.default_rng(0)
+    noisy = np.array([moved(p, *rng.normal(0.0, 1.0, 2)) for p in lla])
+    assert judge(t, noisy, std=1.7) == [None] * len(t)
+    assert judge(t, noisy, std=0.03).count(UNREACHABLE) > 10  # as RTK they would not agree
+
+
+def test_the_mapper_counts_each_rejection_by_reason_and_keeps_a_true_origin() -> None:
+    fixes = [fix(t, t) for t in np.arange(0.1, 9.9, 0.1)]
+    first = fix(0.1, 0.0)
+    first.latitude = 91.0
+    fixes[0] = first
+    fixes[1] = fix(0.2, 250e3, 120e3)  # the first fix with valid coordinates: 277 km off
+    fixes[50].latitude, fixes[50].longitude = 0.0, 0.0
+    for k in range(70, 73):
+        fixes[k] = fix(fixes[k].stamp, fixes[k].stamp, 30.0)
+    sel = select_fixes(fixes, SCANS, GnssConfig())
+    assert sel.reasons[IMPOSSIBLE] == 2 and sel.reasons[UNREACHABLE] == 4
+    assert sel.reasons["used"] == len(sel.measurements) == len(fixes) - 6
+    true_origin = pymap3d.enu2geodetic(0.3, 0.0, 0.0, *ORIGIN)
+    assert sel.origin == pytest.approx(true_origin, abs=1e-9)
+    enu = np.array([m.enu for m in sel.measurements])
+    assert np.abs(enu[:, 1]).max() < 1e-3 and enu[:, 0].max() < 10.0  # on the line east
+    assert sel.summary()["by_reason"][UNREACHABLE] == 4
+
+
+def test_a_configured_origin_must_be_on_earth() -> None:
+    with pytest.raises(pydantic.ValidationError, match="less than or equal to 90"):
+        GnssConfig(origin=(91.0, 11.6, 480.0))
