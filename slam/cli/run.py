@@ -9,7 +9,7 @@ from typing import Annotated, Any
 import typer
 
 from frontends.chain import chain_from_names, split_names
-from slam.cli.common import ConfigOption, console, reports_errors
+from slam.cli.common import ConfigOption, console, err_console, reports_errors
 from slam.cli.progress import progress_bars
 from slam.config import load_config
 from slam.gnss_dropout import GnssDropout
@@ -95,6 +95,14 @@ def _print_summary(result: MapperResult, report: dict[str, Any], out: Path) -> N
         f"frame {result.frame}; GNSS fixes used {g['used']} of {g['fixes']}; {len(result.submaps)} submaps",
         highlight=False,
     )
+    if g["fixes"] and not g["used"]:
+        why = ", ".join(f"{reason} {n}" for reason, n in g["by_reason"].items())
+        err_console.print(
+            f"[yellow]warning:[/] none of the {g['fixes']} GNSS fixes used ({why}); "
+            f"the map is in the {result.frame} frame",
+            highlight=False,
+            soft_wrap=True,
+        )
     console.print(
         f"wrote {out}/ (trajectory_tum.txt, map.ply, map_topdown.png, run.json, ...)",
         highlight=False,
