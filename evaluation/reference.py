@@ -1,12 +1,15 @@
 """References to evaluate against: trajectory files, or the GNSS topic of a bag.
 
-GNSS fixes go to a local ENU frame with pymap3d around an origin (the first accepted fix, or one
-given). Every fix keeps its quality; only those of the accepted qualities become reference epochs,
-the others are counted by reason and kept for the outage analysis.
+GNSS fixes go to a local ENU frame with pymap3d around an origin (the first accepted fix that
+agrees with the others, or one given). Every fix keeps its quality; only those of the accepted
+qualities that pass the mapper's gate (`slam.gnss_gate`: no impossible coordinates, no position the
+vehicle cannot have reached) become reference epochs, the others are counted by reason and kept for
+the outage analysis, where a fix the gate rejects is no good fix.
 """
 
 from __future__ import annotations
 
+from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -15,8 +18,11 @@ import pymap3d
 
 from evaluation.files import read_trajectory
 from evaluation.trajectory import QUALITIES, Trajectory
+from slam.config import GnssConfig
 from slam.config.input import InputConfig
 from slam.errors import SlamError
+from slam.gnss_factors import position_std
+from slam.gnss_gate import MAX_SPEED, gate_fixes
 from slam.io.kitti import find_kitti_root
 from slam.io.open_source import open_source
 from slam.io.records import STATUS_FIX, STATUS_GBAS_FIX, GnssFix
@@ -25,10 +31,11 @@ from slam.io.records import STATUS_FIX, STATUS_GBAS_FIX, GnssFix
 @dataclass
 class GnssReferenceConfig:
     topic: str | None = None
-    origin: tuple[float, float, float] | None = None  # lat, lon, alt; None: the first accepted fix
+    origin: tuple[float, float, float] | None = None  # lat, lon, alt; None: from the fixes
     qualities: tuple[str, ...] = ("rtk_fixed",)
     fixed_std: float = 0.05  # m: a GBAS fix with a larger horizontal std is RTK float
     lever_arm: tuple[float, float, float] = (0.0, 0.0, 0.0)  # antenna in the estimate's body frame
+    max_speed: float = MAX_SPEED  # m/s: the gate's speed, as the mapper's gnss.max_speed
 
 
 @dataclass
@@ -38,7 +45,7 @@ class GnssEpochs:
     stamps: np.ndarray
     quality: np.ndarray  # index into QUALITIES
     origin: tuple[float, float, float] | None = None
-    counts: dict[str, int] = field(default_factory=dict)
+    counts: dict[str, int] = field(default_factory=dict)  # by quality, then the gate's rejections
 
 
 def fix_quality(fix: GnssFix, fixed_std: float) -> str:
@@ -64,17 +71,29 @@ def gnss_reference(bag: list[Path], config: GnssReferenceConfig) -> tuple[Trajec
         )
     quality = np.array([QUALITIES.index(fix_quality(f, config.fixed_std)) for f in fixes])
     stamps = np.array([f.stamp for f in fixes])
-    accepted = np.isin(quality, [QUALITIES.index(q) for q in config.qualities])
     counts = {q: int(np.sum(quality == QUALITIES.index(q))) for q in QUALITIES[1:]}
-    if not accepted.any():
+    accepted = np.flatnonzero(np.isin(quality, [QUALITIES.index(q) for q in config.qualities]))
+    if not accepted.size:
         raise SlamError(
             f"{bag[0]}: no fix of quality {', '.join(config.qualities)} on '{topic}' ({counts})"
         )
-    first = fixes[int(np.flatnonzero(accepted)[0])]
-    origin = config.origin or (first.latitude, first.longitude, first.altitude)
-    lla = np.array([[f.latitude, f.longitude, f.altitude] for f in fixes])[accepted]
-    e, n, u = pymap3d.geodetic2enu(lla[:, 0], lla[:, 1], lla[:, 2], *origin)
-    ref = Trajectory(stamps[accepted], np.c_[e, n, u], None, quality[accepted], f"GNSS {topic}")
+    lla = np.array([[f.latitude, f.longitude, f.altitude] for f in fixes])
+    weights = GnssConfig()  # the std of each fix as the mapper weighs it
+    std = np.array([position_std(fixes[i], weights) for i in accepted])
+    gate = gate_fixes(stamps[accepted], lla[accepted], std, config.max_speed)
+    rejected = Counter(why for why in gate.reasons if why is not None)
+    counts |= dict(sorted(rejected.items()))
+    if gate.origin is None:
+        raise SlamError(
+            f"{bag[0]}: no fix of quality {', '.join(config.qualities)} on '{topic}' passes the "
+            f"GNSS gate ({', '.join(f'{why} {n}' for why, n in sorted(rejected.items()))})"
+        )
+    gated = np.array([why is not None for why in gate.reasons])
+    quality[accepted[gated]] = QUALITIES.index("no_fix")
+    used = accepted[~gated]
+    origin = config.origin or tuple(lla[accepted[gate.origin]])
+    e, n, u = pymap3d.geodetic2enu(lla[used, 0], lla[used, 1], lla[used, 2], *origin)
+    ref = Trajectory(stamps[used], np.c_[e, n, u], None, quality[used], f"GNSS {topic}")
     ref.excluded = {q: c for q, c in counts.items() if q not in config.qualities and c}
     return ref, GnssEpochs(stamps, quality, tuple(float(v) for v in origin), counts)
 

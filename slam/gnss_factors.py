@@ -59,6 +59,12 @@ def fix_covariance(fix: GnssFix, config: GnssConfig) -> np.ndarray:
     return (v * np.maximum(w, floor)) @ v.T
 
 
+def position_std(fix: GnssFix, config: GnssConfig) -> float:
+    """m: the 3D std of the fix as weighed (the root of its covariance's trace), the slack the
+    speed gate gives it."""
+    return float(np.sqrt(np.trace(fix_covariance(fix, config))))
+
+
 def _gate(fix: GnssFix, config: GnssConfig) -> str | None:
     """Why a fix cannot be used, or None."""
     if not fix.has_position:
@@ -95,7 +101,7 @@ def select_fixes(
     lla = np.array([[f.latitude, f.longitude, f.altitude] for f in fixes])
     gate = [_gate(f, config) for f in fixes]
     good = np.flatnonzero([g is None for g in gate])
-    std = np.array([np.sqrt(np.trace(fix_covariance(fixes[i], config))) for i in good])
+    std = np.array([position_std(fixes[i], config) for i in good])
     judged = gate_fixes(stamps[good], lla[good], std, config.max_speed, config.speed_sigmas)
     for i, why in zip(good, judged.reasons, strict=True):
         gate[i] = why

@@ -18,6 +18,7 @@ from evaluation.report import markdown, write_metrics, write_report
 from evaluation.trajectory import QUALITIES
 from slam.cli.common import console, reports_errors
 from slam.errors import SlamError
+from slam.gnss_gate import MAX_SPEED
 from slam.sim.meta import meta_origin, simulator_meta
 
 EXAMPLES = """
@@ -133,8 +134,19 @@ def evaluate(
         ),
     ] = None,
     origin: Annotated[
-        str | None, typer.Option(help="ENU origin lat,lon,alt (default: first accepted fix).")
+        str | None,
+        typer.Option(
+            help="ENU origin lat,lon,alt (default: the first accepted fix that agrees with the others)."
+        ),
     ] = None,
+    max_speed: Annotated[
+        float,
+        typer.Option(
+            min=0.1,
+            help="m/s: a reference fix farther from the other fixes than this speed reaches is "
+            "rejected as unreachable, as the mapper's gnss.max_speed.",
+        ),
+    ] = MAX_SPEED,
     dropout: Annotated[
         list[str] | None,
         typer.Option(help="START-END seconds from the reference start without GNSS (repeatable)."),
@@ -166,7 +178,7 @@ def evaluate(
             origin_lla = meta_origin(info)
             console.print(f"ENU origin {origin_lla} from {meta}", highlight=False)
     gnss_cfg = GnssReferenceConfig(
-        gnss_topic, origin_lla, wanted, fixed_std, lever or (0.0, 0.0, 0.0)
+        gnss_topic, origin_lla, wanted, fixed_std, lever or (0.0, 0.0, 0.0), max_speed
     )
     ref, gnss = load_reference(reference, gnss_cfg)
     windows = [_window(w) for w in dropout or []]
