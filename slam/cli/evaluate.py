@@ -6,6 +6,7 @@ import json
 from pathlib import Path
 from typing import Annotated
 
+import numpy as np
 import typer
 
 from evaluation.alignment import ALIGN_MODES
@@ -18,7 +19,7 @@ from evaluation.report import markdown, write_metrics, write_report
 from evaluation.trajectory import QUALITIES
 from slam.cli.common import console, reports_errors
 from slam.errors import SlamError
-from slam.gnss_gate import MAX_SPEED
+from slam.gnss_gate import MAX_SPEED, impossible
 from slam.sim.meta import meta_origin, simulator_meta
 
 EXAMPLES = """
@@ -167,6 +168,8 @@ def evaluate(
         raise SlamError(f"--qualities {qualities}: choose from rtk_fixed, rtk_float, single")
     lever = _floats(lever_arm, 3, "--lever-arm")
     origin_lla = _floats(origin, 3, "--origin")
+    if origin_lla is not None and impossible(np.array([origin_lla]))[0]:
+        raise SlamError(f"--origin {origin}: not a latitude, longitude and altitude on Earth")
     reference = reference or default_reference(estimates[0])
     info = simulator_meta(reference[0]) if reference[0].suffix != ".txt" else None
     if info is not None:

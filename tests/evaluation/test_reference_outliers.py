@@ -8,9 +8,11 @@ from pathlib import Path
 import numpy as np
 import pymap3d
 import pytest
+from typer.testing import CliRunner
 
 from evaluation.reference import GnssReferenceConfig, gnss_reference
 from evaluation.trajectory import QUALITIES
+from slam.cli import app
 from slam.errors import SlamError
 from slam.gnss_gate import IMPOSSIBLE, UNREACHABLE
 from tests.bagmaker import RawBag, fix_msg
@@ -59,3 +61,9 @@ def test_no_fix_passing_the_gate_is_one_error_naming_bag_and_topic(tmp_path: Pat
     write_fixes(bag, lla)
     with pytest.raises(SlamError, match=r"gnss\.bag: .*'/fix' passes.*impossible coordinates 5"):
         gnss_reference([bag], GnssReferenceConfig())
+
+
+def test_a_given_origin_must_be_on_earth(tmp_path: Path) -> None:
+    args = ["evaluate", "est.txt", "--reference", "gnss.bag", "--origin", "91,11.6,480"]
+    result = CliRunner().invoke(app, [*args, "--out", str(tmp_path)])
+    assert result.exit_code == 2 and "--origin 91,11.6,480: not a latitude" in result.output
