@@ -94,7 +94,7 @@ def _majority(
     def reachable(i: np.ndarray, j: np.ndarray) -> np.ndarray:
         distance = np.linalg.norm(pos[j] - pos[i], axis=1)
         slack = sigmas * np.hypot(std[i], std[j])
-        return distance <= max_speed * np.abs(stamps[j] - stamps[i]) + slack
+        return distance <= max_speed * (stamps[j] - stamps[i]) + slack
 
     n = len(stamps)
     starts = np.r_[0, np.flatnonzero(~reachable(np.arange(n - 1), np.arange(1, n))) + 1]
