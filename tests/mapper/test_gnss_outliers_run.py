@@ -25,11 +25,11 @@ from .conftest import run_slam
 
 @pytest.fixture(scope="module")
 def open_sky(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A 3 s row drive under open sky (RTK fixed throughout): 30 scans, 30 fixes."""
+    """A 3 s row drive under open sky (RTK fixed throughout), 32 beams: 30 scans, 30 fixes."""
     config = SimConfig.model_validate(
         {
             "drive": {"seconds": 3.0, "standstill": 0.5},
-            "lidar": {"columns": 512},
+            "lidar": {"columns": 512, "beams": 32},
             "gnss": {"model": "open"},
             "seed": 1,
         }
