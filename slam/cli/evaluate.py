@@ -6,6 +6,7 @@ import json
 from pathlib import Path
 from typing import Annotated
 
+import numpy as np
 import typer
 
 from evaluation.alignment import ALIGN_MODES
@@ -18,6 +19,7 @@ from evaluation.report import markdown, write_metrics, write_report
 from evaluation.trajectory import QUALITIES
 from slam.cli.common import ForceOption, console, reports_errors
 from slam.errors import SlamError
+from slam.gnss_gate import MAX_SPEED, impossible
 from slam.io.output_folder import check_output, output
 from slam.sim.meta import meta_origin, simulator_meta
 
@@ -134,8 +136,19 @@ def evaluate(
         ),
     ] = None,
     origin: Annotated[
-        str | None, typer.Option(help="ENU origin lat,lon,alt (default: first accepted fix).")
+        str | None,
+        typer.Option(
+            help="ENU origin lat,lon,alt (default: the first accepted fix that agrees with the others)."
+        ),
     ] = None,
+    max_speed: Annotated[
+        float,
+        typer.Option(
+            min=0.1,
+            help="m/s: a reference fix farther from the other fixes than this speed reaches is "
+            "rejected as unreachable, as the mapper's gnss.max_speed.",
+        ),
+    ] = MAX_SPEED,
     dropout: Annotated[
         list[str] | None,
         typer.Option(help="START-END seconds from the reference start without GNSS (repeatable)."),
@@ -157,6 +170,8 @@ def evaluate(
         raise SlamError(f"--qualities {qualities}: choose from rtk_fixed, rtk_float, single")
     lever = _floats(lever_arm, 3, "--lever-arm")
     origin_lla = _floats(origin, 3, "--origin")
+    if origin_lla is not None and impossible(np.array([origin_lla]))[0]:
+        raise SlamError(f"--origin {origin}: not a latitude, longitude and altitude on Earth")
     reference = reference or default_reference(estimates[0])
     check_output(out, "evaluate", [*estimates, *reference], force)
     info = simulator_meta(reference[0]) if reference[0].suffix != ".txt" else None
@@ -169,7 +184,7 @@ def evaluate(
             origin_lla = meta_origin(info)
             console.print(f"ENU origin {origin_lla} from {meta}", highlight=False)
     gnss_cfg = GnssReferenceConfig(
-        gnss_topic, origin_lla, wanted, fixed_std, lever or (0.0, 0.0, 0.0)
+        gnss_topic, origin_lla, wanted, fixed_std, lever or (0.0, 0.0, 0.0), max_speed
     )
     ref, gnss = load_reference(reference, gnss_cfg)
     windows = [_window(w) for w in dropout or []]
