@@ -47,7 +47,8 @@ class Evaluation:
     segments: dict[str, Any]
     since_good_fix: np.ndarray  # s since the last good GNSS fix, per reference epoch
     options: EvaluationOptions
-    excluded: dict[str, int]
+    excluded: dict[str, int]  # reference epochs left out, by reason
+    estimate_excluded: dict[str, int]  # estimate rows left out (a file's NaN rows), by reason
     to_reference: tuple[Rotation, np.ndarray]  # the alignment: estimate frame to reference frame
 
     def summary(self) -> dict[str, Any]:
@@ -66,6 +67,7 @@ class Evaluation:
             "epochs": len(self.matched.ref),
             "duration_s": self.matched.ref.duration,
             "reference_excluded": self.excluded,
+            "estimate_excluded": self.estimate_excluded,
         }
 
 
@@ -113,6 +115,7 @@ def evaluate(
         since_good_fix=time_since_good(err.stamps, good),
         options=options,
         excluded=dict(ref.excluded),
+        estimate_excluded=dict(est.excluded),
         to_reference=(r, t),
     )
 

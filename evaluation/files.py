@@ -11,30 +11,65 @@ from evaluation.trajectory import QUALITIES, Trajectory
 from slam.errors import SlamError
 from slam.io.atomic import atomic_path
 
+NON_FINITE = "non_finite_rows"  # the key of `Trajectory.excluded` counting rows with NaN or inf
+
 
 def read_trajectory(path: Path, times: Path | None = None) -> Trajectory:
     """A TUM or KITTI file, told apart by its column count (8 or 12).
 
     KITTI poses take their stamps from `times` (one per line, as KITTI's times.txt), else from a
     `times.txt` beside the file, else their index (pose i at i seconds): index matching.
+
+    A row with a NaN or inf is skipped and counted in `excluded[NON_FINITE]`: loggers write NaN
+    for an epoch without a pose, and the other epochs still hold. A zero quaternion is an error
+    naming its line instead: it is no missing epoch but a writer that filled in no orientation,
+    which then holds for every row it wrote.
     """
     path = Path(path)
-    try:
-        data = np.loadtxt(path, comments="#", ndmin=2)
-    except (OSError, ValueError) as exc:
-        raise SlamError(f"{path}: not a readable TUM or KITTI trajectory ({exc})") from exc
-    if data.size == 0:
-        raise SlamError(f"{path}: no poses")
-    truth = np.full(len(data), QUALITIES.index("truth"))
+    data, lines = _numbered_rows(path)
+    finite = np.isfinite(data).all(axis=1)
+    if not finite.any():
+        raise SlamError(f"{path}: no row without NaN or inf ({len(data)} rows)")
     if data.shape[1] == 8:
-        return Trajectory(
-            data[:, 0], data[:, 1:4], Rotation.from_quat(data[:, 4:8]), truth, path.stem
-        )
-    if data.shape[1] == 12:
-        m = data.reshape(-1, 3, 4)
-        stamps = _kitti_times(path, times, len(data))
-        return Trajectory(stamps, m[:, :, 3], Rotation.from_matrix(m[:, :, :3]), truth, path.stem)
-    raise SlamError(f"{path}: {data.shape[1]} columns; TUM files have 8, KITTI files 12")
+        rows = data[finite]
+        zero = np.flatnonzero(np.linalg.norm(rows[:, 4:8], axis=1) == 0)
+        if zero.size:
+            raise SlamError(
+                f"{path}: line {lines[finite][zero[0]]}: zero quaternion (qx qy qz qw all 0, "
+                f"in {zero.size} of {len(rows)} rows)"
+            )
+        stamps, positions, rotations = rows[:, 0], rows[:, 1:4], Rotation.from_quat(rows[:, 4:8])
+    elif data.shape[1] == 12:
+        m = data[finite].reshape(-1, 3, 4)
+        stamps = _kitti_times(path, times, len(data))[finite]
+        positions, rotations = m[:, :, 3], Rotation.from_matrix(m[:, :, :3])
+    else:
+        raise SlamError(f"{path}: {data.shape[1]} columns; TUM files have 8, KITTI files 12")
+    truth = np.full(len(stamps), QUALITIES.index("truth"))
+    skipped = int((~finite).sum())
+    excluded = {NON_FINITE: skipped} if skipped else {}
+    return Trajectory(stamps, positions, rotations, truth, path.stem, excluded)
+
+
+def _numbered_rows(path: Path) -> tuple[np.ndarray, np.ndarray]:
+    """The numbers of a text file, one row per line, and each row's line number (from 1): errors
+    can then name the line, comments and blank lines included in the count."""
+    try:
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SlamError(f"{path}: not a readable TUM or KITTI trajectory ({exc})") from exc
+    numbered = [
+        (number, line)
+        for number, line in enumerate(text.splitlines(), 1)
+        if line.strip() and not line.lstrip().startswith("#")
+    ]
+    if not numbered:
+        raise SlamError(f"{path}: no poses")
+    try:
+        data = np.loadtxt([line for _, line in numbered], comments="#", ndmin=2)
+    except ValueError as exc:
+        raise SlamError(f"{path}: not a readable TUM or KITTI trajectory ({exc})") from exc
+    return data, np.array([number for number, _ in numbered])
 
 
 def _kitti_times(path: Path, times: Path | None, n: int) -> np.ndarray:

@@ -92,6 +92,10 @@ def markdown(results: list[Evaluation], reference_name: str, plots: list[Path]) 
             + ", ".join(f"{k} {v}" for k, v in sorted(excluded.items()))
             + ".",
         ]
+    for r in results:
+        if r.estimate_excluded:
+            skipped = ", ".join(f"{k} {v}" for k, v in sorted(r.estimate_excluded.items()))
+            lines += ["", f"Estimate {r.name}: rows skipped: {skipped}."]
     lines += [""] + [f"![{p.stem}]({p.name})" for p in plots] + [""]
     return "\n".join(lines)
 

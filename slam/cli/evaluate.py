@@ -11,12 +11,12 @@ import typer
 from evaluation.alignment import ALIGN_MODES
 from evaluation.evaluate import EvaluationOptions
 from evaluation.evaluate import evaluate as run_evaluation
-from evaluation.files import read_trajectory
+from evaluation.files import NON_FINITE, read_trajectory
 from evaluation.plots import plot_all
 from evaluation.reference import GnssReferenceConfig, load_reference
 from evaluation.report import markdown, write_metrics, write_report
 from evaluation.trajectory import QUALITIES
-from slam.cli.common import console, reports_errors
+from slam.cli.common import console, err_console, reports_errors
 from slam.errors import SlamError
 from slam.sim.meta import meta_origin, simulator_meta
 
@@ -79,6 +79,16 @@ def default_reference(estimate: Path) -> list[Path]:
         return [truth]
     console.print(f"reference: GNSS of {bags[0]}", highlight=False)
     return bags
+
+
+def _warn_skipped(path: Path, skipped: dict[str, int]) -> None:
+    """One line per file whose NaN rows were left out (metrics.json and report.md count them)."""
+    if skipped.get(NON_FINITE):
+        err_console.print(
+            f"[yellow]warning:[/] {path}: skipped {skipped[NON_FINITE]} rows with NaN or inf",
+            highlight=False,
+            soft_wrap=True,
+        )
 
 
 @reports_errors
@@ -169,6 +179,7 @@ def evaluate(
         gnss_topic, origin_lla, wanted, fixed_std, lever or (0.0, 0.0, 0.0)
     )
     ref, gnss = load_reference(reference, gnss_cfg)
+    _warn_skipped(reference[0], ref.excluded)
     windows = [_window(w) for w in dropout or []]
     options = EvaluationOptions(
         align=align,  # type: ignore[arg-type]
@@ -182,6 +193,7 @@ def evaluate(
     results = []
     for path in estimates:
         est = read_trajectory(_estimate_file(path))
+        _warn_skipped(path, est.excluded)
         est.name = path.name if path.is_dir() else path.stem
         try:
             results.append(run_evaluation(est, ref, options, gnss))
