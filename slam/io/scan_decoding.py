@@ -10,6 +10,7 @@ import numpy as np
 from slam.config.input import InputConfig
 from slam.errors import SlamError
 from slam.io.compaction import compact_valid
+from slam.io.laser_angles import check_laser_angles
 from slam.io.pointcloud2 import cloud_array, cloud_fields
 from slam.io.records import Scan
 from slam.io.stamps import stamp_to_sec
@@ -95,9 +96,10 @@ class LaserRays:
         )
 
 
-def laser_rays(msg: Any) -> LaserRays:
+def laser_rays(msg: Any, where: str) -> LaserRays:
     """The valid rays of a `sensor_msgs/LaserScan`: finite and within [range_min, range_max]
     (and above zero: the (0, 0) no-returns some drivers write)."""
+    check_laser_angles(msg, where)
     ranges = np.asarray(msg.ranges, dtype=np.float64)
     rmin, rmax = float(msg.range_min), float(msg.range_max)
     finite = np.isfinite(ranges)
@@ -123,7 +125,7 @@ def laser_rays(msg: Any) -> LaserRays:
 
 def decode_laserscan(msg: Any, where: str) -> Scan:
     """A planar scan to points in its frame (z = 0); invalid ranges dropped."""
-    rays = laser_rays(msg)
+    rays = laser_rays(msg, where)
     xy = rays.points()
     intensities = np.asarray(msg.intensities, dtype=np.float32)
     return Scan(

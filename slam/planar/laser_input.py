@@ -28,7 +28,7 @@ def bag_laser_scans(source: BagSource, topic: str | None) -> Iterator[LaserRays]
     """The LaserScan messages of an open bag, in bag order."""
     name = source.find_topic((LASERSCAN,), topic, "--scan")
     for msg in source.messages(name):
-        yield laser_rays(msg)
+        yield laser_rays(msg, f"{source.path}: topic '{name}'")
 
 
 def bag_odometry(source: BagSource, topic: str | None) -> PlanarTrack:
@@ -45,8 +45,14 @@ def bag_odometry(source: BagSource, topic: str | None) -> PlanarTrack:
         raise SlamError(f"{source.path}: topic '{name}' has {len(stamps)} odometry messages")
     quat = np.asarray(quats, dtype=np.float64)
     norm = np.linalg.norm(quat, axis=1)
-    if not np.all(np.isfinite(quat)) or np.any(norm < 1e-6):
-        raise SlamError(f"{source.path}: topic '{name}' has an invalid orientation quaternion")
+    bad = ~np.isfinite(np.column_stack([stamps, xs, ys, quat])).all(axis=1) | (norm < 1e-6)
+    if bad.any():
+        first = int(np.flatnonzero(bad)[0])
+        raise SlamError(
+            f"{source.path}: topic '{name}': {bad.sum()} of {len(bad)} odometry messages have a "
+            f"NaN or inf pose or a zero quaternion, the first is message {first} "
+            f"(stamp {stamps[first]:.3f})"
+        )
     yaw = Rotation.from_quat(quat / norm[:, None]).as_euler("ZYX")[:, 0]
     return PlanarTrack(np.array(stamps), np.array(xs), np.array(ys), yaw)
 
