@@ -91,6 +91,11 @@ def point_bytes(msg: Any, where: str) -> np.ndarray:
     needed = (height - 1) * row_step + width * step
     if data.size < needed:
         raise SlamError(f"{where}: cloud data has {data.size} bytes, its layout needs {needed}")
+    if data.size > height * row_step:  # points the header does not describe would be dropped
+        raise SlamError(
+            f"{where}: cloud data has {data.size} bytes, more than its layout's {height * row_step} "
+            f"(height {height} × row_step {row_step}; width {width}, point_step {step})"
+        )
     if row_step == width * step:
         return data[: height * row_step].reshape(height * width, step)
     grid = np.lib.stride_tricks.as_strided(
