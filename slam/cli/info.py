@@ -18,8 +18,12 @@ from slam.cli.common import (
     reports_errors,
 )
 from slam.config import load_config
+from slam.config.input import InputConfig
+from slam.errors import SlamError
+from slam.io.bag_source import BagSource
 from slam.io.info import describe
 from slam.io.open_source import open_source
+from slam.io.source import ALL_KINDS
 
 EXAMPLES = """
 [bold]Examples[/]
@@ -72,6 +76,23 @@ def _render(info: dict[str, Any]) -> None:
         )
 
 
+def _check_topics(
+    source: BagSource, named: InputConfig, flags: set[str], config: Path | None
+) -> None:
+    """Every topic that an option or the config names must be in the bag: `info` reads no
+    records, so a misspelt topic would otherwise pass unnoticed until `slam run`. One that only
+    the config names is reported with the config's key."""
+    for kind in ALL_KINDS:
+        if getattr(named, f"{kind}_topic") is None:
+            continue
+        try:
+            source.resolve_topic(kind)
+        except SlamError as exc:
+            if kind in flags:
+                raise
+            raise SlamError(f"{config}: input.{kind}_topic: {exc}") from exc
+
+
 @reports_errors
 def info(
     paths: Annotated[
@@ -97,9 +118,10 @@ def info(
     cfg = load_config(
         config, input={"scan_topic": scan_topic, "imu_topic": imu_topic, "gnss_topic": gnss_topic}
     )
+    flags = {"scan": scan_topic, "imu": imu_topic, "gnss": gnss_topic}
     with open_source(paths, cfg.input) as source:
-        if scan_topic:
-            source.resolve_topic("scan")
+        if isinstance(source, BagSource):
+            _check_topics(source, cfg.input, {k for k, v in flags.items() if v}, config)
         result = describe(source, samples=samples)
     if as_json:
         typer.echo(json.dumps(result, indent=2))
