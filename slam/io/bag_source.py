@@ -16,6 +16,7 @@ from rosbags.typesys import Stores, get_typestore
 from slam.config.input import InputConfig
 from slam.errors import SlamError
 from slam.io.records import GnssFix, ImuSample, Record
+from slam.io.ros1_chunks import chunk_of, corrupt_chunk
 from slam.io.scan_decoding import decode_laserscan, decode_pointcloud2
 from slam.io.source import ALL_KINDS, RecordKind, StreamStats, TopicInfo, reorder_by_stamp
 from slam.io.stamps import stamp_to_sec
@@ -197,8 +198,21 @@ class BagSource:
 
     def messages(self, topic: str) -> Iterator[Any]:
         """A topic's deserialized messages in bag order."""
-        for connection, _, rawdata in self.raw_messages(self.connections(topic)):
-            yield self.reader.deserialize(rawdata, connection.msgtype)
+        for connection, timestamp, rawdata in self.raw_messages(self.connections(topic)):
+            yield self.deserialize(connection, timestamp, rawdata)
+
+    def deserialize(self, connection: Connection, timestamp: int, rawdata: bytes) -> Any:
+        """A raw message to its object; one that does not deserialize is named by its topic and
+        record time, and in a ROS1 bag by its chunk."""
+        try:
+            return self.reader.deserialize(rawdata, connection.msgtype)
+        except Exception as exc:  # rosbags' deserializers raise several types for bad bytes
+            chunk = chunk_of(connection, timestamp)
+            raise SlamError(
+                f"{self.path}: topic '{connection.topic}': the message recorded at "
+                f"{timestamp * 1e-9:.3f} s is corrupt ({_reason(exc)})"
+                + (f", in {chunk}" if chunk else "")
+            ) from exc
 
     # -- streaming -------------------------------------------------------------------------------
     def decode_message(self, connection: Connection, msg: Any) -> Record:
@@ -222,15 +236,19 @@ class BagSource:
     ) -> Iterator[tuple[Connection, int, bytes]]:
         """Raw messages in bag order; a truncated or corrupt bag is reported, not a traceback."""
         iterator = self.reader.messages(connections=connections, start=start, stop=stop)
+        last = start  # ns: the failing chunk holds messages from here on
         while True:
             try:
                 item = next(iterator)
             except StopIteration:
                 return
             except Exception as exc:
+                chunk = corrupt_chunk(self.reader, last)
                 raise SlamError(
                     f"{self.path}: bag is truncated or corrupt ({_reason(exc)})"
+                    + (f"; the first bad chunk is {chunk}" if chunk else "")
                 ) from exc
+            last = item[1]
             yield item
 
     def records(self, kinds: Iterable[RecordKind] = ALL_KINDS) -> Iterator[Record]:
@@ -244,8 +262,8 @@ class BagSource:
         with ThreadPoolExecutor(max_workers=1, thread_name_prefix="slam-decode") as pool:
 
             def by_header_stamp() -> Iterator[tuple[str, float, Future]]:
-                for connection, _, rawdata in self.raw_messages(conns):
-                    msg = self.reader.deserialize(rawdata, connection.msgtype)
+                for connection, timestamp, rawdata in self.raw_messages(conns):
+                    msg = self.deserialize(connection, timestamp, rawdata)
                     decoded = pool.submit(self.decode_message, connection, msg)
                     yield connection.topic, stamp_to_sec(msg.header.stamp), decoded
 

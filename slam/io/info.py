@@ -39,7 +39,7 @@ def _sample_bag_clouds(source: BagSource, topic: str, samples: int) -> dict[str,
             if timestamp in seen:
                 continue
             seen.add(timestamp)
-            msg = reader.deserialize(rawdata, conn.msgtype)
+            msg = source.deserialize(conn, timestamp, rawdata)
             first_msg = first_msg or msg
             scan = source.decode_message(conn, msg)
             points.append(
