@@ -9,6 +9,7 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from frontends.chain import chain_from_names, split_names
 from slam.config import describe_error, read_yaml
 from slam.errors import SlamError
 
@@ -96,4 +97,15 @@ def load_spec(path: Path) -> StudySpec:
     except ValidationError as exc:
         raise SlamError(describe_error(exc, path)) from exc
     spec.folder = Path(path).resolve().parent
+    _check_filters(spec, path)
     return spec
+
+
+def _check_filters(spec: StudySpec, path: Path) -> None:
+    """Every pre-filter must exist with valid parameters: a misspelt name is refused before any
+    cluster starts, rather than found by each of its cells in turn."""
+    for i, label in enumerate(spec.filters):
+        try:
+            chain_from_names(split_names(label))
+        except SlamError as exc:
+            raise SlamError(f"{path}: filters.{i} '{label}': {exc}") from exc
