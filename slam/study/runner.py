@@ -29,6 +29,7 @@ from slam.config import load_config
 from slam.io.atomic import atomic_path, remove_path
 from slam.study.cells import BagPlan, Cell, bag_plans, cells, gnss_scenarios, slug
 from slam.study.spec import StudySpec
+from slam.study.task_errors import TaskError
 from slam.study.tasks import (
     front_end_task,
     plan_sim_config,
@@ -199,7 +200,7 @@ def _run_cells(
                     done = set()
                 for future in done:
                     cell = futures[future]
-                    if future.status == "finished":
+                    if future.status == "finished" and not isinstance(future.result(), TaskError):
                         rows[cell.id] = future.result()
                     else:
                         failed += 1
@@ -243,20 +244,18 @@ def _running(client: Any, token: str) -> int:
 
 
 def _failed(cell: Cell, future: Any, cells_dir: Path, identity: str) -> dict[str, Any]:
-    """Record a failed cell: its error in one line in the row, the traceback beside it."""
-    error = future.exception()
-    message = f"{type(error).__name__}: {error}".splitlines()[0]
-    row = {
-        **cell.row("failed"),
-        "error": message,
-    }
-    folder = cells_dir / cell.id
-    with atomic_path(folder) as tmp:
+    """Record a failed cell: its error in one line in the row, the traceback beside it. A bad
+    input comes back as a `TaskError`: its message alone, there is no traceback to keep."""
+    if future.status == "finished":
+        message, trace = future.result().message, ""
+    else:
+        error, tb = future.exception(), future.traceback()
+        message = f"{type(error).__name__}: {error}"
+        trace = "".join(traceback.format_tb(tb)) if tb is not None else ""
+    row = {**cell.row("failed"), "error": message.splitlines()[0]}
+    with atomic_path(cells_dir / cell.id) as tmp:
         tmp.mkdir()
-        trace = future.traceback()
-        (tmp / "error.txt").write_text(
-            message + "\n\n" + ("".join(traceback.format_tb(trace)) if trace is not None else "")
-        )
+        (tmp / "error.txt").write_text(message + "\n\n" + trace)
         write_cell_record(tmp / "cell.json", row, identity)
     return row
 

@@ -32,6 +32,7 @@ from slam.sim.simulation import simulate as run_simulation
 from slam.study.cache import FrontEndCache, content_hash, front_end_key
 from slam.study.cells import BagInput, BagPlan, Cell, slug
 from slam.study.spec import StudySpec
+from slam.study.task_errors import hands_on_errors
 
 REGISTRATION_THREADS = 1  # a Dask worker thread is the unit of parallelism: one core per task
 MAP_XY_CELL = 0.5  # m: the map under the trajectories picture, one point per cell
@@ -44,6 +45,7 @@ class FrontEndInfo:
     seconds: float  # what computing it took (when it was computed)
 
 
+@hands_on_errors
 def prepare_bag(plan: BagPlan, spec: StudySpec, bags_dir: Path, cache_dir: Path) -> BagInput:
     """A recorded bag as it is; a simulated one made once into `bags_dir/NAME/` (in one rename,
     so a folder there is always complete). Either way hashed once, for the front-end cache."""
@@ -85,6 +87,7 @@ def cell_config(base: dict[str, Any], bag: BagInput) -> SlamConfig:
     return config
 
 
+@hands_on_errors
 def front_end_task(
     bag: BagInput, filter_label: str, base: dict[str, Any], cache_dir: Path
 ) -> FrontEndInfo:
@@ -106,6 +109,7 @@ def front_end_task(
     return FrontEndInfo(key, cached, 0.0 if cached else time.perf_counter() - t0)
 
 
+@hands_on_errors
 def run_cell(
     cell: Cell,
     bag: BagInput,

@@ -49,16 +49,18 @@ def write_spec(
     filters: str = "[none, min_height]",
     gnss: str = GNSS,
     odometry: str = "",
+    more_bags: str = "",
 ) -> Path:
-    """A spec over the tiny bag; its slam config lets 3 m of fixes set the heading (the drive is
-    short) and takes extra odometry settings."""
+    """A spec over the tiny bag (and `more_bags`, entries of its list); its slam config lets 3 m
+    of fixes set the heading (the drive is short) and takes extra odometry settings."""
     folder.mkdir(parents=True, exist_ok=True)
     (folder / "slam.yaml").write_text(
         "gnss: {heading_distance: 3.0}\n" + (f"odometry: {odometry}\n" if odometry else "")
     )
     spec = folder / "spec.yaml"
     spec.write_text(
-        f"name: tiny study\nbags: [{{name: tiny, path: {bag}}}]\nfilters: {filters}\n{gnss}"
+        f"name: tiny study\nbags: [{{name: tiny, path: {bag}}}{more_bags}]\nfilters: {filters}\n"
+        f"{gnss}"
         "config: slam.yaml\n"
     )
     return spec
@@ -149,19 +151,28 @@ def test_rerun_skips_new_scenario_reuses_the_cache_config_change_invalidates(
 
 
 def test_a_failing_cell_is_recorded_and_the_others_finish(
-    tiny_bag: Path, study: tuple[Path, Path], tmp_path: Path
+    tiny_bag: Path, study: tuple[Path, Path], tmp_path: Path, capfd: pytest.CaptureFixture[str]
 ) -> None:
+    """A bad input (an unreadable bag, a missing region file) fails its cells with one line each
+    and no worker traceback on the console; the other cells finish."""
     gnss = "gnss:\n  - none\n  - {name: bad_region, dropout: ['region:missing.geojson']}\n"
-    spec = write_spec(tmp_path, tiny_bag, filters="[none, no_such_filter]", gnss=gnss)
+    (tmp_path / "broken.bag").write_text("my notes, not a bag\n")
+    spec = write_spec(
+        tmp_path, tiny_bag, "[none]", gnss, more_bags=", {name: broken, path: broken.bag}"
+    )
     code, output = compare(spec, tmp_path / "out", cache=study[1] / "cache")
     assert code == 1, output
-    rows = {(r["filter"], r["gnss"]): r for r in read_rows(tmp_path / "out")}
-    assert rows[("none", "none")]["status"] == "ok"
-    assert rows[("none", "bad_region")]["status"] == "failed"
-    assert "missing.geojson" in rows[("none", "bad_region")]["error"]
-    assert "no_such_filter" in rows[("no_such_filter", "none")]["error"]
+    rows = {(r["bag"], r["gnss"]): r for r in read_rows(tmp_path / "out")}
+    assert rows[("tiny", "none")]["status"] == "ok"
+    assert rows[("tiny", "bad_region")]["status"] == "failed"
+    assert "missing.geojson" in rows[("tiny", "bad_region")]["error"]
+    for scenario in ("none", "bad_region"):
+        error = rows[("broken", scenario)]["error"]
+        assert error.startswith(f"{tmp_path / 'broken.bag'}: not a readable ROS bag"), error
     assert "Failed cells" in (tmp_path / "out" / "results.md").read_text()
     assert (tmp_path / "out" / "cells" / "tiny__none__bad_region" / "error.txt").exists()
+    console = capfd.readouterr()
+    assert "Traceback" not in console.out + console.err and "Compute Failed" not in console.err
 
 
 def test_a_killed_run_resumes_without_half_written_cells(
