@@ -85,9 +85,9 @@ def rewrite_bag(
                     mapped[key] = _add_connection(writer, conn, source.format, typestore)
                 data = rawdata
                 if conn.topic in observe:
-                    observe[conn.topic](source.reader.deserialize(rawdata, conn.msgtype))
+                    observe[conn.topic](source.deserialize(conn, timestamp, rawdata))
                 if conn.topic == topic:
-                    msg = source.reader.deserialize(rawdata, conn.msgtype)
+                    msg = source.deserialize(conn, timestamp, rawdata)
                     new = replace(msg)
                     if new is not None:
                         new.header = msg.header
