@@ -22,11 +22,11 @@ def _where(reader: Ros1Reader, index: int) -> str:
 
 def _chunk_is_sound(reader: Ros1Reader, index: int) -> bool:
     """Whether a chunk decompresses and its records (header, then data) fill it exactly."""
-    chunk = reader.chunks[reader.chunk_infos[index].pos]
+    chunk, bio = reader.chunks[reader.chunk_infos[index].pos], reader.bio
+    assert bio is not None, "the bag is open"
     try:
-        assert reader.bio is not None
-        reader.bio.seek(chunk.datapos)
-        data = chunk.decompressor(read_bytes(reader.bio, chunk.datasize))
+        bio.seek(chunk.datapos)
+        data = chunk.decompressor(read_bytes(bio, chunk.datasize))
         records = BytesIO(data)
         while records.tell() < len(data):
             Header.read(records)
