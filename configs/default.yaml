@@ -62,7 +62,7 @@ gnss:
   min_status: 0  # lowest NavSatStatus used: 0 fix, 1 SBAS, 2 GBAS/RTK
   max_std: 0.1  # m: fixes with a larger horizontal std are rejected (RTK float reports ~0.15 m but is often off by half a metre, and slowly)
   correlation_time: 1.0  # s: fixes closer than this share their error; their variance is inflated so that together they weigh as one
-  max_speed: 5.0  # m/s: a fix farther from the majority of the fixes than this speed reaches (plus speed_sigmas of their std) is rejected as unreachable; a car needs ~40
+  max_speed: 40.0  # m/s: a fix farther from the majority of the fixes than this speed reaches (plus speed_sigmas of their std) is rejected as unreachable; a mower may set 5
   speed_sigmas: 3.0  # slack of the speed gate in standard deviations of the two fixes' positions
   default_std: 1.0  # m: std used when a fix reports no covariance
   min_std: 0.005  # m: floor on the reported std (receivers are optimistic)

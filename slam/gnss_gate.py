@@ -24,7 +24,7 @@ import pymap3d
 
 IMPOSSIBLE = "impossible coordinates"
 UNREACHABLE = "unreachable (speed)"
-MAX_SPEED = 5.0  # m/s: a mower, with margin; a car needs ~40
+MAX_SPEED = 40.0  # m/s: no ground vehicle that maps a park or a street is faster
 SPEED_SIGMAS = 3.0
 ALTITUDES = (-1000.0, 10000.0)  # m above the ellipsoid: below the Dead Sea, above any road
 

@@ -45,7 +45,7 @@ class GnssConfig(BaseModel):
         default=MAX_SPEED,
         gt=0,
         description="m/s: a fix farther from the majority of the fixes than this speed reaches "
-        "(plus speed_sigmas of their std) is rejected as unreachable; a car needs ~40",
+        "(plus speed_sigmas of their std) is rejected as unreachable; a mower may set 5 (a car needs up to 40)",
     )
     speed_sigmas: float = Field(
         default=SPEED_SIGMAS,

@@ -10,8 +10,11 @@ import pytest
 
 from slam.config import GnssConfig
 from slam.gnss_factors import select_fixes
-from slam.gnss_gate import IMPOSSIBLE, UNREACHABLE, gate_fixes, impossible
+from slam.gnss_gate import IMPOSSIBLE, MAX_SPEED, UNREACHABLE, gate_fixes, impossible
 from tests.mapper.test_gnss_selection import ORIGIN, SCANS, fix
+
+
+MOWER = 5.0  # m/s: the tight gate a mower's config may set (the default suits a car too)
 
 
 def drive(speed: float = 1.0, seconds: float = 10.0) -> tuple[np.ndarray, np.ndarray]:
@@ -25,8 +28,10 @@ def moved(lla: np.ndarray, east: float, north: float = 0.0) -> np.ndarray:
     return np.array(pymap3d.enu2geodetic(east, north, 0.0, *lla))
 
 
-def judge(t: np.ndarray, lla: np.ndarray, std: float = 0.03) -> list[str | None]:
-    return gate_fixes(t, lla, np.full(len(t), std)).reasons
+def judge(
+    t: np.ndarray, lla: np.ndarray, std: float = 0.03, max_speed: float = MOWER
+) -> list[str | None]:
+    return gate_fixes(t, lla, np.full(len(t), std), max_speed).reasons
 
 
 def test_impossible_coordinates_are_named() -> None:
@@ -92,7 +97,7 @@ def test_a_bad_first_run_does_not_become_the_truth() -> None:
 
 def test_fast_but_possible_motion_is_kept() -> None:
     """4.5 m/s east, 20 s without fixes in which it covers 60 m, then 4.5 m/s north: all
-    reachable at the 5 m/s default."""
+    reachable at a mower's 5 m/s."""
     t, lla = drive(speed=4.5)
     north = np.array(pymap3d.enu2geodetic(4.5 * t[-1] + 60.0, 4.5 * t, 0.0 * t, *ORIGIN)).T
     assert judge(np.r_[t, t + t[-1] + 20.0], np.r_[lla, north]) == [None] * (2 * len(t))
@@ -129,3 +134,11 @@ def test_the_mapper_counts_each_rejection_by_reason_and_keeps_a_true_origin() ->
 def test_a_configured_origin_must_be_on_earth() -> None:
     with pytest.raises(pydantic.ValidationError, match="less than or equal to 90"):
         GnssConfig(origin=(91.0, 11.6, 480.0))
+
+
+def test_the_default_gate_keeps_a_car_and_rejects_what_no_car_reaches() -> None:
+    """KITTI's car at 20 m/s keeps every fix by default; a jump of 1 km in 0.1 s does not."""
+    t, lla = drive(speed=20.0)
+    assert judge(t, lla, max_speed=MAX_SPEED) == [None] * len(t)
+    lla[40] = moved(lla[40], 1000.0)
+    assert judge(t, lla, max_speed=MAX_SPEED)[40] == UNREACHABLE
