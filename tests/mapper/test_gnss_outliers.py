@@ -13,7 +13,6 @@ from slam.gnss_factors import select_fixes
 from slam.gnss_gate import IMPOSSIBLE, MAX_SPEED, UNREACHABLE, gate_fixes, impossible
 from tests.mapper.test_gnss_selection import ORIGIN, SCANS, fix
 
-
 MOWER = 5.0  # m/s: the tight gate a mower's config may set (the default suits a car too)
 
 
