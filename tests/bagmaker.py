@@ -268,3 +268,44 @@ def write_sensor_bag(
         for record_time, topic, msgtype, msg in sorted(events, key=lambda e: e[0]):
             bag.write(topic, msgtype, msg, record_time)
     return truth
+
+
+def box_scene(rng: np.random.Generator, n: int = 3000) -> np.ndarray:
+    """Ground, two side walls and an end wall around the sensor: every direction constrained,
+    within 2-15 m (inside the default odometry ranges)."""
+    u = rng.uniform(0, 1, (n, 2))
+    part = np.arange(n) % 4
+    ground = np.c_[-10 + 20 * u[:, 0], -5 + 10 * u[:, 1], np.full(n, -1.5)]
+    left = np.c_[-10 + 20 * u[:, 0], np.full(n, -5.0), -1.5 + 3 * u[:, 1]]
+    right = np.c_[-10 + 20 * u[:, 0], np.full(n, 5.0), -1.5 + 3 * u[:, 1]]
+    end = np.c_[np.full(n, 10.0), -5 + 10 * u[:, 0], -1.5 + 3 * u[:, 1]]
+    return np.choose(part[:, None], [ground, left, right, end])
+
+
+def scene_cloud(
+    ts: Any, stamp: float, xyz: np.ndarray, time_field: tuple[str, str] | None, times: Any = None
+) -> Any:
+    """An unorganized PointCloud2 of `xyz` (float32) with one per-point time field (name, numpy
+    code) holding `times` exactly as given (raw driver units)."""
+    fields = [("x", "f4"), ("y", "f4"), ("z", "f4")] + ([time_field] if time_field else [])
+    dtype = np.dtype([(name, "<" + code) for name, code in fields])
+    points = np.zeros(len(xyz), dtype=dtype)
+    for i, axis in enumerate("xyz"):
+        points[axis] = xyz[:, i]
+    if time_field:
+        points[time_field[0]] = times
+    point_field = ts.types["sensor_msgs/msg/PointField"]
+    return ts.types["sensor_msgs/msg/PointCloud2"](
+        header=header(ts, stamp, "lidar"),
+        height=1,
+        width=len(xyz),
+        fields=[
+            point_field(name=name, offset=dtype.fields[name][1], datatype=PF_CODES[code], count=1)
+            for name, code in fields
+        ],
+        is_bigendian=False,
+        point_step=dtype.itemsize,
+        row_step=dtype.itemsize * len(xyz),
+        data=points.view(np.uint8).reshape(-1),
+        is_dense=True,
+    )

@@ -16,7 +16,7 @@ NO_FIELD_F64 = np.empty(0, np.float64)
 
 @njit(cache=True, nogil=True)
 def _compact(
-    x, y, z, intensity, ring, time, time_scale, xyz, index, out_intensity, out_ring, out_time
+    x, y, z, intensity, ring, time, xyz, index, out_intensity, out_ring, out_time
 ):  # pragma: no cover - compiled
     has_intensity = intensity.shape[0] > 0
     has_ring = ring.shape[0] > 0
@@ -37,7 +37,7 @@ def _compact(
             if has_ring:
                 out_ring[m] = ring[i]
             if has_time:
-                out_time[m] = np.float64(time[i]) * time_scale
+                out_time[m] = np.float64(time[i])
             m += 1
     return m
 
@@ -49,9 +49,8 @@ def compact_valid(
     intensity: np.ndarray | None,
     ring: np.ndarray | None,
     time: np.ndarray | None,
-    time_scale: float = 1.0,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None, np.ndarray | None]:
-    """(xyz float64, index, intensity float32, ring uint16, time × time_scale float64) of the
+    """(xyz float64, index, intensity float32, ring uint16, time float64, as recorded) of the
     points with finite, non-zero coordinates; optional fields are None where not given."""
     n = x.shape[0]
     xyz = np.empty((n, 3), np.float64)
@@ -64,7 +63,7 @@ def compact_valid(
         NO_FIELD_F32 if intensity is None else intensity,
         NO_FIELD_U16 if ring is None else ring,
         NO_FIELD_F64 if time is None else time,
-        float(time_scale), xyz, index, out_i, out_r, out_t,
+        xyz, index, out_i, out_r, out_t,
     )  # fmt: skip
     return (
         xyz[:m],

@@ -8,9 +8,10 @@ import numpy as np
 
 from slam.io.bag_source import LASERSCAN, POINTCLOUD2, BagSource
 from slam.io.kitti import KittiSource
-from slam.io.pointcloud2 import DATATYPES, cloud_fields
+from slam.io.pointcloud2 import DATATYPES, cloud_array, cloud_fields
 from slam.io.source import Source
-from slam.io.time_fields import detect_time_field
+from slam.io.stamps import stamp_to_sec
+from slam.io.time_fields import TimeField, detect_time_field, time_unit
 
 
 def _summary(values: list[int]) -> dict[str, float]:
@@ -68,19 +69,22 @@ def _sample_bag_clouds(source: BagSource, topic: str, samples: int) -> dict[str,
         info["organized"] = int(first_msg.height) > 1
         spec = detect_time_field(fields, source.config.time_field)
         info["time_field"] = (
-            None
-            if spec is None
-            else {
-                "name": spec.name,
-                "driver": spec.driver,
-                "unit": "ns"
-                if spec.scale == 1e-9
-                else ("s" if spec.scale == 1.0 else f"{spec.scale} s"),
-                "absolute": spec.absolute,
-            }
+            None if spec is None else _time_field_info(source, topic, first_msg, spec)
         )
         info["frame_id"] = str(first_msg.header.frame_id)
     return info
+
+
+def _time_field_info(source: BagSource, topic: str, msg: Any, spec: TimeField) -> dict[str, Any]:
+    """The time field and the unit its values fit (those of the cloud's valid points)."""
+    where = f"{source.path}: topic '{topic}'"
+    arr = cloud_array(msg, where)
+    xyz = np.column_stack([arr[axis].astype(np.float64) for axis in "xyz"])
+    valid = np.isfinite(xyz).all(axis=1) & (xyz != 0).any(axis=1)
+    values = arr[spec.name][valid].astype(np.float64)
+    stamp = stamp_to_sec(msg.header.stamp)
+    unit = time_unit(values, spec, stamp, source.config.sweep_period, where)
+    return {"name": spec.name, "driver": spec.driver, "unit": unit.label, "absolute": unit.absolute}
 
 
 def describe(source: Source, samples: int = 20) -> dict[str, Any]:

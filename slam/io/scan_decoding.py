@@ -13,7 +13,7 @@ from slam.io.compaction import compact_valid
 from slam.io.pointcloud2 import cloud_array, cloud_fields
 from slam.io.records import Scan
 from slam.io.stamps import stamp_to_sec
-from slam.io.time_fields import detect_time_field, sweep_times
+from slam.io.time_fields import detect_time_field, sweep_times, time_unit
 
 # Ouster's `reflectivity` is calibrated for range; its `intensity` is signal strength, bright near
 # the sensor and dark far away, so reflectivity comes first where a cloud has both.
@@ -55,11 +55,11 @@ def decode_pointcloud2(msg: Any, config: InputConfig, where: str) -> Scan:
         None if intensity_name is None else arr[intensity_name],
         None if ring_name is None else arr[ring_name],
         None if spec is None else arr[spec.name],
-        1.0 if spec is None else spec.scale,
     )
     stamp = stamp_to_sec(msg.header.stamp)
     if spec is not None:
-        time, sweep_start = sweep_times(time, spec, stamp, config.stamp_marks)
+        unit = time_unit(time, spec, stamp, config.sweep_period, where)
+        time, sweep_start = sweep_times(time, unit, stamp, config.stamp_marks)
     else:
         sweep_start = stamp if config.stamp_marks == "start" else stamp - config.sweep_period
     return Scan(

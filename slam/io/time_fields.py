@@ -1,7 +1,11 @@
 """Per-point time fields of common LiDAR drivers, and their conversion to sweep-relative seconds.
 
-Integer fields count nanoseconds, floating-point fields count seconds. Every driver's field is an
-offset from the sweep start except `timestamp` (Hesai, Robosense), which is absolute.
+A field's name says which driver wrote it and whether it usually holds an offset from the sweep
+start or an absolute time (`timestamp`: Hesai, Robosense); its unit and origin are decided from
+its values, since drivers disagree (nanoseconds in uint32 or float64, microseconds, seconds):
+one sweep's times span about one sweep period (`input.sweep_period`), offsets start near zero
+and absolute times lie near `header.stamp`. Exactly one unit fits, the units being a thousand
+apart; a wrong guess stamped a trajectory at 1.7e18 s or shrank a sweep to 0.1 ms.
 """
 
 from __future__ import annotations
@@ -12,18 +16,37 @@ from typing import Literal
 import numpy as np
 
 from slam.config.input import TimeFieldConfig
+from slam.errors import SlamError
 from slam.io.pointcloud2 import CloudField
 
-# A "relative" field whose values exceed this many seconds is really an absolute time.
-_ABSOLUTE_THRESHOLD_S = 1e5
+UNITS: tuple[tuple[str, float], ...] = (("s", 1.0), ("ms", 1e-3), ("us", 1e-6), ("ns", 1e-9))
+# A sweep's times span at most FIT sweep periods (a full one: at least 1/FIT of a period), and
+# start within FIT periods of zero (an offset) or of the stamp (an absolute time).
+FIT = 5.0
 
 
 @dataclass(frozen=True)
 class TimeField:
+    """Which field holds per-point time; `scale` (seconds per unit) and `absolute` are given by
+    the config, else `scale` is None and `absolute` is the driver's usual origin."""
+
     name: str
-    scale: float
+    scale: float | None
     absolute: bool
     driver: str
+    is_integer: bool = False
+
+
+@dataclass(frozen=True)
+class TimeUnit:
+    """Seconds per unit of a time field, and whether it is absolute or an offset."""
+
+    scale: float
+    absolute: bool
+
+    @property
+    def label(self) -> str:
+        return next((name for name, s in UNITS if s == self.scale), f"{self.scale:g} s")
 
 
 # Looked up in this order; the first field present wins.
@@ -41,34 +64,92 @@ def detect_time_field(
     """The per-point time field of a cloud, from the override or the known drivers' names."""
     by_name = {f.name: f for f in fields}
     if override is not None:
-        if override.name not in by_name:
+        field = by_name.get(override.name)
+        if field is None:
             return None
-        return TimeField(override.name, override.scale, override.absolute, "config")
+        return TimeField(field.name, override.scale, override.absolute, "config", field.is_integer)
     for name, absolute, driver in KNOWN_TIME_FIELDS:
         field = by_name.get(name)
         if field is not None:
-            scale = 1e-9 if field.is_integer else 1.0
-            return TimeField(name, scale, absolute, driver)
+            return TimeField(name, None, absolute, driver, field.is_integer)
     return None
+
+
+def _fits(low: float, high: float, unit: TimeUnit, stamp: float, period: float) -> bool:
+    """Whether values in [low, high] read in `unit` could be one sweep's times."""
+    origin = stamp if unit.absolute else 0.0
+    starts_near = abs(low * unit.scale - origin) <= FIT * period
+    return starts_near and (high - low) * unit.scale <= FIT * period
+
+
+def time_unit(
+    values: np.ndarray, spec: TimeField, stamp: float, period: float, where: str
+) -> TimeUnit:
+    """The unit and origin of a sweep's raw time values: the config's, checked, else the one
+    that fits (a full sweep's span preferred, then the driver's origin, then nanoseconds for
+    integers and seconds for floats). Values that fit nothing are an error naming
+    `input.time_field`, the setting that says what they are."""
+    if values.size == 0:
+        return TimeUnit(spec.scale or 1.0, spec.absolute)
+    low, high = float(values.min()), float(values.max())
+    if spec.scale is not None:
+        unit = TimeUnit(spec.scale, spec.absolute)
+        if not _fits(low, high, unit, stamp, period):
+            raise SlamError(
+                f"{where}: input.time_field '{spec.name}' read with scale {spec.scale:g}"
+                f"{' as absolute time' if spec.absolute else ' as offsets'} gives "
+                f"{_described(low, high, unit, stamp)}, not one sweep of about "
+                f"input.sweep_period {period:g} s"
+            )
+        return unit
+    default = 1e-9 if spec.is_integer else 1.0
+
+    def preference(unit: TimeUnit) -> tuple[bool, bool, bool]:
+        full = (high - low) * unit.scale >= period / FIT
+        return full, unit.absolute == spec.absolute, unit.scale == default
+
+    candidates = [
+        TimeUnit(scale, absolute)
+        for absolute in (False, True)
+        for _, scale in UNITS
+        if _fits(low, high, TimeUnit(scale, absolute), stamp, period)
+    ]
+    if not candidates:
+        raise SlamError(
+            f"{where}: per-point time field '{spec.name}' fits no unit (s, ms, us, ns) as one "
+            f"sweep of about input.sweep_period {period:g} s: its values run from {low:.6g} to "
+            f"{high:.6g} (span {high - low:.6g}) with header.stamp at {stamp:.3f} s; say what "
+            f"they are with input.time_field (name, scale, absolute)"
+        )
+    return max(candidates, key=preference)
+
+
+def _described(low: float, high: float, unit: TimeUnit, stamp: float) -> str:
+    start = low * unit.scale - (stamp if unit.absolute else 0.0)
+    return f"a span of {(high - low) * unit.scale:.6g} s starting {start:.6g} s from the stamp"
 
 
 def sweep_times(
     values: np.ndarray,
-    spec: TimeField,
+    unit: TimeUnit,
     stamp: float,
     stamp_marks: Literal["start", "end"],
 ) -> tuple[np.ndarray, float]:
     """Per-point seconds since the sweep start, and the absolute sweep start.
 
-    `values` is the time field already in seconds (× `spec.scale`); `stamp` is `header.stamp`; `stamp_marks` says whether it is the first or the last instant.
+    `values` are the field's raw values (float64); `stamp` is `header.stamp`; `stamp_marks` says
+    whether it is the first or the last instant. Absolute times are taken from their earliest
+    value before scaling, so that nanoseconds since the epoch keep their precision.
     """
     if values.size == 0:
         return values, stamp
-    absolute = spec.absolute or float(values.max()) > _ABSOLUTE_THRESHOLD_S
-    if absolute:
-        start = stamp if stamp_marks == "start" else float(values.min())
-        return values - start, start
-    earliest = float(values.min())
+    low = float(values.min())
+    if unit.absolute:
+        since_low = (values - low) * unit.scale
+        start = stamp if stamp_marks == "start" else low * unit.scale
+        return since_low + (low * unit.scale - start), start
+    values = values * unit.scale
+    earliest = low * unit.scale
     if earliest < 0:  # offsets before the stamp (drivers that stamp the sweep end): from the stamp
         return values - earliest, stamp + earliest
     # Offsets from the sweep start: only the start instant depends on what the stamp marks.
