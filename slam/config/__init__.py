@@ -55,7 +55,11 @@ def describe_error(error: ValidationError, path: Path | str | None) -> str:
     """One line naming the file, the first bad key and why."""
     first = error.errors()[0]
     where = ".".join(str(part) for part in first["loc"]) or "<root>"
-    reason = "unknown key" if first["type"] == "extra_forbidden" else first["msg"]
+    reason = (
+        "unknown key"
+        if first["type"] == "extra_forbidden"
+        else first["msg"].removeprefix("Value error, ")  # our validators' own words
+    )
     more = f" (and {error.error_count() - 1} more)" if error.error_count() > 1 else ""
     return f"{path or 'config'}: {where}: {reason}{more}"
 

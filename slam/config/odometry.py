@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator
 
 
 class OdometryConfig(BaseModel):
@@ -118,6 +118,15 @@ class OdometryConfig(BaseModel):
     degeneracy_min_weight: float = Field(
         default=0.01, gt=0, le=1, description="the least weight a degenerate direction keeps"
     )
+
+    @field_validator("max_range")
+    @classmethod
+    def _beyond_min_range(cls, max_range: float, info: ValidationInfo) -> float:
+        """An empty range window would leave every scan without a point to register."""
+        min_range = info.data.get("min_range")
+        if min_range is not None and max_range <= min_range:
+            raise ValueError(f"must be greater than odometry.min_range ({min_range:g} m)")
+        return max_range
 
     def effective_voxel_size(self) -> float:
         return self.voxel_size if self.voxel_size is not None else self.max_range / 100.0
