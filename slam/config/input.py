@@ -38,6 +38,12 @@ class InputConfig(BaseModel):
     stamp_marks: Literal["start", "end"] = Field(
         default="start", description="which instant of the sweep header.stamp marks"
     )
+    stamp_source: Literal["header", "record"] = Field(
+        default="header",
+        description="what stamps each message of a bag: its header.stamp, or the bag's record "
+        "time (for a driver whose header stamps go backwards or repeat; a sweep then ends at "
+        "its record time, and each topic is as late as it was recorded)",
+    )
     sweep_period: float = Field(
         default=0.1, gt=0, description="sweep duration (s) when the cloud has no time field"
     )

@@ -15,7 +15,7 @@ from rosbags.typesys import Stores, get_typestore
 
 from slam.config.input import InputConfig
 from slam.errors import SlamError
-from slam.io.records import GnssFix, ImuSample, Record
+from slam.io.records import GnssFix, ImuSample, Record, Scan
 from slam.io.scan_decoding import decode_laserscan, decode_pointcloud2
 from slam.io.source import ALL_KINDS, RecordKind, StreamStats, TopicInfo, reorder_by_stamp
 from slam.io.stamps import stamp_to_sec
@@ -102,8 +102,17 @@ def bag_paths(paths: list[Path]) -> list[Path]:
     return paths
 
 
+def restamp(record: Record, seconds: float, sweep_period: float) -> None:
+    """Stamp a record with its bag record time; a sweep is taken to end then, as a driver writes
+    it once complete (its per-point offsets kept)."""
+    if isinstance(record, Scan):
+        timed = record.time is not None and record.time.size > 0
+        record.sweep_start = seconds - (float(record.time.max()) if timed else sweep_period)
+    record.stamp = seconds
+
+
 class BagSource:
-    """Records from a bag, streamed message by message in header-stamp order."""
+    """Records from a bag, streamed message by message in stamp order (`input.stamp_source`)."""
 
     def __init__(self, paths: list[Path], config: InputConfig | None = None) -> None:
         self.paths = bag_paths([Path(p) for p in paths])
@@ -201,8 +210,11 @@ class BagSource:
             yield self.reader.deserialize(rawdata, connection.msgtype)
 
     # -- streaming -------------------------------------------------------------------------------
-    def decode_message(self, connection: Connection, msg: Any) -> Record:
-        """A deserialized message to its record, with errors naming the bag and topic."""
+    def decode_message(
+        self, connection: Connection, msg: Any, record_time: float | None = None
+    ) -> Record:
+        """A deserialized message to its record, with errors naming the bag and topic; stamped
+        with `record_time` (s) where `input.stamp_source` is "record"."""
         where = f"{self.path}: topic '{connection.topic}'"
         if connection.msgtype == POINTCLOUD2:
             record: Record = decode_pointcloud2(msg, self.config, where)
@@ -215,6 +227,8 @@ class BagSource:
         else:
             raise SlamError(f"{where}: {connection.msgtype} is not a scan, IMU or GNSS type")
         record.topic = connection.topic
+        if self.config.stamp_source == "record" and record_time is not None:
+            restamp(record, record_time, self.config.sweep_period)
         return record
 
     def raw_messages(
@@ -234,7 +248,7 @@ class BagSource:
             yield item
 
     def records(self, kinds: Iterable[RecordKind] = ALL_KINDS) -> Iterator[Record]:
-        """Scans, IMU samples and fixes in header-stamp order. Kinds the bag lacks are skipped,
+        """Scans, IMU samples and fixes in stamp order. Kinds the bag lacks are skipped,
         except scans, which must exist when asked for."""
         topics = [self.resolve_topic(k, required=(k == "scan")) for k in kinds]
         conns = [c for t in topics if t for c in self.connections(t)]
@@ -242,16 +256,19 @@ class BagSource:
         # Clouds are decoded on a worker thread as soon as they are read (the compiled compaction
         # releases the GIL), so decoding overlaps with reading the next messages.
         with ThreadPoolExecutor(max_workers=1, thread_name_prefix="slam-decode") as pool:
+            by_record_time = self.config.stamp_source == "record"
 
-            def by_header_stamp() -> Iterator[tuple[str, float, Future]]:
-                for connection, _, rawdata in self.raw_messages(conns):
+            def by_stamp() -> Iterator[tuple[str, float, Future]]:
+                for connection, timestamp, rawdata in self.raw_messages(conns):
                     msg = self.reader.deserialize(rawdata, connection.msgtype)
-                    decoded = pool.submit(self.decode_message, connection, msg)
-                    yield connection.topic, stamp_to_sec(msg.header.stamp), decoded
+                    recorded = timestamp * 1e-9
+                    decoded = pool.submit(self.decode_message, connection, msg, recorded)
+                    stamp = recorded if by_record_time else stamp_to_sec(msg.header.stamp)
+                    yield connection.topic, stamp, decoded
 
             streams = {c.topic for c in conns if c.msgcount > 0}
             reordered = reorder_by_stamp(
-                by_header_stamp(),
+                by_stamp(),
                 self.config.reorder_window,
                 self.stats,
                 streams,

@@ -23,9 +23,9 @@ COVARIANCE_TYPE_KNOWN = 3
 class Scan:
     """One LiDAR sweep.
 
-    `stamp` is `header.stamp` (never the bag's record time). `time` holds per-point seconds relative
-    to `sweep_start`, the instant the sweep began; where `header.stamp` marks the start of the sweep,
-    `sweep_start == stamp`.
+    `stamp` is `header.stamp` (the bag's record time only where `input.stamp_source` says so).
+    `time` holds per-point seconds relative to `sweep_start`, the instant the sweep began; where
+    `header.stamp` marks the start of the sweep, `sweep_start == stamp`.
     """
 
     stamp: float
