@@ -15,14 +15,15 @@ from frontends.base import subset_scan
 from frontends.chain import FilterChain
 from slam.backend import FrontEnd, MapperResult, solve
 from slam.config import SlamConfig
-from slam.errors import SlamError
 from slam.gnss_dropout import GnssDropout
 from slam.imu_factors import ImuTrack
 from slam.imu_prediction import ImuMotionPrediction
 from slam.io.gravity import attach_gravity
+from slam.io.imu_screen import require_imu, skip_nonfinite_imu
 from slam.io.records import GnssFix, ImuSample, Scan
 from slam.io.source import Source
 from slam.odometry import Odometry
+from slam.scan_usability import MIN_SCAN_POINTS, RangeSpan, too_few_scans
 from slam.submaps import SubmapBuilder
 
 __all__ = ["Mapper", "MapperResult"]
@@ -74,11 +75,16 @@ class Mapper:
             "points": 0,
             "points_kept": 0,
             "empty_scans": 0,
+            "out_of_range_scans": 0,
             "out_of_order_scans": 0,
+            "imu_samples": 0,
+            "imu_bad_samples": 0,
         }
         kinds = ["scan", "imu"] + (["gnss"] if read_gnss else [])
         total = _scan_total(source)
-        records = attach_gravity(source.records(kinds), self.config.input)
+        records = attach_gravity(
+            skip_nonfinite_imu(source.records(kinds), counts), self.config.input
+        )
         pending: Scan | None = None  # held until the IMU has passed its end (read on)
         clock = time.perf_counter()
         for record in records:
@@ -102,8 +108,15 @@ class Mapper:
             front.register(pending, counts)
             if progress is not None:
                 progress(len(front.stamps), total)
-        if len(front.stamps) < 2:
-            raise SlamError(f"{source.path}: fewer than two usable scans ({counts['scans']} read)")
+        if len(front.stamps) - counts["out_of_range_scans"] < 2:
+            raise too_few_scans(
+                source.path,
+                counts,
+                front.out_of_range,
+                self.config.odometry,
+                self.chain is not None,
+            )
+        require_imu(counts, self.config, source.path)
         counts["nodes"] = len(front.stamps)
         counts["late_records"] = source.stats.late
         front_end = front.finish(fixes, counts)
@@ -119,7 +132,7 @@ class Mapper:
             scan = subset_scan(scan, self.chain(scan))
             self.seconds["filter"] += time.perf_counter() - t0
         counts["points_kept"] += len(scan)
-        if len(scan) < 100:
+        if len(scan) < MIN_SCAN_POINTS:
             counts["empty_scans"] += 1
             return None
         return scan
@@ -141,6 +154,7 @@ class _FrontEndPass:
         self.hessians: list[np.ndarray | None] = []
         self.gravity: np.ndarray | None = None
         self.predicted = 0
+        self.out_of_range = RangeSpan()  # what the scans without points in range hold
 
     def register(self, scan: Scan, counts: dict[str, int]) -> None:
         stamp = self.odometry.pose_stamp(scan)
@@ -150,6 +164,9 @@ class _FrontEndPass:
         t0 = time.perf_counter()
         step = self.odometry.register(scan, self._predicted(stamp), len(self.stamps) == 1)
         t1 = time.perf_counter()
+        if not len(step.points):  # registered by the motion alone
+            counts["out_of_range_scans"] += 1
+            self.out_of_range.add(scan.points)
         if not self.stamps:
             self.gravity = scan.gravity
             self.prediction.level(scan.gravity, step.stamp)

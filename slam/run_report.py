@@ -8,6 +8,7 @@ from typing import Any
 from slam.config import SlamConfig
 from slam.degeneracy import degeneracy_summary
 from slam.gnss_dropout import GnssDropout
+from slam.input_warnings import input_warnings
 from slam.mapper import MapperResult
 
 
@@ -26,6 +27,7 @@ def run_report(
         "frame": result.frame,
         "origin": result.origin,
         "counts": result.counts,
+        "warnings": input_warnings(result.counts, config),
         "filters": filters,
         "gnss": {
             "enabled": config.gnss.enabled,

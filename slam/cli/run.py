@@ -9,7 +9,7 @@ from typing import Annotated, Any
 import typer
 
 from frontends.chain import chain_from_names, split_names
-from slam.cli.common import ConfigOption, console, reports_errors
+from slam.cli.common import ConfigOption, console, err_console, reports_errors
 from slam.cli.progress import progress_bars
 from slam.config import load_config
 from slam.gnss_dropout import GnssDropout
@@ -83,6 +83,8 @@ def run(
     report = run_report(
         paths, fmt, cfg, result, filters_used, dropout, time.perf_counter() - started
     )
+    for line in report["warnings"]:
+        err_console.print(f"[yellow]warning:[/] {line}", highlight=False, soft_wrap=True)
     write_outputs(result, cfg, out, report)
     _print_summary(result, report, out)
 

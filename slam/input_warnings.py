@@ -1,0 +1,42 @@
+"""What a run went on without, one line each: printed on stderr by `slam run` and kept in
+run.json, so that nothing in the input is dropped silently (a driver's repeated stamps once
+cost 29 of 40 scans without a word)."""
+
+from __future__ import annotations
+
+from slam.config import SlamConfig
+from slam.io.imu_screen import imu_unusable
+from slam.scan_usability import out_of_range_reason
+
+
+def input_warnings(counts: dict[str, int], config: SlamConfig) -> list[str]:
+    """One line per kind of input the run dropped or could not use, with its count."""
+    scans = counts["scans"]
+    lines = []
+    if counts.get("out_of_order_scans"):
+        hint = (
+            "; input.stamp_source: record stamps them with the bag's record time"
+            if config.input.stamp_source == "header"
+            else ""
+        )
+        lines.append(
+            f"{counts['out_of_order_scans']} of {scans} scans dropped: stamped at or before "
+            f"the scan before them ({config.input.stamp_source} stamps going backwards or "
+            f"repeated{hint})"
+        )
+    if counts.get("out_of_range_scans"):
+        lines.append(
+            f"{counts['out_of_range_scans']} of {scans} scans had "
+            f"{out_of_range_reason(config.odometry)}: the motion was carried on over them"
+        )
+    if imu_unusable(counts):
+        lines.append(
+            f"IMU unusable: all {counts['imu_samples']} samples hold NaN or inf readings; "
+            "mapped without it"
+        )
+    elif counts.get("imu_bad_samples"):
+        lines.append(
+            f"{counts['imu_bad_samples']} of {counts['imu_samples']} IMU samples skipped: "
+            "NaN or inf readings"
+        )
+    return lines
