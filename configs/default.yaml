@@ -8,7 +8,7 @@ input:
   intensity_field: null  # PointCloud2 field used as intensity; null = reflectivity, intensity, reflectance or i, the first present
   stamp_marks: start  # which instant of the sweep header.stamp marks
   stamp_source: header  # what stamps each message of a bag: its header.stamp, or the bag's record time (for a driver whose header stamps go backwards or repeat; a sweep then ends at its record time, and each topic is as late as it was recorded)
-  sweep_period: 0.1  # sweep duration (s) when the cloud has no time field
+  sweep_period: 0.1  # sweep duration (s) when the cloud has no time field; with one, what tells its unit (a sweep's times span about this long)
   reorder_window: 1.0  # s: the longest a record is held to put header stamps in order across topics
   reorder_jitter: 0.05  # s: how far out of stamp order one topic's own messages may be recorded
   imu_rotation: [0.0, 0.0, 0.0, 1.0]  # IMU frame to LiDAR frame rotation, quaternion x, y, z, w

@@ -32,7 +32,7 @@ class RangeSpan:
     def __str__(self) -> str:
         if self.farthest == 0.0:
             return "no points"
-        return f"their points lie at {self.nearest:.2g}-{self.farthest:.3g} m"
+        return f"their points lie at {self.nearest:.3g}-{self.farthest:.3g} m"
 
 
 def out_of_range_reason(config: OdometryConfig) -> str:

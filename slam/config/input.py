@@ -45,7 +45,10 @@ class InputConfig(BaseModel):
         "its record time, and each topic is as late as it was recorded)",
     )
     sweep_period: float = Field(
-        default=0.1, gt=0, description="sweep duration (s) when the cloud has no time field"
+        default=0.1,
+        gt=0,
+        description="sweep duration (s) when the cloud has no time field; with one, what tells "
+        "its unit (a sweep's times span about this long)",
     )
     reorder_window: float = Field(
         default=1.0,

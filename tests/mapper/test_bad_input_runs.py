@@ -85,7 +85,7 @@ def test_no_point_within_the_ranges_is_refused(tmp_path: Path) -> None:
         "near.bag",
         "every one of 3 scans",
         "odometry.min_range 1.5 m .. max_range 80 m",
-        "their points lie at 0.16-1.13 m",
+        "their points lie at 0.156-1.13 m",
     )
 
 
