@@ -8,6 +8,7 @@ from typing import Any
 from slam.config import SlamConfig
 from slam.degeneracy import degeneracy_summary
 from slam.gnss_dropout import GnssDropout
+from slam.input_warnings import input_warnings
 from slam.mapper import MapperResult
 
 
@@ -21,21 +22,20 @@ def run_report(
     wall: float,
 ) -> dict[str, Any]:
     duration = float(result.stamps[-1] - result.stamps[0])
+    gnss = result.gnss.summary() if result.gnss is not None else {"fixes": 0, "used": 0}
+    gnss = {"by_reason": {}, **gnss}
     return {
         "input": {"paths": [str(p.resolve()) for p in paths], "format": fmt},
         "frame": result.frame,
         "origin": result.origin,
         "counts": result.counts,
+        "warnings": input_warnings(result.counts, gnss, config),
         "filters": filters,
         "gnss": {
             "enabled": config.gnss.enabled,
             "lever_arm": list(config.gnss.lever_arm or (0.0, 0.0, 0.0)),
             "dropout": dropout.specs,
-            **(
-                result.gnss.summary()
-                if result.gnss is not None
-                else {"fixes": 0, "used": 0, "by_reason": {}}
-            ),
+            **gnss,
         },
         "graph": {
             "optimizer": config.graph.optimizer,

@@ -87,6 +87,8 @@ def run(
         report = run_report(
             paths, fmt, cfg, result, filters_used, dropout, time.perf_counter() - started
         )
+        for line in report["warnings"]:
+            err_console.print(f"[yellow]warning:[/] {line}", highlight=False, soft_wrap=True)
         write_outputs(result, cfg, staging, report)
     _print_summary(result, report, out)
 
@@ -106,14 +108,6 @@ def _print_summary(result: MapperResult, report: dict[str, Any], out: Path) -> N
         f"frame {result.frame}; GNSS fixes used {g['used']} of {g['fixes']}; {len(result.submaps)} submaps",
         highlight=False,
     )
-    if g["fixes"] and not g["used"]:
-        why = ", ".join(f"{reason} {n}" for reason, n in g["by_reason"].items())
-        err_console.print(
-            f"[yellow]warning:[/] none of the {g['fixes']} GNSS fixes used ({why}); "
-            f"the map is in the {result.frame} frame",
-            highlight=False,
-            soft_wrap=True,
-        )
     console.print(
         f"wrote {out}/ (trajectory_tum.txt, map.ply, map_topdown.png, run.json, ...)",
         highlight=False,

@@ -114,8 +114,10 @@ def test_no_fix_left_is_one_warning_and_the_reference_one_error(
     result = CliRunner().invoke(app, ["run", str(bag), "--out", str(out), "--config", str(config)])
     assert result.exit_code == 0, result.output
     warning = [line for line in result.output.splitlines() if line.startswith("warning:")]
-    assert len(warning) == 1 and f"{IMPOSSIBLE} " in warning[0] and "odom frame" in warning[0]
+    assert len(warning) == 1 and f"{IMPOSSIBLE} " in warning[0]
+    assert "not georeferenced" in warning[0]
     report = json.loads((out / "run.json").read_text())
+    assert [f"warning: {line}" for line in report["warnings"]] == warning
     assert report["frame"] == "odom" and report["gnss"]["used"] == 0
     assert report["gnss"]["by_reason"][IMPOSSIBLE] == report["gnss"]["fixes"] > 0
     result = CliRunner().invoke(app, ["evaluate", str(out), "--out", str(tmp_path / "eval")])
