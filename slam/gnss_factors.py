@@ -48,12 +48,17 @@ class GnssSelection:
 
 def fix_covariance(fix: GnssFix, config: GnssConfig) -> np.ndarray:
     """The fix's ENU position covariance (variances, as NavSatFix reports them), with a floor;
-    `default_std` where the receiver reports none."""
-    if fix.covariance_type == COVARIANCE_TYPE_UNKNOWN or not np.all(np.isfinite(fix.covariance)):
+    `default_std` where the receiver reports none, or NaN or negative variances (which measure
+    nothing: floored, they would give the fix the highest weight there is)."""
+    reported = np.asarray(fix.covariance, dtype=np.float64).reshape(3, 3)
+    if (
+        fix.covariance_type == COVARIANCE_TYPE_UNKNOWN
+        or not np.all(np.isfinite(reported))
+        or np.any(np.diag(reported) < 0)
+    ):
         cov = np.eye(3) * config.default_std**2
     else:
-        cov = np.asarray(fix.covariance, dtype=np.float64).reshape(3, 3)
-        cov = 0.5 * (cov + cov.T)
+        cov = 0.5 * (reported + reported.T)
     floor = config.min_std**2
     w, v = np.linalg.eigh(cov)
     return (v * np.maximum(w, floor)) @ v.T

@@ -60,7 +60,8 @@ def gate_fixes(
 ) -> FixGate:
     """Judge fixes (stamps (N,) s, lla (N, 3) degrees and metres, std (N,) m, the 3D position
     std). The origin is the earliest kept fix: it agrees with the next kept one and, through them,
-    with the majority."""
+    with the majority. Where no fix agrees with another (scattered garbage), none is kept; a lone
+    fix has none to disagree with, and is."""
     reasons: list[str | None] = [None] * len(stamps)
     bad = impossible(lla)
     for i in np.flatnonzero(bad):
@@ -72,8 +73,12 @@ def gate_fixes(
     kept = _majority(
         stamps[candidates], _positions(lla[candidates]), std[candidates], max_speed, sigmas
     )
+    if kept.sum() == 1 and candidates.size > 1:  # no fix agrees with any other: none is true
+        kept[:] = False
     for i in candidates[~kept]:
         reasons[i] = UNREACHABLE
+    if not kept.any():
+        return FixGate(reasons, None)
     return FixGate(reasons, int(candidates[np.flatnonzero(kept)[0]]))
 
 

@@ -1,0 +1,40 @@
+"""Variants of issue 24's garbage beyond its examples: each is named in one line, or skipped,
+counted and warned about, and never mapped."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from slam.config import GnssConfig
+from slam.gnss_factors import fix_covariance
+from slam.gnss_gate import UNREACHABLE, gate_fixes
+from tests.mapper.test_gnss_outliers import drive, moved
+from tests.mapper.test_gnss_selection import fix
+
+
+def test_fixes_that_all_disagree_keep_none_and_give_no_origin() -> None:
+    """Scattered garbage, each fix a kilometre from the one before: no fix is confirmed by
+    another, so none can be the origin or a reference epoch."""
+    t, lla = drive()
+    rng = np.random.default_rng(0)
+    scattered = np.array([moved(p, *rng.uniform(-5e3, 5e3, 2)) for p in lla[:20]])
+    gate = gate_fixes(t[:20], scattered, np.full(20, 0.03))
+    assert gate.reasons == [UNREACHABLE] * 20 and gate.origin is None
+
+
+def test_a_lone_fix_is_kept() -> None:
+    """One fix has no other to disagree with."""
+    t, lla = drive()
+    gate = gate_fixes(t[:1], lla[:1], np.full(1, 0.03))
+    assert gate.reasons == [None] and gate.origin == 0
+
+
+@pytest.mark.parametrize("variance", [-4.0, -1.0])
+def test_a_negative_covariance_is_weighed_as_unknown(variance: float) -> None:
+    """A negative variance is no measurement of precision: the fix gets default_std (the gate
+    already treats it as unknown), not the min_std floor, the highest weight there is."""
+    bad = fix(0.0, 0.0)
+    bad.covariance = np.diag([variance, variance, variance])
+    config = GnssConfig(default_std=0.08)
+    assert fix_covariance(bad, config) == pytest.approx(np.eye(3) * 0.08**2)
