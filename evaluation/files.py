@@ -12,6 +12,11 @@ from slam.errors import SlamError
 from slam.io.atomic import atomic_path
 
 NON_FINITE = "non_finite_rows"  # the key of `Trajectory.excluded` counting rows with NaN or inf
+REPEATED = "repeated_stamp_rows"  # ... and rows whose stamp an earlier row already has
+SKIPPED_ROWS = {
+    NON_FINITE: "rows with NaN or inf",
+    REPEATED: "rows repeating an earlier row's stamp",
+}
 
 
 def read_trajectory(path: Path, times: Path | None = None) -> Trajectory:
@@ -21,7 +26,8 @@ def read_trajectory(path: Path, times: Path | None = None) -> Trajectory:
     `times.txt` beside the file, else their index (pose i at i seconds): index matching.
 
     A row with a NaN or inf is skipped and counted in `excluded[NON_FINITE]`: loggers write NaN
-    for an epoch without a pose, and the other epochs still hold. A zero quaternion is an error
+    for an epoch without a pose, and the other epochs still hold. So is a row repeating an
+    earlier row's stamp (`excluded[REPEATED]`): two poses at one instant, of which one is wrong. A zero quaternion is an error
     naming its line instead: it is no missing epoch but a writer that filled in no orientation,
     which then holds for every row it wrote.
     """
@@ -45,10 +51,13 @@ def read_trajectory(path: Path, times: Path | None = None) -> Trajectory:
         positions, rotations = m[:, :, 3], Rotation.from_matrix(m[:, :, :3])
     else:
         raise SlamError(f"{path}: {data.shape[1]} columns; TUM files have 8, KITTI files 12")
-    truth = np.full(len(stamps), QUALITIES.index("truth"))
-    skipped = int((~finite).sum())
-    excluded = {NON_FINITE: skipped} if skipped else {}
-    return Trajectory(stamps, positions, rotations, truth, path.stem, excluded)
+    # Rows are sorted by stamp; of rows sharing one, the first in the file is kept.
+    order = np.argsort(stamps, kind="stable")
+    first = order[np.r_[True, np.diff(stamps[order]) > 0]]
+    truth = np.full(len(first), QUALITIES.index("truth"))
+    skipped = {NON_FINITE: int((~finite).sum()), REPEATED: len(stamps) - len(first)}
+    excluded = {reason: n for reason, n in skipped.items() if n}
+    return Trajectory(stamps[first], positions[first], rotations[first], truth, path.stem, excluded)
 
 
 def _numbered_rows(path: Path) -> tuple[np.ndarray, np.ndarray]:

@@ -3,6 +3,9 @@ counted and warned about, and never mapped."""
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -11,6 +14,8 @@ from slam.gnss_factors import fix_covariance
 from slam.gnss_gate import UNREACHABLE, gate_fixes
 from tests.mapper.test_gnss_outliers import drive, moved
 from tests.mapper.test_gnss_selection import fix
+from tests.test_cli_bad_input import run
+from tests.test_cli_bad_input_more import _tum
 
 
 def test_fixes_that_all_disagree_keep_none_and_give_no_origin() -> None:
@@ -38,3 +43,23 @@ def test_a_negative_covariance_is_weighed_as_unknown(variance: float) -> None:
     bad.covariance = np.diag([variance, variance, variance])
     config = GnssConfig(default_std=0.08)
     assert fix_covariance(bad, config) == pytest.approx(np.eye(3) * 0.08**2)
+
+
+def test_evaluate_counts_rows_that_repeat_a_stamp(tmp_path: Path) -> None:
+    """Two poses at one instant contradict each other: the later row is skipped, counted and
+    warned about, not silently dropped (unsorted rows are only sorted: nothing is lost)."""
+    ref, est = tmp_path / "ref.txt", tmp_path / "est.txt"
+    _tum(ref)
+    rows = _tum(est)
+    rows = np.r_[rows[20:], rows[:20], rows[[7]] + [0, 5.0, 5.0, 5.0, 0, 0, 0, 0]]
+    np.savetxt(est, rows)
+    out = tmp_path / "out"
+    result = run(
+        "evaluate", str(est), "-r", str(ref), "--out", str(out), "--align", "none", "--no-plots"
+    )
+    assert result.exit_code == 0, result.output
+    warnings = [line for line in result.output.splitlines() if line.startswith("warning:")]
+    assert warnings == [f"warning: {est}: skipped 1 rows repeating an earlier row's stamp"]
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["estimate_excluded"] == {"repeated_stamp_rows": 1}
+    assert metrics["global_error"]["max"] == pytest.approx(0.0, abs=1e-9)

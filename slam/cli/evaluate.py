@@ -12,7 +12,7 @@ import typer
 from evaluation.alignment import ALIGN_MODES
 from evaluation.evaluate import EvaluationOptions
 from evaluation.evaluate import evaluate as run_evaluation
-from evaluation.files import NON_FINITE, read_trajectory
+from evaluation.files import SKIPPED_ROWS, read_trajectory
 from evaluation.plots import plot_all
 from evaluation.reference import GnssReferenceConfig, load_reference
 from evaluation.report import markdown, write_metrics, write_report
@@ -85,12 +85,11 @@ def default_reference(estimate: Path) -> list[Path]:
 
 
 def _warn_skipped(path: Path, skipped: dict[str, int]) -> None:
-    """One line per file whose NaN rows were left out (metrics.json and report.md count them)."""
-    if skipped.get(NON_FINITE):
+    """One line per file whose rows were left out (metrics.json and report.md count them)."""
+    why = ", ".join(f"{skipped[k]} {what}" for k, what in SKIPPED_ROWS.items() if skipped.get(k))
+    if why:
         err_console.print(
-            f"[yellow]warning:[/] {path}: skipped {skipped[NON_FINITE]} rows with NaN or inf",
-            highlight=False,
-            soft_wrap=True,
+            f"[yellow]warning:[/] {path}: skipped {why}", highlight=False, soft_wrap=True
         )
 
 
