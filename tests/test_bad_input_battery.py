@@ -14,7 +14,7 @@ from slam.gnss_factors import fix_covariance
 from slam.gnss_gate import UNREACHABLE, gate_fixes
 from tests.mapper.test_gnss_outliers import drive, moved
 from tests.mapper.test_gnss_selection import fix
-from tests.test_cli_bad_input import run
+from tests.test_cli_bad_input import _bag_with_cloud, assert_one_line_error, run
 from tests.test_cli_bad_input_more import _tum
 
 
@@ -63,3 +63,19 @@ def test_evaluate_counts_rows_that_repeat_a_stamp(tmp_path: Path) -> None:
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["estimate_excluded"] == {"repeated_stamp_rows": 1}
     assert metrics["global_error"]["max"] == pytest.approx(0.0, abs=1e-9)
+
+
+@pytest.mark.parametrize("field", ["x", "t", "reflectivity", "ring"])
+def test_a_used_field_with_several_values_per_point_is_named(tmp_path: Path, field: str) -> None:
+    """count > 1 gives a field an array per point: no coordinate, time, intensity or ring (it
+    once reached the compiled compaction as a 2-D array: a numba traceback)."""
+    path = tmp_path / "count.bag"
+
+    def widen(msg: object) -> None:
+        (f,) = [f for f in msg.fields if f.name == field]
+        f.count = 2
+
+    _bag_with_cloud(path, widen)
+    assert_one_line_error(
+        run("info", str(path)), "count.bag", "topic '/points'", f"field '{field}'", "count 2"
+    )

@@ -49,6 +49,8 @@ def decode_pointcloud2(msg: Any, config: InputConfig, where: str) -> Scan:
         )
     intensity_name = config.intensity_field or _first_present(INTENSITY_FIELDS, names)
     ring_name = _first_present(RING_FIELDS, names)
+    used = ["x", "y", "z", intensity_name, ring_name, None if spec is None else spec.name]
+    _one_value_each(arr.dtype, [name for name in used if name is not None], where)
     xyz, index, intensity, ring, time = compact_valid(
         arr["x"],
         arr["y"],
@@ -73,6 +75,18 @@ def decode_pointcloud2(msg: Any, config: InputConfig, where: str) -> Scan:
         sweep_start=sweep_start,
         source_index=index,
     )
+
+
+def _one_value_each(dtype: np.dtype, names: list[str], where: str) -> None:
+    """Refuse a used field whose PointField count gives each point several values: a coordinate,
+    time, intensity or ring is one number (a 2-D column would reach the compaction)."""
+    for name in names:
+        shape = dtype.fields[name][0].shape
+        if shape:
+            raise SlamError(
+                f"{where}: field '{name}' has count {int(np.prod(shape))}: one value per point "
+                "expected"
+            )
 
 
 @dataclass
