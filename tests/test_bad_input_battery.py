@@ -79,3 +79,12 @@ def test_a_used_field_with_several_values_per_point_is_named(tmp_path: Path, fie
     assert_one_line_error(
         run("info", str(path)), "count.bag", "topic '/points'", f"field '{field}'", "count 2"
     )
+
+
+def test_used_fields_that_overlap_are_named(tmp_path: Path) -> None:
+    """x declared float64 at offset 0 spans y's bytes: every x would be garbage, silently."""
+    path = tmp_path / "overlap.bag"
+    _bag_with_cloud(path, lambda m: setattr(m.fields[0], "datatype", 8))
+    assert_one_line_error(
+        run("info", str(path)), "overlap.bag", "topic '/points'", "fields 'x'", "'y' overlap"
+    )

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from itertools import pairwise
 from typing import Any
 
 import numpy as np
@@ -50,7 +51,7 @@ def decode_pointcloud2(msg: Any, config: InputConfig, where: str) -> Scan:
     intensity_name = config.intensity_field or _first_present(INTENSITY_FIELDS, names)
     ring_name = _first_present(RING_FIELDS, names)
     used = ["x", "y", "z", intensity_name, ring_name, None if spec is None else spec.name]
-    _one_value_each(arr.dtype, [name for name in used if name is not None], where)
+    _check_used_fields(arr.dtype, [name for name in used if name is not None], where)
     xyz, index, intensity, ring, time = compact_valid(
         arr["x"],
         arr["y"],
@@ -77,16 +78,23 @@ def decode_pointcloud2(msg: Any, config: InputConfig, where: str) -> Scan:
     )
 
 
-def _one_value_each(dtype: np.dtype, names: list[str], where: str) -> None:
-    """Refuse a used field whose PointField count gives each point several values: a coordinate,
-    time, intensity or ring is one number (a 2-D column would reach the compaction)."""
-    for name in names:
-        shape = dtype.fields[name][0].shape
-        if shape:
+def _check_used_fields(dtype: np.dtype, names: list[str], where: str) -> None:
+    """Refuse used fields that cannot each hold one number per point: a PointField count above 1
+    (a 2-D column would reach the compaction), or fields sharing bytes (x declared float64 spans
+    y: both garbage, silently)."""
+    spans = []
+    for name in dict.fromkeys(names):
+        sub, offset = dtype.fields[name][:2]
+        if sub.shape:
             raise SlamError(
-                f"{where}: field '{name}' has count {int(np.prod(shape))}: one value per point "
+                f"{where}: field '{name}' has count {int(np.prod(sub.shape))}: one value per point "
                 "expected"
             )
+        spans.append((offset, offset + sub.itemsize, name))
+    spans.sort()
+    for (_, end, first), (start, _, second) in pairwise(spans):
+        if start < end:
+            raise SlamError(f"{where}: fields '{first}' and '{second}' overlap in each point")
 
 
 @dataclass
