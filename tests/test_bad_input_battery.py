@@ -10,8 +10,11 @@ import numpy as np
 import pytest
 
 from slam.config import GnssConfig
+from slam.config.input import InputConfig, TimeFieldConfig
+from slam.errors import SlamError
 from slam.gnss_factors import fix_covariance
 from slam.gnss_gate import UNREACHABLE, gate_fixes
+from tests.io.test_time_units import OFFSETS, decode
 from tests.mapper.test_gnss_outliers import drive, moved
 from tests.mapper.test_gnss_selection import fix
 from tests.test_cli_bad_input import _bag_with_cloud, assert_one_line_error, run
@@ -88,3 +91,17 @@ def test_used_fields_that_overlap_are_named(tmp_path: Path) -> None:
     assert_one_line_error(
         run("info", str(path)), "overlap.bag", "topic '/points'", "fields 'x'", "'y' overlap"
     )
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf])
+def test_non_finite_point_times_are_counted_not_a_span_of_nan(bad: float) -> None:
+    """Times of NaN or inf are no unit's values: the error says how many there are (the span
+    of NaN it gave before named nothing), whether or not a unit is configured."""
+    values = OFFSETS.copy()
+    values[::10] = bad
+    for config in (InputConfig(), InputConfig(time_field=TimeFieldConfig(name="time", scale=1))):
+        with pytest.raises(SlamError) as error:
+            decode(("time", "f4"), values, config)
+        text = str(error.value)
+        assert "field 'time'" in text and "NaN or inf in 20 of 200 points" in text
+        assert "input.time_field" in text and "nan" not in text

@@ -91,6 +91,12 @@ def time_unit(
     `input.time_field`, the setting that says what they are."""
     if values.size == 0:
         return TimeUnit(spec.scale or 1.0, spec.absolute)
+    bad = int(np.count_nonzero(~np.isfinite(values)))
+    if bad:  # no unit makes them times, and their span would read as NaN
+        raise SlamError(
+            f"{where}: per-point time field '{spec.name}' holds NaN or inf in {bad} of "
+            f"{values.size} points; name another field with input.time_field"
+        )
     low, high = float(values.min()), float(values.max())
     if spec.scale is not None:
         unit = TimeUnit(spec.scale, spec.absolute)
