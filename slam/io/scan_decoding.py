@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from itertools import pairwise
 from typing import Any
 
 import numpy as np
@@ -49,6 +50,8 @@ def decode_pointcloud2(msg: Any, config: InputConfig, where: str) -> Scan:
         )
     intensity_name = config.intensity_field or _first_present(INTENSITY_FIELDS, names)
     ring_name = _first_present(RING_FIELDS, names)
+    used = ["x", "y", "z", intensity_name, ring_name, None if spec is None else spec.name]
+    _check_used_fields(arr.dtype, [name for name in used if name is not None], where)
     xyz, index, intensity, ring, time = compact_valid(
         arr["x"],
         arr["y"],
@@ -73,6 +76,25 @@ def decode_pointcloud2(msg: Any, config: InputConfig, where: str) -> Scan:
         sweep_start=sweep_start,
         source_index=index,
     )
+
+
+def _check_used_fields(dtype: np.dtype, names: list[str], where: str) -> None:
+    """Refuse used fields that cannot each hold one number per point: a PointField count above 1
+    (a 2-D column would reach the compaction), or fields sharing bytes (x declared float64 spans
+    y: both garbage, silently)."""
+    spans = []
+    for name in dict.fromkeys(names):
+        sub, offset = dtype.fields[name][:2]
+        if sub.shape:
+            raise SlamError(
+                f"{where}: field '{name}' has count {int(np.prod(sub.shape))}: one value per point "
+                "expected"
+            )
+        spans.append((offset, offset + sub.itemsize, name))
+    spans.sort()
+    for (_, end, first), (start, _, second) in pairwise(spans):
+        if start < end:
+            raise SlamError(f"{where}: fields '{first}' and '{second}' overlap in each point")
 
 
 @dataclass
