@@ -8,6 +8,7 @@ from typing import Any
 
 from slam.config import SlamConfig
 from slam.io.imu_screen import imu_unusable
+from slam.scan_gaps import GAP_SWEEPS
 from slam.scan_usability import out_of_range_reason
 
 
@@ -36,6 +37,13 @@ def input_warnings(counts: dict[str, int], gnss: dict[str, Any], config: SlamCon
         lines.append(
             f"{counts['out_of_range_scans']} of {scans} scans had "
             f"{out_of_range_reason(config.odometry)}: the motion was carried on over them"
+        )
+    if counts.get("scan_gaps"):
+        lines.append(
+            f"{counts['scan_gaps']} gaps between scans longer than {GAP_SWEEPS:g} sweeps, the "
+            f"longest {counts['longest_scan_gap_s']:.6g} s before scan {counts['longest_scan_gap_at']}: "
+            "a paused recording or a wrong header stamp (input.stamp_source: record takes the "
+            "bag's record time)"
         )
     if imu_unusable(counts):
         lines.append(

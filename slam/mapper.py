@@ -23,6 +23,7 @@ from slam.io.imu_screen import require_imu, skip_nonfinite_imu
 from slam.io.records import GnssFix, ImuSample, Scan
 from slam.io.source import Source
 from slam.odometry import Odometry
+from slam.scan_gaps import scan_gaps
 from slam.scan_usability import MIN_SCAN_POINTS, RangeSpan, too_few_scans
 from slam.submaps import SubmapBuilder
 
@@ -116,7 +117,8 @@ class Mapper:
                 self.config.odometry,
                 self.chain is not None,
             )
-        require_imu(counts, self.config, source.path)
+        require_imu(counts, self.config, source.path, front.stamps, front.imu)
+        counts.update(scan_gaps(front.stamps, self.config.input.sweep_period))
         counts["nodes"] = len(front.stamps)
         counts["late_records"] = source.stats.late
         front_end = front.finish(fixes, counts)

@@ -11,14 +11,18 @@ the run is refused.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from slam.config import SlamConfig
 from slam.errors import SlamError
 from slam.io.records import ImuSample, Record
+
+if TYPE_CHECKING:
+    from slam.imu_factors import ImuTrack
 
 
 def is_finite(sample: ImuSample) -> bool:
@@ -46,10 +50,27 @@ def imu_unusable(counts: dict[str, int]) -> bool:
     return counts["imu_samples"] > 0 and counts["imu_bad_samples"] == counts["imu_samples"]
 
 
-def require_imu(counts: dict[str, int], config: SlamConfig, path: Path) -> None:
-    """Refuse a run whose config asks for IMU factors when the IMU is unusable."""
-    if config.imu.enabled and imu_unusable(counts):
+def require_imu(
+    counts: dict[str, int],
+    config: SlamConfig,
+    path: Path,
+    scan_stamps: Sequence[float],
+    imu: ImuTrack,
+) -> None:
+    """Refuse a run whose config asks for IMU factors when the IMU is unusable: every sample
+    bad, or none within the scans' time span (an IMU on another clock)."""
+    if not config.imu.enabled:
+        return
+    if imu_unusable(counts):
         raise SlamError(
             f"{path}: imu.enabled asks for IMU factors, but all {counts['imu_samples']} IMU "
             f"samples hold NaN or inf readings (set imu.enabled: false to map without them)"
+        )
+    stamps = imu.stamps
+    t0, t1 = scan_stamps[0], scan_stamps[-1]
+    if len(stamps) and not np.any((stamps >= t0) & (stamps <= t1)):
+        raise SlamError(
+            f"{path}: imu.enabled asks for IMU factors, but none of the {len(stamps)} IMU samples "
+            f"({stamps[0]:.3f}-{stamps[-1]:.3f} s) falls within the scans ({t0:.3f}-{t1:.3f} s): "
+            "another clock? (set imu.enabled: false to map without them)"
         )

@@ -33,9 +33,11 @@ def write_bag(
     times: Callable[[float], np.ndarray] = lambda stamp: NS_OFFSETS,
     stamps: list[float] | None = None,
     imu: Callable[[int], tuple[np.ndarray, np.ndarray]] | None = None,
+    imu_clock: float = 0.0,
 ) -> Path:
     """Scans of a box scene driven through at 1 m/s (sizes × `scale`), recorded 0.13 s after
-    their stamps (`stamps`: header stamps, default 10 Hz); with `imu(k)`, 100 Hz samples."""
+    their stamps (`stamps`: header stamps, default 10 Hz); with `imu(k)`, 100 Hz samples stamped
+    `imu_clock` s off the scans' clock."""
     world = box_scene(np.random.default_rng(0))
     with RawBag(path, "ros1") as bag:
         for k in range(scans):
@@ -45,7 +47,7 @@ def write_bag(
             bag.write("/points", "sensor_msgs/msg/PointCloud2", cloud, T0 + 0.1 * k + 0.13)
         for k in range(10 * scans if imu else 0):
             gyro, acc = imu(k)
-            msg = imu_msg(bag.ts, T0 + 0.01 * k, gyro, acc)
+            msg = imu_msg(bag.ts, T0 + imu_clock + 0.01 * k, gyro, acc)
             bag.write("/imu", "sensor_msgs/msg/Imu", msg, T0 + 0.01 * k + 0.002)
     return path
 
@@ -190,3 +192,29 @@ def test_a_study_front_end_skips_nan_imu_samples(tmp_path: Path) -> None:
     base = SlamConfig().model_dump(mode="json")
     info = front_end_task(BagInput("nan", (bag,), (), None, False, "x"), "", base, tmp_path)
     assert not info.cached and (tmp_path / "front_end").is_dir()
+
+
+def test_a_scan_stamped_decades_before_the_others_is_warned_about(tmp_path: Path) -> None:
+    """A first scan stamped 0 (1970): the drive would span 1.7e9 s without a word."""
+    stamps = [0.0] + [T0 + 0.1 * k for k in range(1, 4)]
+    bag = write_bag(tmp_path / "zero.bag", scans=4, stamps=stamps)
+    result = slam_run(tmp_path, bag)
+    counts = report(tmp_path, result)["counts"]
+    assert counts["scan_gaps"] == 1 and counts["longest_scan_gap_at"] == 1
+    (line,) = warnings_of(result)
+    assert "1 gaps between scans longer than 10 sweeps" in line and "before scan 1" in line
+    assert "input.stamp_source: record" in line
+
+
+def test_an_imu_on_another_clock_is_refused_where_its_factors_are_asked_for(
+    tmp_path: Path,
+) -> None:
+    bag = write_bag(tmp_path / "clock.bag", scans=3, imu=lambda k: (np.zeros(3), np.r_[0, 0, 9.81]),
+                    imu_clock=-3600.0)  # fmt: skip
+    assert_refused(
+        slam_run(tmp_path, bag, "imu: {enabled: true}\n"),
+        tmp_path,
+        "clock.bag",
+        "none of the 30 IMU samples",
+        "falls within the scans",
+    )
