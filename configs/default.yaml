@@ -12,7 +12,7 @@ input:
   reorder_window: 1.0  # s: the longest a record is held to put header stamps in order across topics
   reorder_jitter: 0.05  # s: how far out of stamp order one topic's own messages may be recorded
   imu_rotation: [0.0, 0.0, 0.0, 1.0]  # IMU frame to LiDAR frame rotation, quaternion x, y, z, w
-  gravity_window: 0.5  # s of accelerometer readings averaged for a scan's gravity
+  gravity_window: 0.5  # s of accelerometer readings averaged to measure gravity: its direction for each scan, its magnitude before the first (unless imu.gravity)
   max_scans: null  # stop after this many scans (a quick look at a long bag)
   kitti_azimuth_time: true  # KITTI: derive per-point time from the azimuth of the sweep
 odometry:
@@ -86,7 +86,6 @@ imu:
   accel_bias_sigma: 0.2  # m/s^2: prior on the first accelerometer bias (a MEMS part's offset is tens of mg)
   velocity_sigma: 0.1  # m/s: prior on the first node's velocity, per axis (its value comes from finite differences of the odometry)
   gravity: null  # m/s^2: local gravity; null = measured from the accelerometer at the start, which also absorbs its vertical bias and scale error
-  gravity_window: 2.0  # s of accelerometer readings at the start averaged to measure gravity (the vehicle should stand or drive steadily)
 loops:
   enabled: true  # search for loop closures between submaps
   min_time_gap: 30.0  # s between the two anchors (not the same pass)

@@ -13,6 +13,7 @@ import numpy as np
 from gtsam.symbol_shorthand import B, V, X
 from scipy.spatial.transform import Rotation
 
+from slam.config import SlamConfig
 from slam.config.imu import ImuConfig
 from slam.io.records import ImuSample
 
@@ -105,6 +106,15 @@ def measured_gravity(track: ImuTrack, t0: float, window: float) -> float:
         return STANDARD_GRAVITY
     g = float(np.linalg.norm(track.accel[lo:hi].mean(axis=0)))
     return g if PLAUSIBLE_GRAVITY[0] <= g <= PLAUSIBLE_GRAVITY[1] else STANDARD_GRAVITY
+
+
+def local_gravity(track: ImuTrack, t0: float, config: SlamConfig) -> float:
+    """imu.gravity where it is set, else measured over input.gravity_window from t0: one magnitude
+    for the factors and the prediction, which otherwise disagree by the accelerometer's scale
+    error on every second of the drive."""
+    if config.imu.gravity is not None:
+        return config.imu.gravity
+    return measured_gravity(track, t0, config.input.gravity_window)
 
 
 def imu_extrinsic(

@@ -27,7 +27,7 @@ from slam.imu_factors import (
     imu_factor,
     imu_params,
     initial_velocities,
-    measured_gravity,
+    local_gravity,
     preintegrate,
     velocity_prior,
 )
@@ -80,7 +80,7 @@ def add_imu(
     the nodes' initial poses in the graph's frame (their differences give the initial
     velocities)."""
     c = config.imu
-    gravity = c.gravity or measured_gravity(track, float(stamps[0]), c.gravity_window)
+    gravity = local_gravity(track, float(stamps[0]), config)
     extrinsic = imu_extrinsic(config.input.imu_rotation, c.translation or (0.0, 0.0, 0.0))
     params = imu_params(c, extrinsic, gravity)
     zero = gtsam.imuBias.ConstantBias()

@@ -30,7 +30,7 @@ from slam.imu_factors import (
     ImuTrack,
     imu_extrinsic,
     imu_params,
-    measured_gravity,
+    local_gravity,
     preintegrate,
 )
 
@@ -42,7 +42,7 @@ OFFSET_TIME = 4.0 * VELOCITY_TIME  # s: the acceleration offset's (critical damp
 class ImuMotionPrediction:
     def __init__(self, track: ImuTrack, config: SlamConfig) -> None:
         self.track = track
-        self.gravity_window = config.input.gravity_window
+        self.config = config
         extrinsic = imu_extrinsic(
             config.input.imu_rotation, config.imu.translation or (0.0, 0.0, 0.0)
         )
@@ -60,10 +60,10 @@ class ImuMotionPrediction:
 
     def level(self, down: np.ndarray | None, stamp: float) -> None:
         """Gravity from the first scan (unit vector in its frame, which is the odometry frame),
-        its magnitude from the accelerometer's readings just before."""
+        its magnitude imu.gravity or the accelerometer's readings just before."""
         if down is None:
             return
-        g = measured_gravity(self.track, stamp - self.gravity_window, self.gravity_window)
+        g = local_gravity(self.track, stamp - self.config.input.gravity_window, self.config)
         self.gravity = g * np.asarray(down, dtype=np.float64)
 
     def update(self, t0: float, t1: float, pose0: np.ndarray, pose1: np.ndarray) -> None:

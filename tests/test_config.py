@@ -25,6 +25,7 @@ def test_defaults_file_and_overrides_layer(tmp_path: Path) -> None:
         ("input:\n  time_field: {name: t}\n", "input.time_field.scale"),
         ("- a\n", "must be a mapping"),
         ("input: [\n", "not valid YAML"),
+        ("imu: {gravity_window: 2}\n", "imu: gravity_window was removed: input.gravity_window"),
     ],
 )
 def test_bad_config_is_named(tmp_path: Path, text: str, match: str) -> None:

@@ -8,7 +8,9 @@ vehicle on rough ground and for the error of holding each sample over its interv
 
 from __future__ import annotations
 
-from pydantic import BaseModel, ConfigDict, Field
+from typing import Any
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 
 class ImuConfig(BaseModel):
@@ -79,9 +81,15 @@ class ImuConfig(BaseModel):
         description="m/s^2: local gravity; null = measured from the accelerometer at the start, "
         "which also absorbs its vertical bias and scale error",
     )
-    gravity_window: float = Field(
-        default=2.0,
-        gt=0,
-        description="s of accelerometer readings at the start averaged to measure gravity (the "
-        "vehicle should stand or drive steadily)",
-    )
+
+    @model_validator(mode="before")
+    @classmethod
+    def _no_gravity_window(cls, data: Any) -> Any:
+        """imu.gravity_window measured what input.gravity_window does, over another span: an old
+        config that sets it is told where the one window lives now."""
+        if isinstance(data, dict) and "gravity_window" in data:
+            raise ValueError(
+                "gravity_window was removed: input.gravity_window is the one window (s) of "
+                "accelerometer readings averaged to measure gravity"
+            )
+        return data

@@ -65,7 +65,10 @@ class InputConfig(BaseModel):
         description="IMU frame to LiDAR frame rotation, quaternion x, y, z, w",
     )
     gravity_window: float = Field(
-        default=0.5, gt=0, description="s of accelerometer readings averaged for a scan's gravity"
+        default=0.5,
+        gt=0,
+        description="s of accelerometer readings averaged to measure gravity: its direction for "
+        "each scan, its magnitude before the first (unless imu.gravity)",
     )
     max_scans: int | None = Field(
         default=None, ge=2, description="stop after this many scans (a quick look at a long bag)"

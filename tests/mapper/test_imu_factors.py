@@ -198,7 +198,7 @@ def test_imu_factors_recover_positions_along_a_degenerate_row(drive: Drive) -> N
         for k in range(n - 1)
     ]
     config = ImuConfig()
-    gravity = measured_gravity(drive.track, EPOCH, config.gravity_window)
+    gravity = measured_gravity(drive.track, EPOCH, SlamConfig().input.gravity_window)
     params = imu_params(config, imu_extrinsic((0, 0, 0, 1), drive.config.imu.offset), gravity)
 
     def solve(with_imu: bool) -> np.ndarray:
