@@ -18,6 +18,7 @@ input:
 odometry:
   min_range: 1.5  # m: closer returns are dropped (the mower itself)
   max_range: 80.0  # m: farther returns are dropped
+  min_points: 100  # fewer points after the pre-filters, or within min_range .. max_range, and a scan is not registered (too few to match: its pose follows the motion)
   voxel_size: 2.0  # m: KISS-ICP map voxel (coarse: the Gaussian refinement is the precise stage); null = max_range / 100
   max_points_per_voxel: 20
   initial_threshold: 0.5  # m: correspondence threshold before motion is known

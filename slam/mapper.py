@@ -23,7 +23,7 @@ from slam.io.imu_screen import require_imu, skip_nonfinite_imu
 from slam.io.records import GnssFix, ImuSample, Scan
 from slam.io.source import Source
 from slam.odometry import Odometry
-from slam.scan_usability import MIN_SCAN_POINTS, RangeSpan, too_few_scans
+from slam.scan_usability import RangeSpan, too_few_scans
 from slam.submaps import SubmapBuilder
 
 __all__ = ["Mapper", "MapperResult"]
@@ -132,7 +132,7 @@ class Mapper:
             scan = subset_scan(scan, self.chain(scan))
             self.seconds["filter"] += time.perf_counter() - t0
         counts["points_kept"] += len(scan)
-        if len(scan) < MIN_SCAN_POINTS:
+        if len(scan) < self.config.odometry.min_points:
             counts["empty_scans"] += 1
             return None
         return scan

@@ -31,7 +31,6 @@ from slam.so3 import so3_log
 from slam.voxel_hash import first_in_voxel
 
 _RANGE_MARGIN = 2.0  # m: more than deskewing moves a point
-MIN_POINTS = 50  # fewer in range and a scan is not registered
 JUMP_SIGMAS = 40.0  # motion-prior sigmas (0.2 m, 0.1 rad by default) KISS-ICP's step may leave
 # the prediction by: a mower's speed changes by a centimetre a scan, its turn rate by milliradians
 
@@ -97,7 +96,7 @@ class Odometry:
         `rotation_only`: only its rotation is known (the first step: no velocity yet), so the
         refinement is held to the gyro's rotation and its translation is left to the scan."""
         points, intensity, times = self._cropped(scan)
-        if points.shape[0] < MIN_POINTS:  # nothing to match (all out of range): keep moving
+        if points.shape[0] < self.config.min_points:  # nothing to match (out of range): keep moving
             self.pose = self.pose @ self._step
             self.steps += 1
             self._last_stamp = self.pose_stamp(scan)

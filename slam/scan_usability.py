@@ -10,9 +10,6 @@ import numpy as np
 
 from slam.config.odometry import OdometryConfig
 from slam.errors import SlamError
-from slam.odometry import MIN_POINTS
-
-MIN_SCAN_POINTS = 100  # fewer after the pre-filters and a scan is not registered
 
 
 class RangeSpan:
@@ -37,7 +34,7 @@ class RangeSpan:
 
 def out_of_range_reason(config: OdometryConfig) -> str:
     return (
-        f"fewer than {MIN_POINTS} points within odometry.min_range {config.min_range:g} m .. "
+        f"fewer than {config.min_points} points within odometry.min_range {config.min_range:g} m .. "
         f"max_range {config.max_range:g} m"
     )
 
@@ -55,7 +52,7 @@ def too_few_scans(
         )
     after = " after the filters" if filtered else ""
     reasons = [
-        (counts["empty_scans"], f"with fewer than {MIN_SCAN_POINTS} points{after}"),
+        (counts["empty_scans"], f"with fewer than {config.min_points} points{after}"),
         (counts["out_of_range_scans"], f"with {out_of_range_reason(config)} ({span})"),
         (
             counts["out_of_order_scans"],

@@ -14,6 +14,12 @@ class OdometryConfig(BaseModel):
         default=1.5, ge=0, description="m: closer returns are dropped (the mower itself)"
     )
     max_range: float = Field(default=80.0, gt=0, description="m: farther returns are dropped")
+    min_points: int = Field(
+        default=100,
+        ge=1,
+        description="fewer points after the pre-filters, or within min_range .. max_range, and a "
+        "scan is not registered (too few to match: its pose follows the motion)",
+    )
     voxel_size: float | None = Field(
         default=2.0,
         gt=0,

@@ -100,10 +100,13 @@ def test_min_range_beyond_max_range_is_refused(tmp_path: Path) -> None:
 
 
 def test_fewer_than_two_usable_scans_says_which_and_why(tmp_path: Path) -> None:
+    """One point count for a scan too thin to register, before the range crop and after: the
+    third scan's 75 points in range are as few as the second's 60."""
     bag = tmp_path / "few.bag"
     world = box_scene(np.random.default_rng(0))
+    thin_in_range = np.vstack([world[:75], world[:100] * 0.1])  # 100 points within 1.2 m
     with RawBag(bag, "ros1") as b:
-        for k, xyz in enumerate([world, world[:60], world * 0.1]):
+        for k, xyz in enumerate([world, world[:60], thin_in_range]):
             cloud = scene_cloud(b.ts, T0 + 0.1 * k, xyz, ("t", "u4"), NS_OFFSETS[: len(xyz)])
             b.write("/points", "sensor_msgs/msg/PointCloud2", cloud, T0 + 0.1 * k + 0.13)
     assert_refused(
@@ -111,7 +114,7 @@ def test_fewer_than_two_usable_scans_says_which_and_why(tmp_path: Path) -> None:
         tmp_path,
         "few.bag: fewer than two usable scans of 3 read",
         "1 with fewer than 100 points",
-        "1 with fewer than 50 points within odometry.min_range 1.5 m .. max_range 80 m",
+        "1 with fewer than 100 points within odometry.min_range 1.5 m .. max_range 80 m",
     )
 
 
