@@ -114,6 +114,7 @@ def solve(
             front.stamps,
             graph.relative_covariance(solution),
             config.loops,
+            config.odometry,
             loop_progress,
             place,
         )

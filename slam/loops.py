@@ -25,6 +25,7 @@ from scipy.spatial.transform import Rotation
 from scipy.stats import chi2
 
 from slam.config.loops import LoopConfig
+from slam.config.odometry import OdometryConfig
 from slam.degeneracy import degeneracy_weighted_information
 from slam.gaussian_map import GaussianMap
 from slam.place_recognition import PlaceMatch
@@ -44,9 +45,6 @@ REASONS = (
 _GATED = [2, 3, 4, 5]  # yaw, x, y, z in GTSAM's (rotation, translation) tangent order
 _GROUND_CELL = 2.0  # m: cells whose lowest point is taken as the ground
 _MIN_SCORED = 50  # fewer non-ground points than this: score all points
-_REFINE_VOXEL = 0.5  # m: Gaussian voxels of the final alignment (the odometry's)
-_REFINE_MAP_SAMPLE = 0.15  # m: target point spacing for them
-_REFINE_SAMPLE = 0.25  # m: query point spacing aligned
 
 
 @dataclass
@@ -246,6 +244,7 @@ def verify(
     estimate: np.ndarray,
     covariance: np.ndarray,
     config: LoopConfig,
+    odometry: OdometryConfig,
     i: int = -1,
     j: int = -1,
     starts: Sequence[np.ndarray] = (),
@@ -351,7 +350,7 @@ def verify(
                 rival_shift=apart,
                 **numbers,
             )
-    refined = _refined(target_points, query_points, best.pose, config)
+    refined = _refined(target_points, query_points, best.pose, config, odometry)
     information = _registration_information(query, refined, tree, normals, config)
     return LoopClosure(
         i, j, refined, best.fitness, best.overlap, best.rmse, shift, sqrt(best.d2), information
@@ -359,15 +358,20 @@ def verify(
 
 
 def _refined(
-    target_points: np.ndarray, query_points: np.ndarray, pose: np.ndarray, config: LoopConfig
+    target_points: np.ndarray,
+    query_points: np.ndarray,
+    pose: np.ndarray,
+    config: LoopConfig,
+    odometry: OdometryConfig,
 ) -> np.ndarray:
     """The accepted solution aligned once more, against voxel Gaussians of the target (as the
     odometry aligns scans): point-to-plane ICP on foliage seen from the other side of a row
     leans on its near faces, the Gaussians lean on thin structure. Kept only if it stays
     within the inlier distance of the ICP solution."""
-    gaussians = GaussianMap(_REFINE_VOXEL, radius=np.inf)
-    gaussians.insert(_downsample(target_points, _REFINE_MAP_SAMPLE), np.zeros(3))
-    alignment = gaussians.align(_downsample(query_points, _REFINE_SAMPLE), pose, iterations=20)
+    gaussians = GaussianMap(odometry.refine_voxel, radius=np.inf)
+    gaussians.insert(_downsample(target_points, odometry.refine_map_sample), np.zeros(3))
+    sample = _downsample(query_points, odometry.refine_sample)
+    alignment = gaussians.align(sample, pose, iterations=20)
     moved = np.linalg.norm(alignment.pose[:3, 3] - pose[:3, 3])
     return alignment.pose if alignment.used >= 6 and moved <= config.inlier_distance else pose
 
@@ -408,6 +412,7 @@ def search_loops(
     stamps: np.ndarray,
     relative_covariance: Callable[[int, int], np.ndarray],
     config: LoopConfig,
+    odometry: OdometryConfig,
     progress: Callable[[int, int], None] | None = None,
     place: Sequence[PlaceMatch] | None = None,
 ) -> LoopSearch:
@@ -443,7 +448,7 @@ def search_loops(
         target = np.concatenate([_in_frame(s, frame, poses) for s in near])
         estimate = np.linalg.solve(frame, poses[j])
         result = verify(
-            target, submaps[index[j]].points, estimate, covariance, config, i, j,
+            target, submaps[index[j]].points, estimate, covariance, config, odometry, i, j,
             starts.get((i, j), ()),
         )  # fmt: skip
         if isinstance(result, LoopClosure):

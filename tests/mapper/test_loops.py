@@ -13,7 +13,9 @@ import pytest
 from gtsam.symbol_shorthand import X
 from scipy.spatial.transform import Rotation
 
+from slam import loops
 from slam.config.loops import LoopConfig
+from slam.config.odometry import OdometryConfig
 from slam.loops import (
     LoopClosure,
     LoopRejection,
@@ -132,7 +134,9 @@ def middle() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 def test_true_revisit_is_accepted_precisely(middle) -> None:
     target, query, truth = middle
     estimate = truth @ pose(0.3, 0.2, 2.0, z=0.0)  # 0.36 m and 2 degrees off
-    result = verify(target, query, estimate, covariance(0.3), LoopConfig(), i=3, j=40)
+    result = verify(
+        target, query, estimate, covariance(0.3), LoopConfig(), OdometryConfig(), i=3, j=40
+    )
     assert isinstance(result, LoopClosure), result
     assert (result.i, result.j) == (3, 40)
     translation, rotation = errors(truth, result.relative)
@@ -146,7 +150,7 @@ def test_snapping_one_row_over_is_beyond_a_tight_uncertainty(middle) -> None:
     # 2.7 m across the rows (j's y axis is the world's x): ICP snaps to the row 4.5 m from the
     # truth, 1.8 m from the estimate, which is 6 sigmas of a 0.3 m uncertainty.
     estimate = truth @ pose(0.0, 2.7, 0.0, z=0.0)
-    result = verify(target, query, estimate, covariance(0.3), LoopConfig())
+    result = verify(target, query, estimate, covariance(0.3), LoopConfig(), OdometryConfig())
     assert isinstance(result, LoopRejection), result
     assert result.reason == "beyond uncertainty"
     assert result.fitness > 0.8  # an excellent fit: only the gate can tell
@@ -158,7 +162,7 @@ def test_snapping_one_row_over_is_beyond_a_tight_uncertainty(middle) -> None:
 def test_loose_uncertainty_among_identical_rows_is_ambiguous(middle) -> None:
     target, query, truth = middle
     estimate = truth @ pose(0.3, 0.2, 2.0, z=0.0)
-    result = verify(target, query, estimate, covariance(3.0), LoopConfig())
+    result = verify(target, query, estimate, covariance(3.0), LoopConfig(), OdometryConfig())
     assert isinstance(result, LoopRejection), result
     assert result.reason == "ambiguous (aliasing)"
     assert result.rival_fitness >= 0.9 * result.fitness
@@ -170,7 +174,7 @@ def test_loose_uncertainty_with_a_unique_feature_is_accepted_at_the_right_row() 
     target, query = scan(SIDE_A, rng, feature=True), scan(SIDE_B, rng, feature=True)
     truth = np.linalg.solve(SIDE_A, SIDE_B)
     estimate = truth @ pose(0.3, 0.2, 2.0, z=0.0)
-    result = verify(target, query, estimate, covariance(3.0), LoopConfig())
+    result = verify(target, query, estimate, covariance(3.0), LoopConfig(), OdometryConfig())
     assert isinstance(result, LoopClosure), result
     translation, rotation = errors(truth, result.relative)
     assert translation < 0.1 and rotation < 0.5
@@ -178,11 +182,18 @@ def test_loose_uncertainty_with_a_unique_feature_is_accepted_at_the_right_row() 
 
 def test_no_overlap_and_a_different_place_are_rejected(middle) -> None:
     target, query, truth = middle
-    far = verify(target, query, truth @ pose(0.0, 60.0, 0.0, z=0.0), covariance(0.3), LoopConfig())
+    far = verify(
+        target,
+        query,
+        truth @ pose(0.0, 60.0, 0.0, z=0.0),
+        covariance(0.3),
+        LoopConfig(),
+        OdometryConfig(),
+    )
     assert isinstance(far, LoopRejection) and far.reason == "no overlap"
     # Sheds on open ground, placed where the park is: the ground fits, nothing else does.
     elsewhere = scan(MIDDLE_B, np.random.default_rng(3), panels=False)
-    wrong = verify(target, elsewhere, truth, covariance(0.3), LoopConfig())
+    wrong = verify(target, elsewhere, truth, covariance(0.3), LoopConfig(), OdometryConfig())
     assert isinstance(wrong, LoopRejection) and wrong.reason == "low fitness"
     assert wrong.overlap > 0.3 and wrong.fitness < 0.6
 
@@ -234,7 +245,7 @@ def test_search_loops_closes_a_return_pass_against_its_own_truth() -> None:
     calls = []
     search = search_loops(
         submaps, poses, travelled, travelled.copy(), lambda i, j: covariance(0.3),
-        LoopConfig(), progress=lambda done, total: calls.append((done, total)),
+        LoopConfig(), OdometryConfig(), progress=lambda done, total: calls.append((done, total)),
     )  # fmt: skip
     assert search.candidates == 3
     assert calls == [(1, 3), (2, 3), (3, 3)]
@@ -314,7 +325,24 @@ def test_closure_factor_is_exact_at_the_measurement_and_robust_far_from_it(kerne
 def test_the_final_gaussian_alignment_sharpens_a_solution_and_keeps_its_guard(middle) -> None:
     target, query, truth = middle
     off = truth @ pose(0.08, 0.1, 0.5, z=0.05)  # where ICP might stop: 14 cm, half a degree
-    refined = _refined(target, query, off, LoopConfig())
+    refined = _refined(target, query, off, LoopConfig(), OdometryConfig())
     assert errors(truth, refined)[0] < 0.02
     tight = LoopConfig(inlier_distance=0.01)  # it would move farther than this: ICP's pose kept
-    np.testing.assert_array_equal(_refined(target, query, off, tight), off)
+    np.testing.assert_array_equal(_refined(target, query, off, tight, OdometryConfig()), off)
+
+
+def test_the_final_alignment_uses_the_odometry_gaussians(middle, monkeypatch) -> None:
+    """Its voxel and spacings are the odometry's configured ones, not a copy of their defaults."""
+    target, query, truth = middle
+    built: list[float] = []
+
+    class Recorded(loops.GaussianMap):
+        def __init__(self, voxel: float, radius: float) -> None:
+            built.append(voxel)
+            super().__init__(voxel, radius)
+
+    monkeypatch.setattr(loops, "GaussianMap", Recorded)
+    odometry = OdometryConfig(refine_voxel=0.7, refine_sample=0.3, refine_map_sample=0.2)
+    refined = _refined(target, query, truth @ pose(0.08, 0.1, 0.5, z=0.05), LoopConfig(), odometry)
+    assert built == [0.7]
+    assert errors(truth, refined)[0] < 0.03

@@ -8,6 +8,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from slam.config.loops import LoopConfig
+from slam.config.odometry import OdometryConfig
 from slam.loops import LoopSearch, search_loops
 from slam.place_recognition import PlaceMatch, place_matches
 from slam.submaps import Submap
@@ -73,7 +74,7 @@ def _search(submaps: list[Submap], sigma: float, place: list[PlaceMatch] | None)
     anchors = np.arange(51, dtype=np.float64)
     return search_loops(
         submaps, poses, 10 * anchors, 10 * anchors, lambda i, j: covariance,
-        LoopConfig(uncertainty_scale=1.0, max_hypotheses=4), place=place,
+        LoopConfig(uncertainty_scale=1.0, max_hypotheses=4), OdometryConfig(), place=place,
     )  # fmt: skip
 
 
