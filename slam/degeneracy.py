@@ -3,8 +3,8 @@ that follows from it.
 
 A scan in a solar row constrains the pose across the row (panels, poles) and in height (ground)
 far better than along it. The Gauss-Newton Hessian of the scan-to-map alignment says so; whitened
-by the calibrated step sigmas, its eigenvalues compare each direction with a well-constrained
-one. Directions below `threshold` get proportionally less weight in the odometry factor, so that
+by the calibrated step sigmas and taken per point (so that the sample count does not matter), its
+eigenvalues compare each direction with a well-constrained one. Directions below `threshold` get proportionally less weight in the odometry factor, so that
 the IMU, GNSS and loop closures decide them.
 """
 
@@ -25,6 +25,13 @@ def adjoint(pose: np.ndarray) -> np.ndarray:
     ad[3:, 3:] = r
     ad[3:, :3] = skew @ r
     return ad
+
+
+def per_point(information: np.ndarray, used: int) -> np.ndarray:
+    """An alignment's information per point it used: the sum grows with odometry.refine_points,
+    and a fixed threshold on it would call a direction degenerate at one sample count and firm
+    at another."""
+    return information / max(used, 1)
 
 
 def local_hessian(map_hessian: np.ndarray, pose: np.ndarray) -> np.ndarray:
@@ -64,7 +71,7 @@ def degeneracy_weighted_information(
 def degeneracy_summary(measures: list[Degeneracy | None], threshold: float) -> dict:
     """Per-scan smallest whitened eigenvalue, its direction and weight (JSON-ready; null where
     the scan had no Hessian), and how many scans fell below the threshold."""
-    smallest = [None if m is None else round(m.smallest, 4) for m in measures]
+    smallest = [None if m is None else float(f"{m.smallest:.4g}") for m in measures]
     known = [m for m in measures if m is not None]
     values = np.array([m.smallest for m in known]) if known else np.zeros(0)
     axes = ("roll", "pitch", "yaw", "x", "y", "z")

@@ -22,7 +22,7 @@ from kiss_icp.config import KISSConfig
 from kiss_icp.kiss_icp import KissICP
 
 from slam.config.odometry import OdometryConfig
-from slam.degeneracy import local_hessian
+from slam.degeneracy import local_hessian, per_point
 from slam.deskew import deskew
 from slam.forward_axis import ForwardAxis
 from slam.gaussian_map import GaussianMap, MotionPrior
@@ -138,7 +138,7 @@ class Odometry:
                     self._motion_prior(previous, guess, rotation_only),
                 )
                 self.pose = alignment.pose
-                hessian = local_hessian(alignment.information, self.pose)
+                hessian = local_hessian(per_point(alignment.information, alignment.used), self.pose)
             dense = _at_most(deskewed, self.config.refine_map_sample, 4 * self.config.refine_points)
             self.gaussians.insert(dense @ self.pose[:3, :3].T + self.pose[:3, 3], self.pose[:3, 3])
             self._step = np.linalg.inv(previous) @ self.pose

@@ -115,11 +115,12 @@ class OdometryConfig(BaseModel):
         "a mast in a bump, and the predicted motion does too; null = the sensor itself",
     )
     degeneracy_threshold: float = Field(
-        default=0.2,
+        default=2.5e-5,
         gt=0,
-        description="whitened Hessian eigenvalue below which a direction counts as degenerate and "
-        "its odometry weight is scaled by eigenvalue/threshold (1 = the scan's geometry alone is "
-        "as firm as the sigmas above; simulated rows give 0.3-50, their weakest ~1)",
+        description="whitened Hessian eigenvalue per refined point below which a direction counts "
+        "as degenerate and its odometry weight is scaled by eigenvalue/threshold (per point, so "
+        "that refine_points does not change it; 2.5e-5 is 0.2 over 8000 points; simulated rows "
+        "give 4e-5 to 6e-3, their weakest ~1e-4)",
     )
     degeneracy_min_weight: float = Field(
         default=0.01, gt=0, le=1, description="the least weight a degenerate direction keeps"

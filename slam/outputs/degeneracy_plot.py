@@ -43,19 +43,21 @@ def render_degeneracy(
     top.axhline(threshold, color="black", lw=1, ls="--", label=f"threshold {threshold:g}")
     top.set_yscale("log")
     top.set_xlabel("time (s)")
-    top.set_ylabel("smallest whitened eigenvalue")
+    top.set_ylabel("smallest whitened eigenvalue per point")
     top.set_title("Registration degeneracy per scan (below the line: down-weighted)")
     top.legend(loc="upper right", fontsize=8, markerscale=3)
     top.grid(True, which="both", alpha=0.3)
     xy = np.asarray(positions_xy, dtype=np.float64)
     positive = values[known][values[known] > 0]
     if positive.size:
-        norm = LogNorm(vmin=max(positive.min(), 1e-3), vmax=max(positive.max(), threshold))
+        norm = LogNorm(
+            vmin=max(positive.min(), threshold / 200), vmax=max(positive.max(), threshold)
+        )
         dots = bottom.scatter(
             xy[known, 0], xy[known, 1], c=np.maximum(values[known], norm.vmin), s=6,
             cmap="viridis", norm=norm,
         )  # fmt: skip
-        fig.colorbar(dots, ax=bottom, label="smallest whitened eigenvalue")
+        fig.colorbar(dots, ax=bottom, label="smallest whitened eigenvalue per point")
     bottom.set_aspect("equal", adjustable="datalim")
     bottom.set_xlabel("x (m)")
     bottom.set_ylabel("y (m)")

@@ -7,16 +7,23 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from slam.config.odometry import OdometryConfig
 from slam.degeneracy import (
     adjoint,
     degeneracy_summary,
     degeneracy_weighted_information,
     local_hessian,
+    per_point,
 )
 from slam.gaussian_map import GaussianMap
+from slam.io.records import Scan
+from slam.odometry import Odometry
 from tests.mapper.test_gaussian_map import box_scene, corridor, moved
 
 SIGMAS = np.array([1.5e-4] * 3 + [2e-3] * 3)
+# per point, fixed beforehand (not from the measures it judges): a 60 m corridor's own axis is
+# held only by its voxels' extent, ~1e-4; a box's weakest direction by an end wall, ~1e-3
+CORRIDOR_THRESHOLD = 3e-4
 
 
 def _exp(xi: np.ndarray) -> np.ndarray:
@@ -76,10 +83,10 @@ def _measure(scene, truth_offset):
     gmap.insert(scene(), np.zeros(3))
     scan, pose = moved(scene()[::3], [0.0, 0.0, 0.01], truth_offset)
     result = gmap.align(scan, pose, iterations=3)
-    hessian = local_hessian(result.information, result.pose)
+    hessian = local_hessian(per_point(result.information, result.used), result.pose)
     # rotation sigma for a scene of metres (the calibrated 1.5e-4 rad suits ranges of tens)
     sigmas = np.array([1e-3] * 3 + [2e-3] * 3)
-    return degeneracy_weighted_information(hessian, sigmas, 10.0, 0.01)[1]
+    return degeneracy_weighted_information(hessian, sigmas, CORRIDOR_THRESHOLD, 0.01)[1]
 
 
 def test_a_corridor_is_flagged_along_its_axis_and_a_box_is_not() -> None:
@@ -88,7 +95,32 @@ def test_a_corridor_is_flagged_along_its_axis_and_a_box_is_not() -> None:
     assert np.argmax(np.abs(tube.direction)) == 3  # x translation, along the corridor
     assert np.argmax(np.abs(box.direction)) == 3  # the box is weakest along x too, but far firmer
     assert tube.smallest < 0.1 * box.smallest
-    summary = degeneracy_summary([None, tube, box], threshold=box.smallest / 2)
+    assert tube.weakest_weight < 1.0 and box.weakest_weight == 1.0
+    summary = degeneracy_summary([None, tube, box], threshold=CORRIDOR_THRESHOLD)
     assert summary["degenerate_scans"] == 1
     assert summary["degenerate_axis_counts"] == {"x": 1}
     assert summary["per_scan"]["smallest_eigenvalue"][0] is None
+
+
+def _odometry_degeneracy(scene: np.ndarray, refine_points: int) -> tuple[float, int]:
+    """The odometry's second scan of `scene` (standing still) through the backend's weighting:
+    its smallest whitened eigenvalue and how many directions fall below the threshold."""
+    config = OdometryConfig(refine_points=refine_points, refine_sample=0.05, deskew=False)
+    odometry = Odometry(config)
+    odometry.register(Scan(0.0, scene))
+    hessian = odometry.register(Scan(0.1, scene)).hessian
+    assert hessian is not None
+    sigmas = np.array([1e-3] * 3 + [2e-3] * 3)
+    whitened = np.linalg.eigvalsh(sigmas[:, None] * hessian * sigmas[None, :])
+    return float(whitened[0]), int((whitened < config.degeneracy_threshold).sum())
+
+
+def test_the_sample_count_does_not_change_what_is_degenerate() -> None:
+    """A sum over points grows with refine_points; a fixed threshold on it would call a
+    direction degenerate with 2000 points and firm with 8000."""
+    scene = corridor(np.random.default_rng(11))
+    scene = scene[np.abs(scene[:, 0]) < 6.0]  # 12 m: the map keeps every voxel at 4 x 2000
+    few, few_below = _odometry_degeneracy(scene, 2000)
+    many, many_below = _odometry_degeneracy(scene, 8000)
+    assert many == pytest.approx(few, rel=0.3)
+    assert few_below == many_below
