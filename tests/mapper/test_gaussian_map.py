@@ -124,8 +124,9 @@ def test_far_voxels_are_dropped_and_near_ones_kept() -> None:
         x = float(step)
         gmap.insert(plane(400, (x - 2, -2, -1.5), (1, 0, 0), (0, 1, 0), 4, 4), np.array([x, 0, 0]))
     centres = gmap.s1[: len(gmap)] / gmap.count[: len(gmap), None]
-    assert centres[:, 0].min() > 59 - 20 - 50  # pruned at least once in 60 scans
-    assert np.linalg.norm(centres - [59, 0, -1.5], axis=1).max() < 20 + 50 + 3
+    # pruned at the 50th scan (x = 49) to 20 m; the patches then reach back to x = 48
+    assert 49 - 20 - 0.5 < centres[:, 0].min() < 49 - 20 + 1.0  # not more, not less
+    assert centres[:, 0].max() < 59 + 2 + 0.5
     near = plane(200, (57, -2, -1.5), (1, 0, 0), (0, 1, 0), 4, 4) + [0, 0, 0.02]
     result = gmap.align(near, np.eye(4), iterations=10)
     placed = near @ result.pose[:3, :3].T + result.pose[:3, 3]
