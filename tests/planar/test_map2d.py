@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import matplotlib.image as mpimg
 import numpy as np
 import pytest
 import yaml
@@ -85,8 +86,26 @@ def test_occupancy_grid_loads_as_map_server_reads_it(office_bag, mapped) -> None
     assert walls == [OCCUPIED] * 3
     assert pixel(x0 + res / 2, y0 + res / 2) == UNKNOWN  # outside the building
     assert set(np.unique(image)) <= {FREE, OCCUPIED, UNKNOWN}
-    assert (out / "map2d.png").stat().st_size > 20_000 and (out / "occupancy.png").exists()
+    assert (out / "occupancy.png").exists()
+    assert_office_walls_drawn(out / "map2d.png")
     assert yaml.safe_load((out / "config.yaml").read_text())["dbscan"]["eps"] == 0.3
+
+
+def assert_office_walls_drawn(png: Path) -> None:
+    """The picture shows the office: inside the axes' frame (the rows and columns dark over most
+    of their length), the returns darken three vertical lines, the walls at x = 0, 4 and 8 m,
+    evenly spaced, and the odometry is drawn in blue."""
+    image = mpimg.imread(png)[..., :3]
+    dark = (np.ptp(image, axis=2) < 0.05) & (image[..., 0] < 0.5)
+    rows = np.flatnonzero(dark.mean(axis=1) > 0.5)
+    cols = np.flatnonzero(dark.mean(axis=0) > 0.5)
+    inside = dark[rows.min() + 3 : rows.max() - 2, cols.min() + 3 : cols.max() - 2]
+    vertical = inside.mean(axis=0) > 0.4  # walls over most of the building's height
+    walls = np.flatnonzero(np.diff(np.r_[0, vertical.astype(int)]) == 1)
+    assert len(walls) == 3, walls
+    assert walls[1] - walls[0] == pytest.approx(walls[2] - walls[1], rel=0.03)
+    blue = (image[..., 2] > 0.55) & (image[..., 0] < 0.3)
+    assert blue.sum() > 500  # the track, not only the legend's sample
 
 
 def test_each_beam_is_placed_from_the_pose_at_its_own_time(tmp_path: Path) -> None:
