@@ -1,4 +1,5 @@
-"""Our APE/RPE equal evo's own tools on evo's KITTI 00 data, to 1e-9."""
+"""Our APE/RPE equal evo's own tools on evo's KITTI 00 data, to 1e-9, and a computation by hand
+in numpy (our metrics call evo's functions: evo against evo alone would not catch a wrong call)."""
 
 from __future__ import annotations
 
@@ -92,3 +93,49 @@ def test_rpe_equals_evo_rpe(kitti, shared_data: Path, tmp_path: Path) -> None:
         )
     # (evo's saved orb_rpe.zip of 2018 is not compared: evo has since changed how it picks the
     # pairs of a metric delta; the saved APE above still matches.)
+
+
+def by_hand_statistics(errors: np.ndarray) -> dict[str, float]:
+    return {
+        "rmse": float(np.sqrt(np.mean(errors**2))),
+        "mean": float(errors.mean()),
+        "median": float(np.median(errors)),
+        "std": float(errors.std()),
+        "min": float(errors.min()),
+        "max": float(errors.max()),
+        "sse": float(np.sum(errors**2)),
+    }
+
+
+def test_ape_and_rpe_equal_a_computation_by_hand(kitti) -> None:
+    """Independent of evo (which our metrics call): Umeyama's SE(3) fit and the position
+    errors in numpy, and the relative translation errors over 10 frames."""
+    gt, orb = kitti
+    est, ref = read_trajectory(orb), read_trajectory(gt)
+    m = associate(est, ref)
+    p, q = m.est.positions, m.ref.positions
+    centred_p, centred_q = p - p.mean(axis=0), q - q.mean(axis=0)
+    u, _, vt = np.linalg.svd(centred_q.T @ centred_p)
+    flip = np.diag([1.0, 1.0, np.sign(np.linalg.det(u @ vt))])
+    rotation = u @ flip @ vt
+    translation = q.mean(axis=0) - rotation @ p.mean(axis=0)
+    aligned = evaluate(est, ref, EvaluationOptions(align="se3")).ape
+    close(
+        aligned, by_hand_statistics(np.linalg.norm(p @ rotation.T + translation - q, axis=1)), 1e-6
+    )
+    plain = evaluate(est, ref, EvaluationOptions(align="none")).ape
+    close(plain, by_hand_statistics(np.linalg.norm(p - q, axis=1)), 1e-9)
+
+    def poses(traj) -> np.ndarray:
+        out = np.tile(np.eye(4), (len(traj.positions), 1, 1))
+        out[:, :3, :3] = traj.orientations.as_matrix()
+        out[:, :3, 3] = traj.positions
+        return out
+
+    e, r = poses(m.est), poses(m.ref)
+    steps = [
+        np.linalg.inv(np.linalg.inv(r[i]) @ r[i + 10]) @ (np.linalg.inv(e[i]) @ e[i + 10])
+        for i in range(0, len(e) - 10, 10)  # consecutive, not overlapping, pairs (evo's)
+    ]
+    by_hand = by_hand_statistics(np.array([np.linalg.norm(s[:3, 3]) for s in steps]))
+    close(rpe(m.est, m.ref, delta=10, unit="frames"), by_hand, 1e-9)
