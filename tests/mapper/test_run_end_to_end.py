@@ -154,13 +154,24 @@ def test_dropout_fixes_are_counted_not_used(sim_row: Path, tmp_path: Path) -> No
 
 
 def test_evaluate_takes_a_run_folder_and_finds_its_reference(
-    run_no_gnss: Path, tmp_path: Path
+    run_no_gnss: Path, sim_row: Path, tmp_path: Path
 ) -> None:
     result = CliRunner().invoke(app, ["evaluate", str(run_no_gnss), "--out", str(tmp_path)])
     assert result.exit_code == 0, result.output
     assert "reference_tum.txt" in result.output
-    metrics = json.loads((tmp_path / "metrics.json").read_text())
-    assert metrics  # one estimate evaluated
+    assert_metrics_match_the_truth(json.loads((tmp_path / "metrics.json").read_text()), sim_row)
+
+
+def assert_metrics_match_the_truth(metrics: dict, sim: Path) -> None:
+    """The folder's metrics against the simulator's truth: every reference epoch of the drive
+    evaluated, centimetres off where a mapper that stood still or slid would be metres off."""
+    ref = read_trajectory(sim / "reference_tum.txt")
+    assert metrics["alignment"] == "start"
+    assert metrics["epochs"] >= 0.95 * len(ref.stamps)
+    assert metrics["duration_s"] == pytest.approx(ref.stamps[-1] - ref.stamps[0], abs=0.5)
+    assert 0.005 < metrics["ape"]["mean"] <= 0.10 and metrics["ape"]["max"] <= 0.20
+    assert metrics["global_error"]["final"] <= 0.17
+    assert metrics["per_second"]["total"] <= 0.06 and metrics["rpe"]["mean"] < 0.005
 
 
 def test_trajectory_has_no_jump_at_submap_boundaries(run_gnss: Path, sim_row: Path) -> None:
