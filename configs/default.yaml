@@ -12,12 +12,13 @@ input:
   reorder_window: 1.0  # s: the longest a record is held to put header stamps in order across topics
   reorder_jitter: 0.05  # s: how far out of stamp order one topic's own messages may be recorded
   imu_rotation: [0.0, 0.0, 0.0, 1.0]  # IMU frame to LiDAR frame rotation, quaternion x, y, z, w
-  gravity_window: 0.5  # s of accelerometer readings averaged for a scan's gravity
+  gravity_window: 0.5  # s of accelerometer readings averaged to measure gravity: its direction for each scan, its magnitude before the first (unless imu.gravity)
   max_scans: null  # stop after this many scans (a quick look at a long bag)
   kitti_azimuth_time: true  # KITTI: derive per-point time from the azimuth of the sweep
 odometry:
   min_range: 1.5  # m: closer returns are dropped (the mower itself)
   max_range: 80.0  # m: farther returns are dropped
+  min_points: 100  # fewer points after the pre-filters, or within min_range .. max_range, and a scan is not registered (too few to match: its pose follows the motion)
   voxel_size: 2.0  # m: KISS-ICP map voxel (coarse: the Gaussian refinement is the precise stage); null = max_range / 100
   max_points_per_voxel: 20
   initial_threshold: 0.5  # m: correspondence threshold before motion is known
@@ -43,7 +44,7 @@ odometry:
   nonholonomic: true  # a wheeled vehicle: the predicted motion (guess, deskew, motion prior) moves only along its forward axis, never sideways or up, so that a sideways slip the scan does not see (along a row's panel planes) is not carried into the next scan
   forward_axis: null  # the vehicle's forward axis in the LiDAR frame (either sign); null = the principal direction of the registered steps
   wheel_origin: null  # m: the point the vehicle turns and tilts about (between the rear wheels, on the ground) in the LiDAR frame: a sensor ahead of it swings sideways in a turn, one on a mast in a bump, and the predicted motion does too; null = the sensor itself
-  degeneracy_threshold: 0.2  # whitened Hessian eigenvalue below which a direction counts as degenerate and its odometry weight is scaled by eigenvalue/threshold (1 = the scan's geometry alone is as firm as the sigmas above; simulated rows give 0.3-50, their weakest ~1)
+  degeneracy_threshold: 2.5e-05  # whitened Hessian eigenvalue per refined point below which a direction counts as degenerate and its odometry weight is scaled by eigenvalue/threshold (per point, so that refine_points does not change it; 2.5e-5 is 0.2 over 8000 points; simulated rows give 4e-5 to 6e-3, their weakest ~1e-4)
   degeneracy_min_weight: 0.01  # the least weight a degenerate direction keeps
 submaps:
   distance: 10.0  # m travelled per submap
@@ -86,7 +87,6 @@ imu:
   accel_bias_sigma: 0.2  # m/s^2: prior on the first accelerometer bias (a MEMS part's offset is tens of mg)
   velocity_sigma: 0.1  # m/s: prior on the first node's velocity, per axis (its value comes from finite differences of the odometry)
   gravity: null  # m/s^2: local gravity; null = measured from the accelerometer at the start, which also absorbs its vertical bias and scale error
-  gravity_window: 2.0  # s of accelerometer readings at the start averaged to measure gravity (the vehicle should stand or drive steadily)
 loops:
   enabled: true  # search for loop closures between submaps
   min_time_gap: 30.0  # s between the two anchors (not the same pass)
