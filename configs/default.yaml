@@ -44,7 +44,7 @@ odometry:
   nonholonomic: true  # a wheeled vehicle: the predicted motion (guess, deskew, motion prior) moves only along its forward axis, never sideways or up, so that a sideways slip the scan does not see (along a row's panel planes) is not carried into the next scan
   forward_axis: null  # the vehicle's forward axis in the LiDAR frame (either sign); null = the principal direction of the registered steps
   wheel_origin: null  # m: the point the vehicle turns and tilts about (between the rear wheels, on the ground) in the LiDAR frame: a sensor ahead of it swings sideways in a turn, one on a mast in a bump, and the predicted motion does too; null = the sensor itself
-  degeneracy_threshold: 2.5e-05  # whitened Hessian eigenvalue per refined point below which a direction counts as degenerate and its odometry weight is scaled by eigenvalue/threshold (per point, so that refine_points does not change it; 2.5e-5 is 0.2 over 8000 points; simulated rows give 4e-5 to 6e-3, their weakest ~1e-4)
+  degeneracy_threshold: 3.5e-05  # whitened Hessian eigenvalue per refined point below which a direction counts as degenerate and its odometry weight is scaled by eigenvalue/threshold (per point, so that refine_points does not change it; 3.5e-5 is a whitened eigenvalue of 0.2 over the ~5,800 points a simulated row's refinement uses; those rows give 4e-5 to 6e-3)
   degeneracy_min_weight: 0.01  # the least weight a degenerate direction keeps
 submaps:
   distance: 10.0  # m travelled per submap

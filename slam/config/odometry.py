@@ -115,12 +115,12 @@ class OdometryConfig(BaseModel):
         "a mast in a bump, and the predicted motion does too; null = the sensor itself",
     )
     degeneracy_threshold: float = Field(
-        default=2.5e-5,
+        default=3.5e-5,
         gt=0,
         description="whitened Hessian eigenvalue per refined point below which a direction counts "
         "as degenerate and its odometry weight is scaled by eigenvalue/threshold (per point, so "
-        "that refine_points does not change it; 2.5e-5 is 0.2 over 8000 points; simulated rows "
-        "give 4e-5 to 6e-3, their weakest ~1e-4)",
+        "that refine_points does not change it; 3.5e-5 is a whitened eigenvalue of 0.2 over the "
+        "~5,800 points a simulated row's refinement uses; those rows give 4e-5 to 6e-3)",
     )
     degeneracy_min_weight: float = Field(
         default=0.01, gt=0, le=1, description="the least weight a degenerate direction keeps"
