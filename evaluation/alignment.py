@@ -13,11 +13,28 @@ AlignMode = Literal["none", "start", "se3", "4dof"]
 ALIGN_MODES: tuple[str, ...] = ("none", "start", "se3", "4dof")
 
 
+COLLINEAR = 1e-6  # second to first singular value of the covariance below which a drive is a line
+
+
+def collinear(src: np.ndarray, dst: np.ndarray) -> bool:
+    """True when the epochs lie on a line (one row driven straight): the rotation about it is
+    then not determined by the data (evo's Umeyama refuses: "Degenerate covariance rank")."""
+    cov = (dst - dst.mean(axis=0)).T @ (src - src.mean(axis=0))
+    s = np.linalg.svd(cov, compute_uv=False)
+    return bool(s[1] <= COLLINEAR * s[0])
+
+
 def umeyama(src: np.ndarray, dst: np.ndarray) -> tuple[Rotation, np.ndarray]:
-    """Rotation R and translation t minimizing sum |R src + t - dst|^2 (Umeyama 1991, no scale)."""
+    """Rotation R and translation t minimizing sum |R src + t - dst|^2 (Umeyama 1991, no scale).
+    On a line, the smallest rotation that turns the one line onto the other: none about it."""
     mu_s, mu_d = src.mean(axis=0), dst.mean(axis=0)
     cov = (dst - mu_d).T @ (src - mu_s) / len(src)
-    u, _, vt = np.linalg.svd(cov)
+    u, sv, vt = np.linalg.svd(cov)
+    if collinear(src, dst):
+        if sv[0] == 0.0:  # a standstill: nothing to turn
+            return Rotation.identity(), mu_d - mu_s
+        r, _ = Rotation.align_vectors(u[:, :1].T, vt[:1])
+        return r, mu_d - r.apply(mu_s)
     s = np.eye(3)
     if np.linalg.det(u) * np.linalg.det(vt) < 0:
         s[2, 2] = -1

@@ -7,7 +7,6 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Slerp
 
-from evaluation.alignment import yaw_translation
 from evaluation.trajectory import Trajectory
 
 
@@ -57,41 +56,3 @@ def associate(
         )
     return Matched(ref.subset(idx), at_ref, idx)
 
-
-def estimate_time_offset(
-    est: Trajectory,
-    ref: Trajectory,
-    search: float = 1.0,
-    max_gap: float = 0.25,
-    max_epochs: int = 4000,
-) -> float:
-    """The constant offset (s) to add to the estimate's stamps that best matches the reference.
-
-    Cost: position RMSE after 4-DoF alignment (so drift and frame differences matter little).
-    A coarse grid over ±`search` (50 ms), a fine one around its best (5 ms), then a parabola;
-    on at most `max_epochs` reference epochs spread over the run.
-    """
-    if len(ref) > max_epochs:
-        ref = ref.subset(np.linspace(0, len(ref) - 1, max_epochs).astype(int))
-    est = Trajectory(est.stamps, est.positions, name=est.name)  # positions are all the cost needs
-
-    def cost(offset: float) -> float:
-        at_ref, valid = interpolate(est.shifted(offset), ref.stamps, max_gap)
-        if valid.sum() < 10:
-            return np.inf
-        r, t = yaw_translation(at_ref.positions, ref.positions[valid])
-        residual = r.apply(at_ref.positions) + t - ref.positions[valid]
-        return float(np.sqrt(np.mean(np.sum(residual**2, axis=1))))
-
-    best = 0.0
-    for half, step in ((search, 0.05), (0.05, 0.005)):
-        grid = best + np.arange(-half, half + step / 2, step)
-        costs = np.array([cost(o) for o in grid])
-        k = int(np.argmin(costs))
-        best = float(grid[k])
-    if 0 < k < len(grid) - 1 and np.all(np.isfinite(costs[k - 1 : k + 2])):
-        c0, c1, c2 = costs[k - 1 : k + 2]
-        denom = c0 - 2 * c1 + c2
-        if denom > 0:
-            best += 0.5 * step * (c0 - c2) / denom
-    return best

@@ -8,12 +8,13 @@ from typing import Any
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from evaluation.alignment import AlignMode, alignment
-from evaluation.association import Matched, associate, estimate_time_offset
+from evaluation.alignment import AlignMode, alignment, collinear
+from evaluation.association import Matched, associate
 from evaluation.evo_metrics import ape, rpe
 from evaluation.metrics import GlobalError, PerSecond, global_error, per_second, statistics
 from evaluation.reference import GnssEpochs
 from evaluation.segments import nearest_quality, split_errors, time_since_good
+from evaluation.time_offset import OffsetEstimate, estimate_time_offset
 from evaluation.trajectory import QUALITIES, Trajectory
 
 
@@ -50,6 +51,8 @@ class Evaluation:
     excluded: dict[str, int]  # reference epochs left out, by reason
     estimate_excluded: dict[str, int]  # estimate rows left out (a file's NaN rows), by reason
     to_reference: tuple[Rotation, np.ndarray]  # the alignment: estimate frame to reference frame
+    offset_estimate: OffsetEstimate | None = None  # when the offset was estimated
+    notes: list[str] = field(default_factory=list)  # one line each: what a reader must know
 
     def summary(self) -> dict[str, Any]:
         """What metrics.json holds (metres and seconds)."""
@@ -62,12 +65,14 @@ class Evaluation:
             "ape": self.ape,
             "rpe": self.rpe,
             "time_offset": self.time_offset,
+            "time_offset_estimate": self.offset_estimate and self.offset_estimate.summary(),
             "segments": self.segments,
             "alignment": self.options.align,
             "epochs": len(self.matched.ref),
             "duration_s": self.matched.ref.duration,
             "reference_excluded": self.excluded,
             "estimate_excluded": self.estimate_excluded,
+            "notes": self.notes,
         }
 
 
@@ -88,13 +93,22 @@ def evaluate(
 ) -> Evaluation:
     """Every metric of `est` against `ref`."""
     est = antenna_track(est, options.lever_arm)
-    offset = options.time_offset
+    notes: list[str] = []
+    offset, found = options.time_offset, None
     if offset is None:
-        offset = estimate_time_offset(est, ref, max_gap=options.max_gap)
+        found = estimate_time_offset(est, ref, options.align, max_gap=options.max_gap)
+        offset = found.offset
+        if found.refused:
+            notes.append(f"time offset not estimated: {found.refused}")
     matched = associate(est, ref, options.max_gap, offset)
     r, t = alignment(matched.est, matched.ref, options.align, options.align_first)
     aligned = matched.est.transformed(r, t)
-    if options.align == "se3" and options.align_first is None:
+    line = options.align == "se3" and collinear(matched.est.positions, matched.ref.positions)
+    if line:
+        notes.append(
+            "se3 alignment of a straight drive: the rotation about its line is free, left at zero"
+        )
+    if options.align == "se3" and options.align_first is None and not line:
         aligned_ape = ape(matched.est, matched.ref, align_se3=True)  # exactly evo_ape -a
     else:
         aligned_ape = ape(aligned, matched.ref)
@@ -117,6 +131,8 @@ def evaluate(
         excluded=dict(ref.excluded),
         estimate_excluded=dict(est.excluded),
         to_reference=(r, t),
+        offset_estimate=found,
+        notes=notes,
     )
 
 

@@ -37,6 +37,14 @@ def _fmt(v: Any, digits: int = 3) -> str:
     return "-" if v is None or (isinstance(v, float) and not np.isfinite(v)) else f"{v:.{digits}f}"
 
 
+def _offset(r: Evaluation) -> str:
+    """The offset, with its 1-sigma when it was estimated."""
+    found = r.offset_estimate
+    if found is None:
+        return _fmt(r.time_offset, 4)
+    return ("not estimated" if found.refused else _fmt(r.time_offset, 4)) + f" ± {found.std:.2g}"
+
+
 def markdown(results: list[Evaluation], reference_name: str, plots: list[Path]) -> str:
     lines = [f"# Evaluation against {reference_name}", ""]
     opts = results[0].options
@@ -54,13 +62,16 @@ def markdown(results: list[Evaluation], reference_name: str, plots: list[Path]) 
         lines.append(
             f"| {r.name} | {_fmt(g['mean'])} | {_fmt(g['median'])} | {_fmt(g['rmse'])} | {_fmt(g['max'])} | "
             f"{_fmt(g['final'])} | {_fmt(p['along'])} | {_fmt(p['cross'])} | {_fmt(p['total'])} | "
-            f"{_fmt(s['ape'].get('rmse'))} | {_fmt(r.time_offset, 4)} |"
+            f"{_fmt(s['ape'].get('rmse'))} | {_offset(r)} |"
         )
     lines += [
         "",
         "Global error is horizontal; `/Δ` columns are RMSE of the displacement error per window.",
         "",
     ]
+    notes = [f"- {r.name}: {note}" for r in results for note in r.notes]
+    if notes:
+        lines += ["**Notes**", "", *notes, ""]
     lines += [
         "## GNSS outages",
         "",

@@ -217,6 +217,8 @@ def evaluate(
             results.append(run_evaluation(est, ref, options, gnss))
         except ValueError as exc:
             raise SlamError(f"{path}: {exc}") from exc
+        for note in results[-1].notes:
+            err_console.print(f"[yellow]note:[/] {path}: {note}", highlight=False, soft_wrap=True)
     with output(out, "evaluate", [*estimates, *reference], force) as staging:
         figures = plot_all(results, staging) if plots else []
         write_metrics(results, staging / "metrics.json")

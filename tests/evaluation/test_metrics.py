@@ -6,9 +6,10 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from evaluation.association import associate, estimate_time_offset, interpolate
+from evaluation.association import associate, interpolate
 from evaluation.evaluate import EvaluationOptions, evaluate
 from evaluation.segments import split_errors, time_since_good
+from evaluation.time_offset import estimate_time_offset
 from evaluation.trajectory import Trajectory
 
 
@@ -91,8 +92,8 @@ def test_known_time_shift() -> None:
 def test_offset_estimator_recovers_a_tenth_of_a_second() -> None:
     ref = curvy()
     est = ref.shifted(0.1).transformed(Rotation.from_euler("z", 0.3), np.array([5.0, -2.0, 0.1]))
-    offset = estimate_time_offset(est, ref)
-    assert offset == pytest.approx(-0.1, abs=0.005)
+    found = estimate_time_offset(est, ref)
+    assert found.offset == pytest.approx(-0.1, abs=0.005) and found.refused is None
     r = run(est, ref, align="4dof", time_offset=None)
     assert (
         r.time_offset == pytest.approx(-0.1, abs=0.005)
