@@ -18,6 +18,7 @@ from slam.io.json_report import write_json
 from slam.loops import closure_information
 from slam.mapper import MapperResult
 from slam.outputs.degeneracy_plot import render_degeneracy
+from slam.outputs.gnss_used import GNSS_USED, write_gnss_used
 from slam.outputs.map_json import write_map_json
 from slam.outputs.ply import write_map_ply
 from slam.outputs.topdown import render_topdown
@@ -67,6 +68,8 @@ def write_outputs(
     ]
     result.graph.write_g2o(out / "graph.g2o", result.poses, closures)
     write_config(config, out / "config.yaml")
+    if result.gnss is not None:
+        write_gnss_used(out / GNSS_USED, result.gnss.measurements if result.frame == "enu" else [])
     seconds["trajectories"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     points, intensity = assemble_map(result, config.output.map_voxel_size)

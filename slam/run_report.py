@@ -10,6 +10,7 @@ from slam.degeneracy import degeneracy_summary
 from slam.gnss_dropout import GnssDropout
 from slam.input_warnings import input_warnings
 from slam.mapper import MapperResult
+from slam.outputs.gnss_used import GNSS_USED
 
 
 def run_report(
@@ -24,6 +25,8 @@ def run_report(
     duration = float(result.stamps[-1] - result.stamps[0])
     gnss = result.gnss.summary() if result.gnss is not None else {"fixes": 0, "used": 0}
     gnss = {"by_reason": {}, **gnss}
+    if result.gnss is not None:
+        gnss["used_file"] = GNSS_USED
     return {
         "input": {"paths": [str(p.resolve()) for p in paths], "format": fmt},
         "frame": result.frame,

@@ -16,6 +16,7 @@ from typer.testing import CliRunner
 from evaluation.files import read_trajectory
 from slam.cli import app
 from slam.gnss_gate import IMPOSSIBLE, UNREACHABLE
+from slam.outputs.gnss_used import read_gnss_used
 from slam.sim.config import SimConfig
 from slam.sim.simulation import simulate
 from tests.bagmaker import RawBag
@@ -89,6 +90,8 @@ def test_garbage_fixes_are_counted_and_the_map_stays_in_place(
     lat, lon, alt = (report["origin"][k] for k in range(3))
     assert np.linalg.norm(pymap3d.geodetic2enu(lat, lon, alt, *origin) - antenna) < 0.5
     assert json.loads((out / "map.json").read_text())["origin"]["latitude"] == lat
+    used = read_gnss_used(out / gnss["used_file"])  # what the evaluation's outages are made of
+    assert len(used) == gnss["used"] and np.all(np.diff(used) > 0)
     lever = ",".join(map(str, meta["lever_arm"]))
     result = CliRunner().invoke(
         app,
