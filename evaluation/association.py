@@ -55,4 +55,3 @@ def associate(
             f"(estimate {est.stamps[0]:.3f}-{est.stamps[-1]:.3f} s, reference {ref.stamps[0]:.3f}-{ref.stamps[-1]:.3f} s)"
         )
     return Matched(ref.subset(idx), at_ref, idx)
-

@@ -13,6 +13,7 @@ from evaluation.association import Matched, associate
 from evaluation.evo_metrics import ape, rpe
 from evaluation.metrics import GlobalError, PerSecond, global_error, per_second, statistics
 from evaluation.reference import GnssEpochs
+from evaluation.run_folder import RunGnss
 from evaluation.segments import nearest_quality, split_errors, time_since_good
 from evaluation.time_offset import OffsetEstimate, estimate_time_offset
 from evaluation.trajectory import QUALITIES, Trajectory
@@ -89,9 +90,14 @@ def antenna_track(est: Trajectory, lever_arm: tuple[float, float, float]) -> Tra
 
 
 def evaluate(
-    est: Trajectory, ref: Trajectory, options: EvaluationOptions, gnss: GnssEpochs | None = None
+    est: Trajectory,
+    ref: Trajectory,
+    options: EvaluationOptions,
+    gnss: GnssEpochs | None = None,
+    run_gnss: RunGnss | None = None,
 ) -> Evaluation:
-    """Every metric of `est` against `ref`."""
+    """Every metric of `est` against `ref`; outages are those of `run_gnss` when the estimate is a
+    run's, else those of the reference's GNSS."""
     est = antenna_track(est, options.lever_arm)
     notes: list[str] = []
     offset, found = options.time_offset, None
@@ -115,8 +121,9 @@ def evaluate(
     result = Matched(matched.ref, aligned, matched.ref_index)
     err = global_error(aligned, matched.ref)
     ps = per_second(aligned, matched.ref, options.delta, options.max_gap)
-    good, quality = _good_fixes(err, matched.ref, gnss, options)
+    good, quality, source = _good_fixes(err, matched.ref, gnss, run_gnss, offset, options)
     segments = split_errors(err.stamps, err.horizontal, good, quality, options.outage_after)
+    segments["good_fixes"] = source
     return Evaluation(
         name=est.name,
         matched=result,
@@ -137,18 +144,28 @@ def evaluate(
 
 
 def _good_fixes(
-    err: GlobalError, ref: Trajectory, gnss: GnssEpochs | None, options: EvaluationOptions
-) -> tuple[np.ndarray, np.ndarray | None]:
-    """Stamps of the good (RTK-fixed) fixes outside the dropouts, and each epoch's fix quality.
+    err: GlobalError,
+    ref: Trajectory,
+    gnss: GnssEpochs | None,
+    run_gnss: RunGnss | None,
+    offset: float,
+    options: EvaluationOptions,
+) -> tuple[np.ndarray, np.ndarray | None, str]:
+    """Stamps of the good fixes outside the dropouts, each epoch's fix quality, and what the good
+    fixes are: those the run used (on the reference's clock), else the reference's RTK-fixed ones.
     Without any GNSS information, every reference epoch counts as covered but for the dropouts."""
     fixed = QUALITIES.index("rtk_fixed")
+    quality = None
     if gnss is not None:
-        good = gnss.stamps[gnss.quality == fixed]
+        good, source = gnss.stamps[gnss.quality == fixed], "the reference's rtk_fixed fixes"
         quality = nearest_quality(err.stamps, gnss.stamps, gnss.quality)
     elif ref.quality is not None and np.any(ref.quality != QUALITIES.index("truth")):
         good, quality = ref.stamps[ref.quality == fixed], ref.quality
-    else:
-        good, quality = err.stamps, None  # a truth reference: GNSS lost only in the dropouts
+        source = "the reference's rtk_fixed epochs"
+    else:  # a truth reference: GNSS lost only in the dropouts
+        good, source = err.stamps, "every reference epoch (a truth reference)"
+    if run_gnss is not None:
+        good, source = run_gnss.stamps + offset, run_gnss.describe()
     for a, b in options.dropouts:
         good = good[(good < a) | (good > b)]
-    return good, quality
+    return good, quality, source

@@ -98,6 +98,13 @@ def gnss_reference(bag: list[Path], config: GnssReferenceConfig) -> tuple[Trajec
     return ref, GnssEpochs(stamps, quality, tuple(float(v) for v in origin), counts)
 
 
+def is_bag(path: Path) -> bool:
+    """True for a bag (its GNSS is the reference), False for a trajectory file or KITTI folder."""
+    path = Path(path)
+    bag = path.is_dir() or path.suffix in (".bag", ".mcap", ".db3")
+    return bag and not (path.is_dir() and find_kitti_root(path))
+
+
 def load_reference(
     paths: list[Path], gnss: GnssReferenceConfig
 ) -> tuple[Trajectory, GnssEpochs | None]:
@@ -105,7 +112,6 @@ def load_reference(
     path = Path(paths[0])
     if not path.exists():
         raise SlamError(f"{path}: no such file or directory")
-    is_bag = path.is_dir() or path.suffix in (".bag", ".mcap", ".db3")
-    if is_bag and not (path.is_dir() and find_kitti_root(path)):
+    if is_bag(path):
         return gnss_reference([Path(p) for p in paths], gnss)
     return read_trajectory(path), None

@@ -86,6 +86,10 @@ def markdown(results: list[Evaluation], reference_name: str, plots: list[Path]) 
     since = results[0].segments["since_loss"]
     lines += [
         "",
+        "Good fixes: "
+        + "; ".join(f"{r.name}: {r.segments['good_fixes']}" for r in results)
+        + f" (an outage: more than {results[0].segments['outage_threshold_s']:g} s without one).",
+        "",
         "Mean horizontal error by time since the last good fix (s):",
         "",
         "| estimate | " + " | ".join(since["bins_s"]) + " |",

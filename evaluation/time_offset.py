@@ -129,7 +129,9 @@ def estimate_time_offset(
         )
     if abs(best) >= search - step:
         return OffsetEstimate(
-            0.0, std, f"the best offset is at the edge of the ±{search:g} s searched; left unshifted"
+            0.0,
+            std,
+            f"the best offset is at the edge of the ±{search:g} s searched; left unshifted",
         )
     return OffsetEstimate(float(best), std)
 

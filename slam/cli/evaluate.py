@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 from typing import Annotated
 
 import numpy as np
+import pymap3d
 import typer
 
 from evaluation.alignment import ALIGN_MODES
@@ -14,14 +16,18 @@ from evaluation.evaluate import EvaluationOptions
 from evaluation.evaluate import evaluate as run_evaluation
 from evaluation.files import NON_FINITE, read_trajectory
 from evaluation.plots import plot_all
-from evaluation.reference import GnssReferenceConfig, load_reference
+from evaluation.reference import GnssEpochs, GnssReferenceConfig, is_bag, load_reference
 from evaluation.report import markdown, write_metrics, write_report
-from evaluation.trajectory import QUALITIES
+from evaluation.run_folder import RunFolder, run_folder
+from evaluation.trajectory import QUALITIES, Trajectory
 from slam.cli.common import ForceOption, console, err_console, reports_errors
 from slam.errors import SlamError
 from slam.gnss_gate import MAX_SPEED, impossible
 from slam.io.output_folder import check_output, output
 from slam.sim.meta import meta_origin, simulator_meta
+
+Origin = tuple[float, float, float]
+SAME_ORIGIN = 1e-3  # m: origins closer than this are one
 
 EXAMPLES = """
 [bold]Examples[/]
@@ -92,6 +98,37 @@ def _warn_skipped(path: Path, skipped: dict[str, int]) -> None:
             highlight=False,
             soft_wrap=True,
         )
+
+
+def _origin_note(given: Origin | None, run: RunFolder | None) -> str | None:
+    """The line that says a forced --origin is not the run's own, and by how much."""
+    if given is None or run is None or run.origin is None:
+        return None
+    offset = float(np.linalg.norm(pymap3d.geodetic2enu(*run.origin, *given)))
+    if offset <= SAME_ORIGIN:
+        return None
+    return (
+        f"--origin is {offset:.3f} m from the run's own ENU origin {run.origin} "
+        f"({run.path / 'map.json'}): the errors include that offset"
+    )
+
+
+class References:
+    """The reference in each ENU origin asked for, read once per origin (a bag's GNSS moves with
+    the origin; a trajectory file does not)."""
+
+    def __init__(self, paths: list[Path], config: GnssReferenceConfig) -> None:
+        self.paths, self.config = paths, config
+        self.loaded: dict[Origin | None, tuple[Trajectory, GnssEpochs | None]] = {}
+
+    def at(self, origin: Origin | None, source: str) -> tuple[Trajectory, GnssEpochs | None]:
+        key = origin if is_bag(self.paths[0]) else None
+        if key not in self.loaded:
+            if key is not None:
+                console.print(f"ENU origin {origin} from {source}", highlight=False)
+            self.loaded[key] = load_reference(self.paths, replace(self.config, origin=key))
+            _warn_skipped(self.paths[0], self.loaded[key][0].excluded)
+        return self.loaded[key]
 
 
 @reports_errors
@@ -185,19 +222,14 @@ def evaluate(
     reference = reference or default_reference(estimates[0])
     check_output(out, "evaluate", [*estimates, *reference], force)
     info = simulator_meta(reference[0]) if reference[0].suffix != ".txt" else None
-    if info is not None:
-        meta = reference[0].parent / "meta.json"
-        if lever is None and "lever_arm" in info:
-            lever = tuple(info["lever_arm"])
-            console.print(f"lever arm {lever} from {meta}", highlight=False)
-        if origin_lla is None:
-            origin_lla = meta_origin(info)
-            console.print(f"ENU origin {origin_lla} from {meta}", highlight=False)
+    meta = reference[0].parent / "meta.json"
+    if info is not None and lever is None and "lever_arm" in info:
+        lever = tuple(info["lever_arm"])
+        console.print(f"lever arm {lever} from {meta}", highlight=False)
     gnss_cfg = GnssReferenceConfig(
-        gnss_topic, origin_lla, wanted, fixed_std, lever or (0.0, 0.0, 0.0), max_speed
+        gnss_topic, None, wanted, fixed_std, lever or (0.0, 0.0, 0.0), max_speed
     )
-    ref, gnss = load_reference(reference, gnss_cfg)
-    _warn_skipped(reference[0], ref.excluded)
+    references = References(reference, gnss_cfg)
     windows = [_window(w) for w in dropout or []]
     options = EvaluationOptions(
         align=align,  # type: ignore[arg-type]
@@ -205,18 +237,34 @@ def evaluate(
         delta=delta,
         max_gap=max_gap,
         time_offset=None if estimate_offset else time_offset,
-        lever_arm=gnss_cfg.lever_arm if gnss is not None else (0.0, 0.0, 0.0),
-        dropouts=[(ref.stamps[0] + a, ref.stamps[0] + b) for a, b in windows],
+        lever_arm=gnss_cfg.lever_arm if is_bag(reference[0]) else (0.0, 0.0, 0.0),
     )
     results = []
     for path in estimates:
+        run = run_folder(path)
+        if origin_lla is not None:
+            origin, source = origin_lla, "--origin"
+        elif run is not None and run.origin is not None:
+            origin, source = run.origin, str(run.path / "map.json")
+        elif info is not None:
+            origin, source = meta_origin(info), str(meta)
+        else:
+            origin, source = None, "the first accepted fix"
+        ref, gnss = references.at(origin, source)
         est = read_trajectory(_estimate_file(path))
         _warn_skipped(path, est.excluded)
         est.name = path.name if path.is_dir() else path.stem
+        dropouts = [(ref.stamps[0] + a, ref.stamps[0] + b) for a, b in windows]
         try:
-            results.append(run_evaluation(est, ref, options, gnss))
+            results.append(
+                run_evaluation(
+                    est, ref, replace(options, dropouts=dropouts), gnss, run and run.gnss
+                )
+            )
         except ValueError as exc:
             raise SlamError(f"{path}: {exc}") from exc
+        mismatch = _origin_note(origin_lla, run) if gnss is not None else None
+        results[-1].notes += [mismatch] if mismatch else []
         for note in results[-1].notes:
             err_console.print(f"[yellow]note:[/] {path}: {note}", highlight=False, soft_wrap=True)
     with output(out, "evaluate", [*estimates, *reference], force) as staging:

@@ -19,7 +19,9 @@ def drive(speed: np.ndarray, yaw_rate: np.ndarray, rate: float = 10.0) -> Trajec
     t = 200.0 + np.arange(len(speed)) / rate
     yaw = np.cumsum(yaw_rate) / rate
     step = np.c_[np.cos(yaw), np.sin(yaw), np.zeros_like(yaw)] * speed[:, None] / rate
-    return Trajectory(t, np.cumsum(step, axis=0), Rotation.from_euler("z", yaw[:, None]), name="drive")
+    return Trajectory(
+        t, np.cumsum(step, axis=0), Rotation.from_euler("z", yaw[:, None]), name="drive"
+    )
 
 
 def pair(truth: Trajectory, seed: int = 3) -> tuple[Trajectory, Trajectory]:

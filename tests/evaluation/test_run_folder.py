@@ -1,0 +1,128 @@
+"""`slam evaluate RUN`: errors in the run's own ENU frame (map.json), outages as the run had them
+(the fixes it used, run.json and gnss_used.csv). The run folders are written by hand: a 20 s drive
+east at 1 m/s whose GNSS starts in RTK float, so the first RTK-fixed fix is 3 m down the row."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pymap3d
+import pytest
+from scipy.spatial.transform import Rotation
+from typer.testing import CliRunner
+
+from evaluation.files import write_tum
+from evaluation.trajectory import Trajectory
+from slam.cli import app
+from slam.gnss_factors import GnssMeasurement
+from slam.outputs.gnss_used import GNSS_USED, write_gnss_used
+from slam.outputs.map_json import write_map_json
+from tests.bagmaker import RawBag, fix_msg
+
+ORIGIN = (48.30, 11.60, 480.0)  # the first fix: where the mapper puts its ENU origin
+FLOAT_UNTIL = 3.0  # s of RTK float at the start
+T0 = 100.0
+
+
+def enu(t: np.ndarray) -> np.ndarray:
+    return np.c_[t - T0, np.zeros_like(t), np.zeros_like(t)]
+
+
+@pytest.fixture(scope="module")
+def bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Fixes at 5 Hz: RTK float (0.2 m) for the first 3 s, RTK fixed (1 cm) after."""
+    path = tmp_path_factory.mktemp("bag") / "run.bag"
+    with RawBag(path, "ros1") as writer:
+        for t in T0 + np.arange(0.0, 20.0, 0.2):
+            lat, lon, alt = pymap3d.enu2geodetic(*enu(np.array([t]))[0], *ORIGIN)
+            var = 0.04 if t < T0 + FLOAT_UNTIL else 1e-4
+            writer.write(
+                "/fix", "sensor_msgs/msg/NavSatFix", fix_msg(writer.ts, t, lat, lon, alt, 2, var), t
+            )
+    return path
+
+
+def run_folder(root: Path, bag: Path, used: np.ndarray, dropout: list[str]) -> Path:
+    """What `slam run` leaves: the true trajectory in ENU at ORIGIN, map.json, run.json and the
+    fixes it used."""
+    out = root / "run"
+    out.mkdir()
+    t = T0 + np.arange(0.0, 20.0 + 1e-9, 0.1)
+    write_tum(Trajectory(t, enu(t), Rotation.identity(len(t))), out / "trajectory_tum.txt")
+    points = np.zeros((1, 3))
+    write_map_json(out / "map.json", frame="enu", origin=ORIGIN, voxel_size=0.1, points=points)
+    write_gnss_used(
+        out / GNSS_USED,
+        [GnssMeasurement(float(s), enu(np.array([s]))[0], np.eye(3), 0, 0.0) for s in used],
+    )
+    report = {
+        "input": {"paths": [str(bag)]},
+        "frame": "enu",
+        "gnss": {"enabled": True, "dropout": dropout, "used": len(used), "used_file": GNSS_USED},
+    }
+    (out / "run.json").write_text(json.dumps(report))
+    return out
+
+
+def evaluate(args: list[str]) -> tuple[str, dict, str]:
+    out = Path(args[args.index("--out") + 1])
+    result = CliRunner().invoke(app, ["evaluate", *args, "--align", "none", "--no-plots"])
+    assert result.exit_code == 0, result.output
+    return (
+        result.output,
+        json.loads((out / "metrics.json").read_text()),
+        (out / "report.md").read_text(),
+    )
+
+
+def test_the_run_origin_is_the_evaluation_origin(bag: Path, tmp_path: Path) -> None:
+    """The first RTK-fixed fix is 3 m down the row: measured from there, the 3 m driven in RTK
+    float would be error."""
+    run = run_folder(tmp_path, bag, T0 + np.arange(0.0, 20.0, 0.2), [])
+    for estimate in (run, run / "trajectory_tum.txt"):
+        out = tmp_path / f"eval_{estimate.name}"
+        output, metrics, _ = evaluate([str(estimate), "--reference", str(bag), "--out", str(out)])
+        assert metrics["global_error"]["max"] < 0.01, output
+        assert "map.json" in output and metrics["notes"] == []
+
+
+def test_a_forced_origin_that_is_not_the_runs_is_said(bag: Path, tmp_path: Path) -> None:
+    run = run_folder(tmp_path, bag, T0 + np.arange(0.0, 20.0, 0.2), [])
+    other = pymap3d.enu2geodetic(3.0, 0.0, 0.0, *ORIGIN)
+    out = tmp_path / "eval"
+    output, metrics, report = evaluate(
+        [
+            str(run),
+            "--reference",
+            str(bag),
+            "--origin",
+            ",".join(map(str, other)),
+            "--out",
+            str(out),
+        ]
+    )
+    assert metrics["global_error"]["mean"] == pytest.approx(3.0, abs=0.01)
+    (note,) = metrics["notes"]
+    assert "3.000 m from the run's own ENU origin" in note and note in report
+    assert "note:" in output and "3.000 m from the run's own" in output
+
+
+def test_outages_are_those_of_the_run(bag: Path, tmp_path: Path) -> None:
+    """The run used GNSS only for its first and last 5 s (dropout time:5-15): one outage of 10 s,
+    whatever the reference, and the error binned by the time since the run's last fix."""
+    stamps = T0 + np.arange(0.0, 20.0, 0.2)
+    used = stamps[(stamps < T0 + 5.0) | (stamps >= T0 + 15.0)]
+    run = run_folder(tmp_path, bag, used, ["time:5-15"])
+    truth = tmp_path / "reference_tum.txt"
+    t = T0 + np.arange(0.0, 20.0 + 1e-9, 0.05)
+    write_tum(Trajectory(t, enu(t), Rotation.identity(len(t))), truth)
+    for reference in (truth, bag):
+        out = tmp_path / f"eval_{reference.name}"
+        _, metrics, report = evaluate([str(run), "--reference", str(reference), "--out", str(out)])
+        segments = metrics["segments"]
+        assert segments["outages"] == 1, reference
+        assert segments["longest_outage_s"] == pytest.approx(10.0 - 1.0, abs=0.3)
+        assert segments["since_loss"]["count"][1] > 0  # 5-10 s after the last fix
+        assert "the 50 fixes the run used, dropout time:5-15" in report
