@@ -165,7 +165,12 @@ def evaluate(
         float, typer.Option(help="Constant offset added to the estimates' stamps (s).")
     ] = 0.0,
     estimate_offset: Annotated[
-        bool, typer.Option("--estimate-offset", help="Estimate the time offset instead.")
+        bool,
+        typer.Option(
+            "--estimate-offset",
+            help="Estimate the time offset instead, with its 1-sigma; refused (left at 0) where "
+            "the drive cannot tell it, as a straight row at constant speed after alignment.",
+        ),
     ] = False,
     gnss_topic: Annotated[
         str | None, typer.Option(help="NavSatFix topic of a bag reference.")
@@ -185,7 +190,9 @@ def evaluate(
     origin: Annotated[
         str | None,
         typer.Option(
-            help="ENU origin lat,lon,alt (default: the first accepted fix that agrees with the others)."
+            help="ENU origin lat,lon,alt of a bag reference (default: a run's own, from its "
+            "map.json; else a simulator's meta.json; else the first accepted fix that agrees with "
+            "the others)."
         ),
     ] = None,
     max_speed: Annotated[
