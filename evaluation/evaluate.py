@@ -8,12 +8,14 @@ from typing import Any
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from evaluation.alignment import AlignMode, alignment
-from evaluation.association import Matched, associate, estimate_time_offset
+from evaluation.alignment import AlignMode, alignment, collinear
+from evaluation.association import Matched, associate
 from evaluation.evo_metrics import ape, rpe
 from evaluation.metrics import GlobalError, PerSecond, global_error, per_second, statistics
 from evaluation.reference import GnssEpochs
+from evaluation.run_folder import RunGnss
 from evaluation.segments import nearest_quality, split_errors, time_since_good
+from evaluation.time_offset import OffsetEstimate, estimate_time_offset
 from evaluation.trajectory import QUALITIES, Trajectory
 
 
@@ -50,6 +52,8 @@ class Evaluation:
     excluded: dict[str, int]  # reference epochs left out, by reason
     estimate_excluded: dict[str, int]  # estimate rows left out (a file's NaN rows), by reason
     to_reference: tuple[Rotation, np.ndarray]  # the alignment: estimate frame to reference frame
+    offset_estimate: OffsetEstimate | None = None  # when the offset was estimated
+    notes: list[str] = field(default_factory=list)  # one line each: what a reader must know
 
     def summary(self) -> dict[str, Any]:
         """What metrics.json holds (metres and seconds)."""
@@ -62,12 +66,14 @@ class Evaluation:
             "ape": self.ape,
             "rpe": self.rpe,
             "time_offset": self.time_offset,
+            "time_offset_estimate": self.offset_estimate and self.offset_estimate.summary(),
             "segments": self.segments,
             "alignment": self.options.align,
             "epochs": len(self.matched.ref),
             "duration_s": self.matched.ref.duration,
             "reference_excluded": self.excluded,
             "estimate_excluded": self.estimate_excluded,
+            "notes": self.notes,
         }
 
 
@@ -84,25 +90,40 @@ def antenna_track(est: Trajectory, lever_arm: tuple[float, float, float]) -> Tra
 
 
 def evaluate(
-    est: Trajectory, ref: Trajectory, options: EvaluationOptions, gnss: GnssEpochs | None = None
+    est: Trajectory,
+    ref: Trajectory,
+    options: EvaluationOptions,
+    gnss: GnssEpochs | None = None,
+    run_gnss: RunGnss | None = None,
 ) -> Evaluation:
-    """Every metric of `est` against `ref`."""
+    """Every metric of `est` against `ref`; outages are those of `run_gnss` when the estimate is a
+    run's, else those of the reference's GNSS."""
     est = antenna_track(est, options.lever_arm)
-    offset = options.time_offset
+    notes: list[str] = []
+    offset, found = options.time_offset, None
     if offset is None:
-        offset = estimate_time_offset(est, ref, max_gap=options.max_gap)
+        found = estimate_time_offset(est, ref, options.align, max_gap=options.max_gap)
+        offset = found.offset
+        if found.refused:
+            notes.append(f"time offset not estimated: {found.refused}")
     matched = associate(est, ref, options.max_gap, offset)
     r, t = alignment(matched.est, matched.ref, options.align, options.align_first)
     aligned = matched.est.transformed(r, t)
-    if options.align == "se3" and options.align_first is None:
+    line = options.align == "se3" and collinear(matched.est.positions, matched.ref.positions)
+    if line:
+        notes.append(
+            "se3 alignment of a straight drive: the rotation about its line is free, left at zero"
+        )
+    if options.align == "se3" and options.align_first is None and not line:
         aligned_ape = ape(matched.est, matched.ref, align_se3=True)  # exactly evo_ape -a
     else:
         aligned_ape = ape(aligned, matched.ref)
     result = Matched(matched.ref, aligned, matched.ref_index)
     err = global_error(aligned, matched.ref)
     ps = per_second(aligned, matched.ref, options.delta, options.max_gap)
-    good, quality = _good_fixes(err, matched.ref, gnss, options)
+    good, quality, source = _good_fixes(err, matched.ref, gnss, run_gnss, offset, options)
     segments = split_errors(err.stamps, err.horizontal, good, quality, options.outage_after)
+    segments["good_fixes"] = source
     return Evaluation(
         name=est.name,
         matched=result,
@@ -117,22 +138,34 @@ def evaluate(
         excluded=dict(ref.excluded),
         estimate_excluded=dict(est.excluded),
         to_reference=(r, t),
+        offset_estimate=found,
+        notes=notes,
     )
 
 
 def _good_fixes(
-    err: GlobalError, ref: Trajectory, gnss: GnssEpochs | None, options: EvaluationOptions
-) -> tuple[np.ndarray, np.ndarray | None]:
-    """Stamps of the good (RTK-fixed) fixes outside the dropouts, and each epoch's fix quality.
+    err: GlobalError,
+    ref: Trajectory,
+    gnss: GnssEpochs | None,
+    run_gnss: RunGnss | None,
+    offset: float,
+    options: EvaluationOptions,
+) -> tuple[np.ndarray, np.ndarray | None, str]:
+    """Stamps of the good fixes outside the dropouts, each epoch's fix quality, and what the good
+    fixes are: those the run used (on the reference's clock), else the reference's RTK-fixed ones.
     Without any GNSS information, every reference epoch counts as covered but for the dropouts."""
     fixed = QUALITIES.index("rtk_fixed")
+    quality = None
     if gnss is not None:
-        good = gnss.stamps[gnss.quality == fixed]
+        good, source = gnss.stamps[gnss.quality == fixed], "the reference's rtk_fixed fixes"
         quality = nearest_quality(err.stamps, gnss.stamps, gnss.quality)
     elif ref.quality is not None and np.any(ref.quality != QUALITIES.index("truth")):
         good, quality = ref.stamps[ref.quality == fixed], ref.quality
-    else:
-        good, quality = err.stamps, None  # a truth reference: GNSS lost only in the dropouts
+        source = "the reference's rtk_fixed epochs"
+    else:  # a truth reference: GNSS lost only in the dropouts
+        good, source = err.stamps, "every reference epoch (a truth reference)"
+    if run_gnss is not None:
+        good, source = run_gnss.stamps + offset, run_gnss.describe()
     for a, b in options.dropouts:
         good = good[(good < a) | (good > b)]
-    return good, quality
+    return good, quality, source
