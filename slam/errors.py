@@ -14,5 +14,8 @@ def is_interrupt(exc: BaseException) -> bool:
         if isinstance(current, KeyboardInterrupt):
             return True
         seen.add(id(current))
-        current = current.__cause__ or current.__context__
+        # the context of `raise ... from None` is suppressed: an exit the handler chose, not a
+        # Ctrl-C still on its way
+        hidden = current.__suppress_context__ and current.__cause__ is None
+        current = current.__cause__ or (None if hidden else current.__context__)
     return False

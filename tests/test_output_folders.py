@@ -196,3 +196,45 @@ def test_a_failure_inside_leaves_nothing_and_the_old_result(tmp_path: Path) -> N
         raise SlamError("a step failed")
     assert sorted(p.name for p in final.iterdir()) == [MARKER, "a.txt"]
     assert [p.name for p in tmp_path.iterdir()] == ["result"]
+
+
+def write_study_spec(folder: Path) -> Path:
+    bag = folder / "data" / "run.bag"
+    bag.parent.mkdir(parents=True)
+    write_sensor_bag(bag, "ros1", scans=2)
+    spec = folder / "specs" / "study.yaml"
+    spec.parent.mkdir()
+    spec.write_text(f"name: s\nbags: [{{path: {bag}}}]\nfilters: [none]\ngnss: [all]\n")
+    return spec
+
+
+def test_compare_refuses_a_foreign_folder_without_offering_a_force_it_lacks(
+    tmp_path: Path,
+) -> None:
+    spec = write_study_spec(tmp_path)
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("mine\n")
+    result = run("compare", spec, "--out", mine)
+    assert_one_line_error(result, str(mine), "notes.txt")
+    assert "--force" not in result.output
+    assert_one_line_error(run("compare", spec, "--out", spec.parent), "holds the input")
+
+
+def test_an_interrupted_study_says_in_one_line_what_it_keeps(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    spec = write_study_spec(tmp_path)
+    out = tmp_path / "study"
+
+    def interrupted_study(spec, out: Path, *args: object) -> None:
+        output_folder.claim_folder(out, "compare")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr("slam.cli.compare.run_study", interrupted_study)
+    result = run("compare", spec, "--out", out)
+    assert result.exit_code == 130
+    lines = [line for line in result.output.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith("interrupted: "), result.output
+    assert f"{out} keeps what was finished so far" in lines[0]
+    assert "nothing was written" not in lines[0]

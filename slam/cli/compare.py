@@ -68,15 +68,8 @@ def compare(
     per cell DIR/cells/ID/ (a `slam run` folder with metrics.json).
     """
     spec = load_spec(spec_file)
-    check_output(out, "compare", [spec_file])
-    try:
-        result = run_study(spec, out, scheduler, workers, console, cache)
-    except KeyboardInterrupt:
-        err_console.print(
-            "[yellow]interrupted[/]: finished cells are kept in "
-            f"{out / 'cells'}; run the same command again to go on"
-        )
-        raise typer.Exit(130) from None
+    check_output(out, "compare", [spec_file], forceable=False)
+    result = run_study(spec, out, scheduler, workers, console, cache)
     tables = write_tables(result.rows, out, spec.name)
     figures = plot_study(result.rows, out / "cells", out)
     done = len(result.rows) - len(result.failed)

@@ -57,9 +57,11 @@ def check_output(
     inputs: Sequence[Path] = (),
     force: bool = False,
     kind: str = "folder",
+    forceable: bool = True,
 ) -> None:
     """Refuse, with one line naming the path, every output that would lose a file the user had
-    or that cannot be written; `output` checks again when it starts writing."""
+    or that cannot be written; `output` checks again when it starts writing. `forceable`: the
+    command has a --force to offer in the message."""
     final = Path(final).expanduser()
     where = final.resolve()
     for given in inputs:
@@ -84,9 +86,8 @@ def check_output(
             return
         other = _marker_command(final)
         held = f"a `slam {other}` result" if other else f"other files ({_listing(final)})"
-        raise SlamError(
-            f"{final} holds {held}: choose a new folder, or --force to replace it as a whole"
-        )
+        offer = ", or --force to replace it as a whole" if forceable else ""
+        raise SlamError(f"{final} holds {held}: choose a new folder{offer}")
     if final.is_dir() and _marker_command(final) == command:
         return  # a ROS2 bag folder this command wrote
     if not force:
@@ -211,7 +212,7 @@ def claim_folder(final: Path, command: str, inputs: Sequence[Path] = ()) -> None
     checked as `output` checks it, but never replaced; it is created and marked as the
     command's, so that running the same command again goes on in it."""
     final = Path(final).expanduser()
-    check_output(final, command, inputs)
+    check_output(final, command, inputs, forceable=False)
     try:
         final.mkdir(parents=True, exist_ok=True)
         if _marker_command(final) != command:
@@ -219,3 +220,4 @@ def claim_folder(final: Path, command: str, inputs: Sequence[Path] = ()) -> None
             (final / MARKER).write_text(json.dumps(marker) + "\n")
     except OSError as exc:
         raise SlamError(f"{final}: cannot write there ({exc.strerror or exc})") from None
+    _events.append(f"{final} keeps what was finished so far; run the same command again to go on")
