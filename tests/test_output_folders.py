@@ -82,6 +82,8 @@ def test_other_files_are_refused_and_force_replaces_the_folder_whole(
     assert not (out / "mine.txt").exists() and (out / "room.json").exists()
     assert json.loads((out / MARKER).read_text())["command"] == "room"
     (out / "old_plot.png").write_bytes(b"from an earlier run")  # a file the new run does not write
+    marker = json.loads((out / MARKER).read_text())
+    (out / MARKER).write_text(json.dumps({**marker, "files": [*marker["files"], "old_plot.png"]}))
     result = run("room", room_scan, "--out", out)  # a previous room result: replaced, not merged
     assert result.exit_code == 0, result.output
     assert not (out / "old_plot.png").exists() and (out / "room.json").exists()
@@ -238,3 +240,23 @@ def test_an_interrupted_study_says_in_one_line_what_it_keeps(
     assert len(lines) == 1 and lines[0].startswith("interrupted: "), result.output
     assert f"{out} keeps what was finished so far" in lines[0]
     assert "nothing was written" not in lines[0]
+
+
+def test_a_previous_result_with_files_added_by_the_user_is_refused(
+    tmp_path: Path, room_scan: Path
+) -> None:
+    out = tmp_path / "out"
+    assert run("room", room_scan, "--out", out).exit_code == 0
+    (out / "notes.txt").write_text("mine\n")
+    before = snapshot(out)
+    result = run("room", room_scan, "--out", out)
+    assert_one_line_error(result, str(out), "did not write", "notes.txt", "--force")
+    assert snapshot(out) == before
+    final = tmp_path / "nested"
+    with output(final, "test") as staging:
+        (staging / "run").mkdir()
+        (staging / "run" / "a.txt").write_text("old")
+    (final / "run" / "eval").mkdir()  # e.g. `slam evaluate nested/run --out nested/run/eval`
+    with pytest.raises(SlamError, match="run/eval"), output(final, "test"):
+        pass
+    assert (final / "run" / "eval").is_dir()

@@ -38,8 +38,7 @@ def _is_within(path: Path, folder: Path) -> bool:
     return path == folder or folder in path.parents
 
 
-def _listing(folder: Path) -> str:
-    names = sorted(p.name for p in folder.iterdir())
+def _listing(names: list[str]) -> str:
     shown = ", ".join(names[:3])
     return shown + (f" and {len(names) - 3} more" if len(names) > 3 else "")
 
@@ -49,6 +48,26 @@ def _marker_command(folder: Path) -> str | None:
         return str(json.loads((folder / MARKER).read_text())["command"])
     except (OSError, ValueError, KeyError, TypeError):
         return None
+
+
+def _contents(folder: Path) -> list[str]:
+    """Every file and folder under `folder` but its marker, as relative paths (links not
+    followed)."""
+    found = []
+    for top, dirs, files in os.walk(folder):
+        here = Path(top).relative_to(folder)
+        found += [(here / name).as_posix() for name in dirs + files]
+    return sorted(set(found) - {MARKER})
+
+
+def _added(folder: Path) -> list[str]:
+    """What the user put into a previous result: the paths its marker does not list (a study's
+    marker lists none, for a study only grows)."""
+    try:
+        written = json.loads((folder / MARKER).read_text())["files"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return []
+    return [p for p in _contents(folder) if p not in set(written)]
 
 
 def check_output(
@@ -82,10 +101,18 @@ def check_output(
     if kind == "folder":
         if not final.is_dir():
             raise SlamError(f"{final} is a file, a folder is wanted: choose another output")
-        if not any(final.iterdir()) or force or _marker_command(final) == command:
-            return
         other = _marker_command(final)
-        held = f"a `slam {other}` result" if other else f"other files ({_listing(final)})"
+        added = _added(final) if other == command else []
+        if not any(final.iterdir()) or force or (other == command and not added):
+            return
+        if added:
+            held = f"files its `slam {command}` result did not write ({_listing(added)})"
+        else:
+            held = (
+                f"a `slam {other}` result"
+                if other
+                else f"other files ({_listing(sorted(p.name for p in final.iterdir()))})"
+            )
         offer = ", or --force to replace it as a whole" if forceable else ""
         raise SlamError(f"{final} holds {held}: choose a new folder{offer}")
     if final.is_dir() and _marker_command(final) == command:
@@ -180,7 +207,7 @@ def output(
         if not result.exists():
             raise SlamError(f"{final}: the command wrote nothing")
         if result.is_dir():
-            marker = {"command": command, "version": __version__}
+            marker = {"command": command, "version": __version__, "files": _contents(result)}
             (result / MARKER).write_text(json.dumps(marker) + "\n")
         with _signals_held():
             if kind != "in_place":
