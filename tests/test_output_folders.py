@@ -260,3 +260,17 @@ def test_a_previous_result_with_files_added_by_the_user_is_refused(
     with pytest.raises(SlamError, match="run/eval"), output(final, "test"):
         pass
     assert (final / "run" / "eval").is_dir()
+
+
+def test_an_output_through_a_link_replaces_the_linked_result_and_keeps_the_link(
+    tmp_path: Path, room_scan: Path
+) -> None:
+    target, link = tmp_path / "results" / "room", tmp_path / "latest"
+    assert run("room", room_scan, "--out", target).exit_code == 0
+    (target / "room.json").write_text("{}")  # stands for the previous result
+    link.symlink_to(target, target_is_directory=True)
+    result = run("room", room_scan, "--out", link)
+    assert result.exit_code == 0, result.output
+    assert link.is_symlink() and link.resolve() == target
+    assert json.loads((target / "room.json").read_text())["walls"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["latest", "results", "scans"]

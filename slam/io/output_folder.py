@@ -183,6 +183,8 @@ def output(
     """
     final = Path(final).expanduser()
     check_output(final, command, inputs, force, "path" if kind == "path" else "folder")
+    if final.is_symlink():
+        final = final.resolve()  # the user's link stays; what it points to is replaced
     try:
         final.parent.mkdir(parents=True, exist_ok=True)
         _clear_stale(final)
