@@ -1,4 +1,12 @@
-"""The one exception type that the command line reports as a single line with exit code 2."""
+"""The one exception type that the command line reports as a single line with exit code 2, and
+what a Ctrl-C is."""
+
+from __future__ import annotations
+
+import signal
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 
 class SlamError(Exception):
@@ -19,3 +27,24 @@ def is_interrupt(exc: BaseException) -> bool:
         hidden = current.__suppress_context__ and current.__cause__ is None
         current = current.__cause__ or (None if hidden else current.__context__)
     return False
+
+
+def ignore_ctrl_c() -> None:
+    """In a worker process: leave SIGINT to the command, which stops its workers itself."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+@contextmanager
+def workers_deaf_to_ctrl_c() -> Iterator[None]:
+    """Start worker processes inside: they inherit SIGINT ignored, from their first instant. A
+    Ctrl-C at the terminal reaches the whole process group, and a worker that took it would
+    print its own traceback; this way only the command hears it, and stops its workers. Keep it
+    short: a Ctrl-C inside is lost (one can only ignore a signal for a child, not hold it)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)

@@ -4,6 +4,7 @@ refused before any work, a previous result is replaced whole, an interrupt leave
 from __future__ import annotations
 
 import json
+import multiprocessing
 import os
 import signal
 from pathlib import Path
@@ -12,7 +13,7 @@ import pytest
 from typer.testing import CliRunner
 
 from slam.cli import app
-from slam.errors import SlamError
+from slam.errors import SlamError, workers_deaf_to_ctrl_c
 from slam.io import output_folder
 from slam.io.output_folder import MARKER, interrupt_message, output, reset_events
 from tests.bagmaker import write_sensor_bag
@@ -274,3 +275,19 @@ def test_an_output_through_a_link_replaces_the_linked_result_and_keeps_the_link(
     assert link.is_symlink() and link.resolve() == target
     assert json.loads((target / "room.json").read_text())["walls"]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["latest", "results", "scans"]
+
+
+def _exit_with_sigint_ignored() -> None:
+    os._exit(int(signal.getsignal(signal.SIGINT) == signal.SIG_IGN))
+
+
+def test_workers_started_under_the_guard_are_deaf_to_ctrl_c() -> None:
+    """A Ctrl-C at the terminal reaches the whole process group: a worker that took it would
+    print its own traceback, so only the command itself may see it, and stops its workers."""
+    context = multiprocessing.get_context("spawn")
+    with workers_deaf_to_ctrl_c():
+        child = context.Process(target=_exit_with_sigint_ignored)
+        child.start()
+    child.join(30)
+    assert child.exitcode == 1
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # and we still hear

@@ -11,6 +11,7 @@ from concurrent.futures import Future, ProcessPoolExecutor
 
 import numpy as np
 
+from slam.errors import workers_deaf_to_ctrl_c
 from slam.sim.config import SimConfig
 from slam.sim.lidar import Lidar
 from slam.sim.scene import Scene
@@ -49,7 +50,10 @@ def sweeps(
         workers, mp_context=context, initializer=_init_worker, initargs=(config.model_dump_json(),)
     ) as pool:
         pending: deque[Future] = deque()
-        submitted = 0
+        with workers_deaf_to_ctrl_c():  # the pool starts a process per submit, up to `workers`
+            for submitted in range(min(count, 2 * workers)):
+                pending.append(pool.submit(_sweep, submitted))
+        submitted = len(pending)
         while submitted < count or pending:
             while submitted < count and len(pending) < 2 * workers:
                 pending.append(pool.submit(_sweep, submitted))

@@ -26,6 +26,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 
 from slam import __version__
 from slam.config import load_config
+from slam.errors import ignore_ctrl_c
 from slam.io.atomic import atomic_path, remove_path
 from slam.io.output_folder import claim_folder
 from slam.study.cells import BagPlan, Cell, bag_plans, cells, gnss_scenarios, slug
@@ -80,6 +81,7 @@ def study_client(scheduler: str | None, workers: int | None) -> Iterator[Any]:
         ) as cluster,
         Client(cluster) as client,
     ):
+        client.run(ignore_ctrl_c)  # a Ctrl-C reaches the workers too: only we report it
         yield client
 
 

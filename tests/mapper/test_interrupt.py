@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import os
 import signal
 import subprocess
 import sys
 import time
 from pathlib import Path
+
+from slam.io.output_folder import output
 
 
 def test_ctrl_c_during_mapping_is_one_line_and_leaves_nothing(
@@ -27,3 +30,34 @@ def test_ctrl_c_during_mapping_is_one_line_and_leaves_nothing(
     lines = [line for line in stderr.splitlines() if line.strip() and "scans" not in line]
     assert lines == [f"interrupted: nothing new was written: {out} was not created"], stderr
     assert list(tmp_path.iterdir()) == []  # no staging folder left
+
+
+def test_ctrl_c_at_the_terminal_reaches_the_simulators_workers_and_prints_one_line(
+    tmp_path: Path,
+) -> None:
+    """A terminal's Ctrl-C goes to the whole process group: the pool's workers must stay quiet."""
+    out = tmp_path / "sim"
+    with output(out, "simulate") as staging:
+        (staging / "run.bag").write_bytes(b"the previous drive")
+    command = [sys.executable, "-m", "slam", "simulate", str(out), "--seconds", "3"]
+    command += ["--columns", "512", "--workers", "2"]
+    sim = subprocess.Popen(
+        command,
+        stderr=subprocess.PIPE,
+        stdout=subprocess.DEVNULL,
+        text=True,
+        start_new_session=True,
+    )
+    children = Path(f"/proc/{sim.pid}/task/{sim.pid}/children")
+    deadline = time.monotonic() + 60
+    while len(children.read_text().split()) < 3 and time.monotonic() < deadline:
+        assert sim.poll() is None, sim.communicate()  # 2 workers and the resource tracker
+        time.sleep(0.05)
+    time.sleep(0.5)  # the workers are importing: where a Ctrl-C of theirs shows a traceback
+    os.killpg(sim.pid, signal.SIGINT)
+    _, stderr = sim.communicate(timeout=60)
+    assert sim.returncode == 130, stderr
+    lines = [line for line in stderr.splitlines() if line.strip() and "scans" not in line]
+    assert lines == [f"interrupted: nothing new was written: {out} keeps its previous result"]
+    assert (out / "run.bag").read_bytes() == b"the previous drive"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["sim"]
