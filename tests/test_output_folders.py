@@ -291,3 +291,15 @@ def test_workers_started_under_the_guard_are_deaf_to_ctrl_c() -> None:
     child.join(30)
     assert child.exitcode == 1
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # and we still hear
+
+
+def test_a_trajectory_named_in_a_map2d_config_is_an_input_too(tmp_path: Path) -> None:
+    bag, data = tmp_path / "scout.bag", tmp_path / "data"
+    bag.write_bytes(b"a recording")
+    data.mkdir()
+    (data / "traj.txt").write_text("0 0 0 0 0 0 0 1\n")
+    config = tmp_path / "map2d.yaml"
+    config.write_text(f"trajectory: {data / 'traj.txt'}\n")
+    result = run("map2d", bag, "--config", config, "--out", data, "--force")
+    assert_one_line_error(result, "holds the input", "traj.txt")
+    assert (data / "traj.txt").exists()

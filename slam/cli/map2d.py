@@ -85,7 +85,7 @@ def map2d(
         resolution=resolution,
         dbscan={"eps": eps, "min_samples": min_samples},
     )
-    inputs = [*paths, *(p for p in (trajectory, config) if p is not None)]
+    inputs = [*paths, *(p for p in (cfg.trajectory, config) if p is not None)]  # also --config's
     with output(out, "map2d", inputs, force) as staging:
         with progress_bar("scans to the map") as update:
             result = build_map2d(paths, cfg, update)
