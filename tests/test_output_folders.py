@@ -303,3 +303,23 @@ def test_a_trajectory_named_in_a_map2d_config_is_an_input_too(tmp_path: Path) ->
     result = run("map2d", bag, "--config", config, "--out", data, "--force")
     assert_one_line_error(result, "holds the input", "traj.txt")
     assert (data / "traj.txt").exists()
+
+
+def test_a_sigterm_cleans_up_as_a_ctrl_c_does(
+    tmp_path: Path, room_scan: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    out = tmp_path / "out"
+    assert run("room", room_scan, "--out", out).exit_code == 0
+    before = snapshot(out)
+
+    def terminated(points, fitted, cfg, counts, staging: Path) -> None:
+        (staging / "room.json").write_text("{")
+        os.kill(os.getpid(), signal.SIGTERM)  # a scheduler's kill, a closed terminal's stop
+
+    monkeypatch.setattr("slam.cli.room.write_room", terminated)
+    result = run("room", room_scan, "--out", out)
+    assert result.exit_code == 130
+    assert f"{out} keeps its previous result" in result.output
+    assert snapshot(out) == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "scans"]  # no staging left
+    assert signal.getsignal(signal.SIGTERM) == signal.SIG_DFL

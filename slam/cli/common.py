@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import contextlib
 import functools
-from collections.abc import Callable
+import signal
+import threading
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Annotated, Any, TypeVar
 
@@ -28,6 +31,24 @@ class _State:
 state = _State()
 
 
+def _raise_interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
+
+
+@contextlib.contextmanager
+def _sigterm_as_ctrl_c() -> Iterator[None]:
+    """A SIGTERM (a kill, a scheduler's stop) unwinds as a Ctrl-C does, so that no half-written
+    output or held-aside previous result is left behind."""
+    if state.depth > 1 or threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, _raise_interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
 def reports_errors(func: F) -> F:
     """Turn a `SlamError` into one line on stderr and exit code 2 (a traceback with --debug), and
     a Ctrl-C into one line saying what the outputs hold, exit code 130."""
@@ -38,7 +59,8 @@ def reports_errors(func: F) -> F:
             reset_events()
         state.depth += 1
         try:
-            return func(*args, **kwargs)
+            with _sigterm_as_ctrl_c():
+                return func(*args, **kwargs)
         except SlamError as exc:
             if state.debug or state.depth > 1:
                 raise
