@@ -3,6 +3,7 @@ refused before any work, a previous result is replaced whole, an interrupt leave
 
 from __future__ import annotations
 
+import ctypes
 import json
 import multiprocessing
 import os
@@ -323,3 +324,19 @@ def test_a_sigterm_cleans_up_as_a_ctrl_c_does(
     assert snapshot(out) == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "scans"]  # no staging left
     assert signal.getsignal(signal.SIGTERM) == signal.SIG_DFL
+
+
+def test_a_ctrl_c_inside_an_exec_still_exits_130(
+    tmp_path: Path, room_scan: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Python 3.11 notes a KeyboardInterrupt that leaves an exec() (dataclasses make classes so,
+    at import) and at exit kills itself with SIGINT, whatever exit code was chosen."""
+    flag = ctypes.c_int.in_dll(ctypes.pythonapi, "_Py_UnhandledKeyboardInterrupt")
+
+    def interrupted_in_exec(*args: object) -> None:
+        exec("raise KeyboardInterrupt")
+
+    monkeypatch.setattr("slam.cli.room.write_room", interrupted_in_exec)
+    result = run("room", room_scan, "--out", tmp_path / "out")
+    assert result.exit_code == 130
+    assert flag.value == 0

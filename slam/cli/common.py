@@ -72,6 +72,9 @@ def reports_errors(func: F) -> F:
             err_console.print(
                 f"[yellow]interrupted[/]: {interrupt_message()}", highlight=False, soft_wrap=True
             )
+            # Python 3.11 notes a KeyboardInterrupt that left an exec() (dataclasses build their
+            # methods so, at import) and would end by SIGINT instead; an exec that ends clears it
+            exec("")
             raise typer.Exit(130) from None
         finally:
             state.depth -= 1
