@@ -1,4 +1,12 @@
-"""The one exception type that the command line reports as a single line with exit code 2."""
+"""The one exception type that the command line reports as a single line with exit code 2, and
+what a Ctrl-C is."""
+
+from __future__ import annotations
+
+import signal
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 
 class SlamError(Exception):
@@ -14,5 +22,29 @@ def is_interrupt(exc: BaseException) -> bool:
         if isinstance(current, KeyboardInterrupt):
             return True
         seen.add(id(current))
-        current = current.__cause__ or current.__context__
+        # the context of `raise ... from None` is suppressed: an exit the handler chose, not a
+        # Ctrl-C still on its way
+        hidden = current.__suppress_context__ and current.__cause__ is None
+        current = current.__cause__ or (None if hidden else current.__context__)
     return False
+
+
+def ignore_ctrl_c() -> None:
+    """In a worker process: leave SIGINT to the command, which stops its workers itself."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+@contextmanager
+def workers_deaf_to_ctrl_c() -> Iterator[None]:
+    """Start worker processes inside: they inherit SIGINT ignored, from their first instant. A
+    Ctrl-C at the terminal reaches the whole process group, and a worker that took it would
+    print its own traceback; this way only the command hears it, and stops its workers. Keep it
+    short: a Ctrl-C inside is lost (one can only ignore a signal for a child, not hold it)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)

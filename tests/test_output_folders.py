@@ -3,7 +3,9 @@ refused before any work, a previous result is replaced whole, an interrupt leave
 
 from __future__ import annotations
 
+import ctypes
 import json
+import multiprocessing
 import os
 import signal
 from pathlib import Path
@@ -12,7 +14,7 @@ import pytest
 from typer.testing import CliRunner
 
 from slam.cli import app
-from slam.errors import SlamError
+from slam.errors import SlamError, workers_deaf_to_ctrl_c
 from slam.io import output_folder
 from slam.io.output_folder import MARKER, interrupt_message, output, reset_events
 from tests.bagmaker import write_sensor_bag
@@ -82,6 +84,8 @@ def test_other_files_are_refused_and_force_replaces_the_folder_whole(
     assert not (out / "mine.txt").exists() and (out / "room.json").exists()
     assert json.loads((out / MARKER).read_text())["command"] == "room"
     (out / "old_plot.png").write_bytes(b"from an earlier run")  # a file the new run does not write
+    marker = json.loads((out / MARKER).read_text())
+    (out / MARKER).write_text(json.dumps({**marker, "files": [*marker["files"], "old_plot.png"]}))
     result = run("room", room_scan, "--out", out)  # a previous room result: replaced, not merged
     assert result.exit_code == 0, result.output
     assert not (out / "old_plot.png").exists() and (out / "room.json").exists()
@@ -196,3 +200,143 @@ def test_a_failure_inside_leaves_nothing_and_the_old_result(tmp_path: Path) -> N
         raise SlamError("a step failed")
     assert sorted(p.name for p in final.iterdir()) == [MARKER, "a.txt"]
     assert [p.name for p in tmp_path.iterdir()] == ["result"]
+
+
+def write_study_spec(folder: Path) -> Path:
+    bag = folder / "data" / "run.bag"
+    bag.parent.mkdir(parents=True)
+    write_sensor_bag(bag, "ros1", scans=2)
+    spec = folder / "specs" / "study.yaml"
+    spec.parent.mkdir()
+    spec.write_text(f"name: s\nbags: [{{path: {bag}}}]\nfilters: [none]\ngnss: [all]\n")
+    return spec
+
+
+def test_compare_refuses_a_foreign_folder_without_offering_a_force_it_lacks(
+    tmp_path: Path,
+) -> None:
+    spec = write_study_spec(tmp_path)
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("mine\n")
+    result = run("compare", spec, "--out", mine)
+    assert_one_line_error(result, str(mine), "notes.txt")
+    assert "--force" not in result.output
+    assert_one_line_error(run("compare", spec, "--out", spec.parent), "holds the input")
+
+
+def test_an_interrupted_study_says_in_one_line_what_it_keeps(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    spec = write_study_spec(tmp_path)
+    out = tmp_path / "study"
+
+    def interrupted_study(spec, out: Path, *args: object) -> None:
+        output_folder.claim_folder(out, "compare")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr("slam.cli.compare.run_study", interrupted_study)
+    result = run("compare", spec, "--out", out)
+    assert result.exit_code == 130
+    lines = [line for line in result.output.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith("interrupted: "), result.output
+    assert f"{out} keeps what was finished so far" in lines[0]
+    assert "nothing was written" not in lines[0]
+
+
+def test_a_previous_result_with_files_added_by_the_user_is_refused(
+    tmp_path: Path, room_scan: Path
+) -> None:
+    out = tmp_path / "out"
+    assert run("room", room_scan, "--out", out).exit_code == 0
+    (out / "notes.txt").write_text("mine\n")
+    before = snapshot(out)
+    result = run("room", room_scan, "--out", out)
+    assert_one_line_error(result, str(out), "did not write", "notes.txt", "--force")
+    assert snapshot(out) == before
+    final = tmp_path / "nested"
+    with output(final, "test") as staging:
+        (staging / "run").mkdir()
+        (staging / "run" / "a.txt").write_text("old")
+    (final / "run" / "eval").mkdir()  # e.g. `slam evaluate nested/run --out nested/run/eval`
+    with pytest.raises(SlamError, match="run/eval"), output(final, "test"):
+        pass
+    assert (final / "run" / "eval").is_dir()
+
+
+def test_an_output_through_a_link_replaces_the_linked_result_and_keeps_the_link(
+    tmp_path: Path, room_scan: Path
+) -> None:
+    target, link = tmp_path / "results" / "room", tmp_path / "latest"
+    assert run("room", room_scan, "--out", target).exit_code == 0
+    (target / "room.json").write_text("{}")  # stands for the previous result
+    link.symlink_to(target, target_is_directory=True)
+    result = run("room", room_scan, "--out", link)
+    assert result.exit_code == 0, result.output
+    assert link.is_symlink() and link.resolve() == target
+    assert json.loads((target / "room.json").read_text())["walls"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["latest", "results", "scans"]
+
+
+def _exit_with_sigint_ignored() -> None:
+    os._exit(int(signal.getsignal(signal.SIGINT) == signal.SIG_IGN))
+
+
+def test_workers_started_under_the_guard_are_deaf_to_ctrl_c() -> None:
+    """A Ctrl-C at the terminal reaches the whole process group: a worker that took it would
+    print its own traceback, so only the command itself may see it, and stops its workers."""
+    context = multiprocessing.get_context("spawn")
+    with workers_deaf_to_ctrl_c():
+        child = context.Process(target=_exit_with_sigint_ignored)
+        child.start()
+    child.join(30)
+    assert child.exitcode == 1
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # and we still hear
+
+
+def test_a_trajectory_named_in_a_map2d_config_is_an_input_too(tmp_path: Path) -> None:
+    bag, data = tmp_path / "scout.bag", tmp_path / "data"
+    bag.write_bytes(b"a recording")
+    data.mkdir()
+    (data / "traj.txt").write_text("0 0 0 0 0 0 0 1\n")
+    config = tmp_path / "map2d.yaml"
+    config.write_text(f"trajectory: {data / 'traj.txt'}\n")
+    result = run("map2d", bag, "--config", config, "--out", data, "--force")
+    assert_one_line_error(result, "holds the input", "traj.txt")
+    assert (data / "traj.txt").exists()
+
+
+def test_a_sigterm_cleans_up_as_a_ctrl_c_does(
+    tmp_path: Path, room_scan: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    out = tmp_path / "out"
+    assert run("room", room_scan, "--out", out).exit_code == 0
+    before = snapshot(out)
+
+    def terminated(points, fitted, cfg, counts, staging: Path) -> None:
+        (staging / "room.json").write_text("{")
+        os.kill(os.getpid(), signal.SIGTERM)  # a scheduler's kill, a closed terminal's stop
+
+    monkeypatch.setattr("slam.cli.room.write_room", terminated)
+    result = run("room", room_scan, "--out", out)
+    assert result.exit_code == 130
+    assert f"{out} keeps its previous result" in result.output
+    assert snapshot(out) == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "scans"]  # no staging left
+    assert signal.getsignal(signal.SIGTERM) == signal.SIG_DFL
+
+
+def test_a_ctrl_c_inside_an_exec_still_exits_130(
+    tmp_path: Path, room_scan: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Python 3.11 notes a KeyboardInterrupt that leaves an exec() (dataclasses make classes so,
+    at import) and at exit kills itself with SIGINT, whatever exit code was chosen."""
+    flag = ctypes.c_int.in_dll(ctypes.pythonapi, "_Py_UnhandledKeyboardInterrupt")
+
+    def interrupted_in_exec(*args: object) -> None:
+        exec("raise KeyboardInterrupt")
+
+    monkeypatch.setattr("slam.cli.room.write_room", interrupted_in_exec)
+    result = run("room", room_scan, "--out", tmp_path / "out")
+    assert result.exit_code == 130
+    assert flag.value == 0
