@@ -340,3 +340,19 @@ def test_a_ctrl_c_inside_an_exec_still_exits_130(
     result = run("room", room_scan, "--out", tmp_path / "out")
     assert result.exit_code == 130
     assert flag.value == 0
+
+
+def test_an_interrupted_demo_speaks_only_of_its_own_folder(tmp_path: Path) -> None:
+    """The demo's steps write inside its folder, held in place: an interrupt undoes them all,
+    and the message says so once, not step by step."""
+    final = tmp_path / "demo"
+    with output(final, "demo", kind="in_place"):
+        (final / "a.txt").write_text("old")
+    reset_events()
+    with pytest.raises(KeyboardInterrupt), output(final, "demo", kind="in_place"):
+        with output(final / "sim", "simulate") as staging:
+            (staging / "b.txt").write_text("new")
+        with output(final / "run", "run"):
+            raise KeyboardInterrupt
+    assert interrupt_message() == f"nothing new was written: {final} keeps its previous result"
+    assert sorted(p.name for p in final.iterdir()) == [MARKER, "a.txt"]

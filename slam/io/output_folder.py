@@ -22,12 +22,12 @@ from slam.errors import SlamError, is_interrupt
 from slam.io.atomic import remove_path
 
 MARKER = ".solarslam.json"
-_events: list[str] = []  # what this process did to its outputs, for the interrupt message
+_events: list[tuple[Path, str]] = []  # each output this process touched, and what it holds now
 
 
 def interrupt_message() -> str:
     """What the outputs look like after a Ctrl-C: each one complete, or as it was before."""
-    return "; ".join(_events) if _events else "nothing was written"
+    return "; ".join(text for _, text in _events) if _events else "nothing was written"
 
 
 def reset_events() -> None:
@@ -218,7 +218,7 @@ def output(
                 os.replace(result, final)
             remove_path(staging)
             committed = True
-            _events.append(f"{final} was written complete")
+            _events.append((final, f"{final} was written complete"))
     except BaseException as exc:
         if committed:
             raise  # an interrupt held back during the swap, landing after it
@@ -228,11 +228,11 @@ def output(
                 remove_path(final)
                 if held_aside:
                     os.replace(previous, final)
-                _events[:] = [e for e in _events if not e.startswith(f"{final}/")]
+                _events[:] = [e for e in _events if final not in e[0].parents]  # undone whole
             remove_path(staging)
         if is_interrupt(exc):
             kept = "keeps its previous result" if existed else "was not created"
-            _events.append(f"nothing new was written: {final} {kept}")
+            _events.append((final, f"nothing new was written: {final} {kept}"))
         raise
 
 
@@ -249,4 +249,6 @@ def claim_folder(final: Path, command: str, inputs: Sequence[Path] = ()) -> None
             (final / MARKER).write_text(json.dumps(marker) + "\n")
     except OSError as exc:
         raise SlamError(f"{final}: cannot write there ({exc.strerror or exc})") from None
-    _events.append(f"{final} keeps what was finished so far; run the same command again to go on")
+    _events.append(
+        (final, f"{final} keeps what was finished so far; run the same command again to go on")
+    )
