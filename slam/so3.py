@@ -19,10 +19,21 @@ def so3_exp(w):  # pragma: no cover - compiled
 
 @njit(cache=True)
 def so3_log(r):  # pragma: no cover - compiled
-    """The rotation vector of a rotation matrix (angles below pi, as between nearby poses)."""
-    cos = min(1.0, max(-1.0, (r[0, 0] + r[1, 1] + r[2, 2] - 1) / 2))
-    angle = np.arccos(cos)
+    """The rotation vector of a rotation matrix, over the whole range up to pi: the jump check
+    takes the log of deviations with no bound, where v / sin(angle) would divide noise by zero."""
     v = np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])
+    cos = (r[0, 0] + r[1, 1] + r[2, 2] - 1) / 2
+    sin = np.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) / 2
+    angle = np.arctan2(sin, cos)  # well conditioned at 0 and pi alike, unlike arccos
     if angle < 1e-8:
         return v / 2
-    return v * angle / (2 * np.sin(angle))
+    if cos > -0.5:
+        return v * angle / (2 * sin)
+    # near pi the axis is in the symmetric part, R + R^T = 2 cos I + 2 (1 - cos) k k^T; the
+    # antisymmetric part (2 sin k) only picks its sign
+    outer = ((r + r.T) / 2 - cos * np.eye(3)) / (1 - cos)
+    j = np.argmax(np.diag(outer))
+    axis = outer[:, j] / np.sqrt(outer[j, j])
+    if axis @ v < 0:
+        axis = -axis
+    return axis * angle
