@@ -41,15 +41,17 @@ def enu_alignment(
     measurements: Sequence[GnssMeasurement],
     distance: float,
 ) -> np.ndarray | None:
-    """Yaw and translation that put the trajectory's antenna on the fixes of its first `distance`
-    metres of fixes (all fixes when they span less); None with fewer than two fixes apart."""
+    """Yaw and translation that put the trajectory's antenna on its fixes up to the first one
+    `distance` metres from the first fix (all fixes when none is); None with fewer than two fixes
+    apart. The displacement, not the path length: RTK jitter adds centimetres of path a second
+    while the vehicle stands, and would end the fixes used before it drove off."""
     if len(measurements) < 2:
         return None
     enu = np.array([m.enu for m in measurements])
-    along = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(enu[:, :2], axis=0), axis=1))]
-    use = along <= distance
-    use[: int(np.searchsorted(along, distance)) + 1] = True  # the first fix past it too
-    if along[use][-1] < 0.5:
+    away = np.linalg.norm(enu[:, :2] - enu[0, :2], axis=1)
+    reached = np.flatnonzero(away >= distance)
+    use = np.arange(len(enu)) <= (reached[0] if reached.size else len(enu) - 1)
+    if away[use].max() < 0.5:
         return None  # standing still: no heading to be had
     rot, trans = yaw_translation(antenna_positions(poses, lever, measurements)[use], enu[use])
     out = np.eye(4)

@@ -89,3 +89,22 @@ def test_enu_alignment_from_the_first_metres_of_fixes() -> None:
     np.testing.assert_allclose(t[:3, 3], shift, atol=1e-6)
     standing = [GnssMeasurement(0.0, np.zeros(3), np.eye(3), i, 0.0) for i in range(5)]
     assert enu_alignment(poses, lever, standing, 5.0) is None  # no heading while standing
+
+
+def test_enu_alignment_waits_out_a_standstill_with_jitter() -> None:
+    """120 s standing with 2 cm of RTK jitter (metres of summed path), then driving off at 60
+    degrees: the heading comes from the drive; standing alone gives none."""
+    rng = np.random.default_rng(7)
+    standing, driving = 600, 50  # fixes at 5 Hz; the drive at 1 m/s
+    x = np.r_[np.zeros(standing), 0.2 * np.arange(1, driving + 1)]
+    poses = np.zeros((x.size, 4, 4))
+    poses[:] = np.eye(4)
+    poses[:, 0, 3] = x
+    turn = Rotation.from_euler("z", 60.0, degrees=True)
+    enu = turn.apply(poses[:, :3, 3]) + rng.normal(0.0, 0.02, (x.size, 3))
+    fixes = [GnssMeasurement(0.0, e, np.eye(3) * 4e-4, i, 0.0) for i, e in enumerate(enu)]
+    t = enu_alignment(poses, np.zeros(3), fixes, distance=10.0)
+    assert t is not None
+    yaw = np.degrees(Rotation.from_matrix(t[:3, :3]).as_euler("zyx")[0])
+    assert yaw == pytest.approx(60.0, abs=0.5)
+    assert enu_alignment(poses, np.zeros(3), fixes[:standing], 10.0) is None
