@@ -19,8 +19,8 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 from kiss_icp.config import KISSConfig
-from kiss_icp.kiss_icp import KissICP
 
+from slam.coarse_icp import CoarseIcp
 from slam.config.odometry import OdometryConfig
 from slam.degeneracy import local_hessian
 from slam.deskew import deskew
@@ -70,12 +70,11 @@ class Odometry:
     def __init__(self, config: OdometryConfig, sweep_period: float = 0.1) -> None:
         self.config = config
         self.sweep_period = sweep_period
-        self.icp = KissICP(kiss_config(config))
+        self.coarse = CoarseIcp(kiss_config(config))
         if config.threads > 0:  # the refinement's threads, as KISS-ICP's
             numba.set_num_threads(min(config.threads, numba.config.NUMBA_NUM_THREADS))
         self.gaussians = GaussianMap(config.refine_voxel, config.refine_radius)
         self.pose = np.eye(4)
-        self._kiss_previous = np.eye(4)
         self._step = np.eye(4)
         self.steps = 0
         self.forward = ForwardAxis(config.forward_axis, config.wheel_origin)
@@ -104,29 +103,28 @@ class Odometry:
             return OdometryStep(self._last_stamp, self.pose.copy(), np.zeros((0, 3)), None)
         stamp = self.pose_stamp(scan)
         guess = self._guess(prediction)
-        if guess is not None:
-            self.icp.last_delta = guess
+        motion = guess if guess is not None else self.coarse.motion
         timed = times is not None and self.config.deskew and np.ptp(times) > 0
         if timed and self._last_stamp is not None and stamp > self._last_stamp:
             # ours, on the true time scale (slam/deskew.py); KISS-ICP gets no times and so
             # leaves the points as they are
             reference = stamp - float(scan.sweep_start)
             duration = stamp - self._last_stamp
-            points = deskew(points, times, reference, duration, self.icp.last_delta)
+            points = deskew(points, times, reference, duration, motion)
         self._last_stamp = stamp
-        deskewed, _ = self.icp.register_frame(points, np.empty(0))
+        match = self.coarse.match(points, motion)
+        deskewed = match.frame
         if deskewed.shape[0] != points.shape[0]:  # a point deskewed onto the origin
             intensity = None
-        kiss = self.icp.last_pose
+        kiss = match.pose
         previous = self.pose
-        step = np.linalg.inv(self._kiss_previous) @ kiss  # KISS-ICP's step
+        step = np.linalg.inv(self.coarse.pose) @ kiss  # KISS-ICP's step
         if guess is not None and self._jumped(step, guess, rotation_only):
             step = guess  # the refinement starts from the prediction instead
-            kiss = self._kiss_previous @ guess
-            self.icp.last_pose = kiss  # and KISS-ICP goes on from there
+            kiss = match.guess  # and KISS-ICP takes the scan in there, not where it slipped to
             self.jumps += 1
+        self.coarse.keep(match, kiss)
         self.pose = previous @ step
-        self._kiss_previous = kiss.copy()
         hessian = None
         if self.config.refine:
             if len(self.gaussians):

@@ -1,5 +1,6 @@
 """A KISS-ICP step far from the prediction (a slip on a thin cloud) is replaced by the
-prediction; an ordinary correction is kept; on the first step only the rotation is predicted."""
+prediction, and KISS-ICP's map and threshold take the scan in as if it had found the prediction;
+an ordinary correction is kept; on the first step only the rotation is predicted."""
 
 from __future__ import annotations
 
@@ -7,9 +8,11 @@ import gtsam
 import numpy as np
 import pytest
 
+from slam.coarse_icp import CoarseMatch
 from slam.config.odometry import OdometryConfig
 from slam.io.records import Scan
 from slam.odometry import JUMP_SIGMAS, Odometry
+from tests.mapper.test_gaussian_map import box_scene
 
 MOTION = gtsam.Pose3.Expmap(np.array([0.0, 0.0, 0.02, 0.09, 0.0, 0.0])).matrix()
 
@@ -26,11 +29,14 @@ def second_step(
     odometry = Odometry(config)
     odometry.register(Scan(0.0, points))
 
-    def registered(frame: np.ndarray, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        odometry.icp.last_pose = odometry.icp.last_pose @ kiss_step
-        return frame, frame
+    match = odometry.coarse.match
 
-    odometry.icp.register_frame = registered
+    def matched(points: np.ndarray, motion: np.ndarray) -> CoarseMatch:
+        out = match(points, motion)
+        out.pose = odometry.coarse.pose @ kiss_step
+        return out
+
+    odometry.coarse.match = matched
     return odometry.register(Scan(0.1, points), MOTION, rotation_only).pose, odometry
 
 
@@ -39,7 +45,7 @@ def test_a_jump_is_replaced_by_the_prediction(off: np.ndarray) -> None:
     pose, odometry = second_step(MOTION @ off, OdometryConfig(refine=False))
     np.testing.assert_allclose(pose, MOTION, atol=1e-12)
     assert odometry.jumps == 1
-    np.testing.assert_allclose(odometry.icp.last_pose, MOTION, atol=1e-12)  # KISS-ICP follows
+    np.testing.assert_allclose(odometry.coarse.pose, MOTION, atol=1e-12)  # KISS-ICP follows
 
 
 def test_a_correction_within_the_bound_is_kept() -> None:
@@ -71,3 +77,34 @@ def test_the_first_step_leaves_the_translation_to_the_scan() -> None:
     prior = odometry._motion_prior(np.eye(4), MOTION, rotation_only=True)
     assert prior is not None and prior.sigma_translation == np.inf
     assert prior.sigma_rotation == config.motion_prior_rotation
+
+
+def test_a_replaced_step_leaves_kiss_icp_as_it_would_have_found_the_prediction() -> None:
+    """The real KISS-ICP, driving 0.1 m a scan; the fifth scan is seen from 0.5 m further on than
+    predicted, so its step is replaced. KISS-ICP's local map, threshold and motion must then be
+    those of a run whose matching found the predicted pose, and so must the next scan's pose: the
+    slipped copy of the scan is not left in the map that registers the next scans."""
+    world = box_scene()
+    slip = 4
+    scans = [world - [0.1 * i + (0.5 if i == slip else 0.0), 0.0, 0.0] for i in range(slip + 2)]
+    jumped, found = Odometry(OdometryConfig(refine=False)), Odometry(OdometryConfig(refine=False))
+    registration = found.coarse.kiss.registration
+    align = registration.align_points_to_map
+    for i, points in enumerate(scans):
+        if i == slip:  # this run's matching finds the prediction (its initial guess) instead
+            registration.align_points_to_map = lambda **kw: kw["initial_guess"]
+        elif i == slip + 1:
+            registration.align_points_to_map = align
+        prediction = offset(0.1) if i else None
+        poses = [o.register(Scan(0.1 * i, points), prediction).pose for o in (jumped, found)]
+        if i == slip:
+            assert (jumped.jumps, found.jumps) == (1, 0)
+            a, b = jumped.coarse.kiss, found.coarse.kiss
+            cloud_a, cloud_b = (np.sort(k.local_map.point_cloud(), axis=0) for k in (a, b))
+            np.testing.assert_allclose(cloud_a, cloud_b, atol=1e-9)
+            assert a.adaptive_threshold.get_threshold() == pytest.approx(
+                b.adaptive_threshold.get_threshold(), abs=1e-12
+            )
+            np.testing.assert_allclose(a.last_delta, b.last_delta, atol=1e-12)
+        np.testing.assert_allclose(poses[0], poses[1], atol=1e-9)
+    np.testing.assert_allclose(poses[0][:3, 3], [0.1 * (slip + 1), 0.0, 0.0], atol=0.02)
