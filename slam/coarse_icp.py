@@ -68,3 +68,8 @@ class CoarseIcp:
         kiss.local_map.update(match.downsampled, pose)
         kiss.last_delta = np.linalg.inv(kiss.last_pose) @ pose
         kiss.last_pose = pose
+
+    def carry(self, step: np.ndarray) -> None:
+        """Move on by `step` with no scan to match (none in range), as the odometry's pose does:
+        else the next match spans both intervals and is put on top of a pose already moved."""
+        self.kiss.last_pose = self.kiss.last_pose @ step

@@ -98,6 +98,7 @@ class Odometry:
         points, intensity, times = self._cropped(scan)
         if points.shape[0] < MIN_POINTS:  # nothing to match (all out of range): keep moving
             self.pose = self.pose @ self._step
+            self.coarse.carry(self._step)
             self.steps += 1
             self._last_stamp = self.pose_stamp(scan)
             return OdometryStep(self._last_stamp, self.pose.copy(), np.zeros((0, 3)), None)
