@@ -77,8 +77,22 @@ def _numbered_rows(path: Path) -> tuple[np.ndarray, np.ndarray]:
     try:
         data = np.loadtxt([line for _, line in numbered], comments="#", ndmin=2)
     except ValueError as exc:
-        raise SlamError(f"{path}: not a readable TUM or KITTI trajectory ({exc})") from exc
+        raise SlamError(f"{path}: {_first_bad_line(numbered)}") from exc
     return data, np.array([number for number, _ in numbered])
+
+
+def _first_bad_line(numbered: list[tuple[int, str]]) -> str:
+    """Which line numpy could not read, by the file's own line number (numpy counts rows)."""
+    first, width = numbered[0][0], len(numbered[0][1].split())
+    for number, line in numbered:
+        fields = line.split()
+        if len(fields) != width:
+            return f"line {number} has {len(fields)} columns, line {first} {width}"
+        try:
+            [float(v) for v in fields]
+        except ValueError:
+            return f"line {number} holds a value that is not a number"
+    return "not a readable TUM or KITTI trajectory"
 
 
 def _kitti_times(path: Path, times: Path | None, n: int) -> np.ndarray:

@@ -105,3 +105,20 @@ def test_non_finite_point_times_are_counted_not_a_span_of_nan(bad: float) -> Non
         text = str(error.value)
         assert "field 'time'" in text and "NaN or inf in 20 of 200 points" in text
         assert "input.time_field" in text and "nan" not in text
+
+
+@pytest.mark.parametrize(
+    "body,fragment",
+    [
+        ("1 0 0 0 0 0 0 1\n2 0 0 0 0 0 0 1 9\n", "line 4 has 9 columns, line 3 8"),
+        ("1 0 0 0 0 0 0 1\n2 0 abc 0 0 0 0 1\n", "line 4 holds a value that is not a number"),
+    ],
+)
+def test_an_unreadable_trajectory_line_is_named_by_the_files_own_number(
+    tmp_path: Path, body: str, fragment: str
+) -> None:
+    """Comments and blank lines count: the error names the line an editor shows."""
+    path = tmp_path / "est.txt"
+    path.write_text("# timestamp tx ty tz qx qy qz qw\n\n" + body)
+    result = run("evaluate", str(path), "--reference", str(path), "--out", str(tmp_path / "e"))
+    assert_one_line_error(result, "est.txt", fragment)
