@@ -356,3 +356,11 @@ def test_an_interrupted_demo_speaks_only_of_its_own_folder(tmp_path: Path) -> No
             raise KeyboardInterrupt
     assert interrupt_message() == f"nothing new was written: {final} keeps its previous result"
     assert sorted(p.name for p in final.iterdir()) == [MARKER, "a.txt"]
+
+
+def test_a_link_to_nothing_is_named_as_such(tmp_path: Path, room_scan: Path) -> None:
+    link = tmp_path / "out"
+    link.symlink_to(tmp_path / "gone")
+    result = run("room", room_scan, "--out", link)
+    assert_one_line_error(result, str(link), "is a link to nothing")
+    assert link.is_symlink() and not (tmp_path / "gone").exists()

@@ -98,6 +98,10 @@ def check_output(
         _check_writable(final)
         return
     _check_writable(final)
+    if not final.exists():
+        raise SlamError(
+            f"{final} is a link to nothing ({os.readlink(final)}): choose another output"
+        )
     if kind == "folder":
         if not final.is_dir():
             raise SlamError(f"{final} is a file, a folder is wanted: choose another output")
