@@ -47,6 +47,12 @@ def test_a_scan_older_than_the_last_is_skipped_and_counted() -> None:
 
 
 def test_a_scan_with_nothing_in_range_keeps_the_motion() -> None:
+    """Driving 0.1 m a scan, scan 5 has no point within max_range: it still gets a node, put
+    where the constant velocity carries it (0.5 m, not left at the previous 0.4 m), and it is
+    counted. The final pose alone cannot show this (the next scans' matching mends it), so
+    every node is checked, to 5 mm (the refinement is good to a millimetre on this box).
+    The double step after an empty scan (KISS-ICP's reference not carried on) is absorbed
+    by the refinement here; tests/mapper/test_odometry_range.py checks that exactly."""
     world = box_scene()
     scans = [Scan(100.0 + 0.1 * i, world - [0.1 * i, 0.0, 0.0]) for i in range(10)]
     scans[5] = Scan(100.5, np.array([[500.0, 0.0, 0.0]] * 200))  # all beyond max_range
@@ -54,4 +60,7 @@ def test_a_scan_with_nothing_in_range_keeps_the_motion() -> None:
     config.gnss.enabled = False
     result = Mapper(config).run(ListSource(scans))
     assert result.counts["nodes"] == 10
-    np.testing.assert_allclose(result.poses[-1][:3, 3], [0.9, 0.0, 0.0], atol=0.05)
+    assert result.counts["out_of_range_scans"] == 1
+    positions = np.array([pose[:3, 3] for pose in result.poses])
+    expected = np.array([[0.1 * i, 0.0, 0.0] for i in range(10)])
+    np.testing.assert_allclose(positions, expected, atol=0.005)
