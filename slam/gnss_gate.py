@@ -94,7 +94,9 @@ def _majority(
     """(N,) True for the largest chain of time-ordered fixes in which each is reachable from the
     one before. Runs of consecutive agreeing fixes are taken whole, so the chain is a longest path
     over the runs (few: one or two per outlier), joined where a run's last fix reaches the next
-    run's first."""
+    run's first. A run is also cut where the fixes stop for a while (more than three times their
+    usual interval): across an outage a bad run reaches the good fixes on either side, and taken
+    whole with them it would push out the good fixes on its other side."""
 
     def reachable(i: np.ndarray, j: np.ndarray) -> np.ndarray:
         distance = np.linalg.norm(pos[j] - pos[i], axis=1)
@@ -102,7 +104,10 @@ def _majority(
         return distance <= max_speed * (stamps[j] - stamps[i]) + slack
 
     n = len(stamps)
-    starts = np.r_[0, np.flatnonzero(~reachable(np.arange(n - 1), np.arange(1, n))) + 1]
+    step = np.diff(stamps)
+    outage = step > 3.0 * np.median(step) if n > 1 else np.zeros(0, dtype=bool)
+    cut = ~reachable(np.arange(n - 1), np.arange(1, n)) | outage
+    starts = np.r_[0, np.flatnonzero(cut) + 1]
     ends = np.r_[starts[1:] - 1, n - 1]
     best = ends - starts + 1  # fixes in the best chain that ends with each run
     before = np.full(len(starts), -1)
