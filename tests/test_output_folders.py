@@ -16,7 +16,7 @@ from typer.testing import CliRunner
 from slam.cli import app
 from slam.errors import SlamError, workers_deaf_to_ctrl_c
 from slam.io import output_folder
-from slam.io.output_folder import MARKER, interrupt_message, output, reset_events
+from slam.io.output_folder import MARKER, check_output, interrupt_message, output, reset_events
 from tests.bagmaker import write_sensor_bag
 from tests.planar.test_room import scan_room, write_ydlidar_csv
 from tests.test_cli_bad_input import assert_one_line_error
@@ -355,4 +355,43 @@ def test_an_interrupted_demo_speaks_only_of_its_own_folder(tmp_path: Path) -> No
         with output(final / "run", "run"):
             raise KeyboardInterrupt
     assert interrupt_message() == f"nothing new was written: {final} keeps its previous result"
+    assert sorted(p.name for p in final.iterdir()) == [MARKER, "a.txt"]
+
+
+def test_home_and_the_root_are_refused_even_with_force(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """--force replaces a folder whole, so it must never reach the user's home or a folder
+    above it (the root is above the current directory, and refused as such)."""
+    home = tmp_path / "home" / "user"
+    home.mkdir(parents=True)
+    (home / "thesis.tex").write_text("mine\n")
+    monkeypatch.setenv("HOME", str(home))
+    (tmp_path / "elsewhere").mkdir()
+    monkeypatch.chdir(tmp_path / "elsewhere")  # the current directory is not what refuses these
+    before = snapshot(tmp_path)
+    for out in (home, home.parent):
+        with pytest.raises(SlamError, match="is home or above it"):
+            check_output(out, "room", force=True)
+    with pytest.raises(SlamError, match="choose a new folder"):
+        check_output(Path("/"), "room", force=True)
+    assert snapshot(tmp_path) == before
+
+
+def test_only_the_staging_folders_of_dead_runs_are_cleared(tmp_path: Path) -> None:
+    """A run that died leaves its hidden staging folder: the next run removes it. A staging
+    folder whose process still runs (another run writing the same output) is left alone."""
+    dead = multiprocessing.get_context("spawn").Process(target=os.getpid)
+    dead.start()
+    dead.join(30)
+    final = tmp_path / "result"
+    stale = tmp_path / f".result.partial-{dead.pid}"
+    live = tmp_path / f".result.partial-{os.getppid()}"
+    for folder in (stale, live):
+        folder.mkdir()
+        (folder / "half.txt").write_text("half")
+    with output(final, "test") as staging:
+        (staging / "a.txt").write_text("new")
+    assert not stale.exists()
+    assert (live / "half.txt").read_text() == "half"
     assert sorted(p.name for p in final.iterdir()) == [MARKER, "a.txt"]
