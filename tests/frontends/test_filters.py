@@ -47,16 +47,21 @@ def scene(seed: int = 0) -> tuple[Scan, dict[str, np.ndarray]]:
 
 
 def test_none_and_crop() -> None:
+    """Range limits, and a body box reaching beyond min_range (else it has nothing to drop):
+    the ground inside it goes; with the box's floor raised above the ground, the ground under
+    the body stays (all three axes bound the box)."""
     scan, _ = scene()
     assert get_filter("none")(scan).all()
-    keep = get_filter(
-        "crop",
-        {"min_range": 2.0, "max_range": 10.0, "body_min": (-1, -1, -2), "body_max": (1, 1, 2)},
-    )(scan)
+    x, y, z = scan.points.T
     r = np.linalg.norm(scan.points, axis=1)
-    np.testing.assert_array_equal(
-        keep, (r >= 2) & (r <= 10) & ~np.all(np.abs(scan.points[:, :2]) <= 1, axis=1)
-    )
+    in_range = (r >= 1.0) & (r <= 10.0)
+    under_body = (np.abs(x) <= 3) & (np.abs(y) <= 1)
+    assert (in_range & under_body).sum() > 100  # ground returns the box is there to drop
+    for floor in (-2.0, -0.5):
+        body = {"body_min": (-3, -1, floor), "body_max": (3, 1, 2)}
+        keep = get_filter("crop", {"min_range": 1.0, "max_range": 10.0, **body})(scan)
+        np.testing.assert_array_equal(keep, in_range & ~(under_body & (z >= floor) & (z <= 2)))
+    assert keep[in_range & under_body].all()  # the raised box holds no ground
 
 
 def test_min_height() -> None:
