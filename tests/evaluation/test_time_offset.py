@@ -80,3 +80,36 @@ def test_se3_on_an_exactly_straight_drive_aligns_what_it_can() -> None:
     rotation, _ = result.to_reference
     np.testing.assert_allclose(rotation.as_rotvec(), [0, 0, -0.5], atol=1e-9)
     assert any("rotation about its line is free" in n for n in result.notes)
+
+
+def test_an_offset_between_the_grid_steps_is_found_by_the_parabola() -> None:
+    """The fine grid steps 5 ms; 102.3 ms lies between its points, and the parabola through
+    the best three finds it to a millisecond (the grid alone stops 2.3 ms short)."""
+    truth = row()
+    rng = np.random.default_rng(3)
+    ref = Trajectory(truth.stamps, truth.positions + rng.normal(0, 0.02, truth.positions.shape))
+    found = estimate_time_offset(truth.shifted(0.1023), ref, "none")
+    assert found.refused is None
+    assert found.offset == pytest.approx(-0.1023, abs=0.001)
+
+
+def test_the_uncertainty_grows_with_the_reference_noise() -> None:
+    """The 1-sigma is the residual over the root of the information: ten times the GNSS
+    noise, ten times the 1-sigma (both noises above the 1 cm floor)."""
+    truth = row()
+    stds = []
+    for noise in (0.02, 0.2):
+        rng = np.random.default_rng(3)
+        ref = Trajectory(
+            truth.stamps, truth.positions + rng.normal(0, noise, truth.positions.shape)
+        )
+        stds.append(estimate_time_offset(truth.shifted(-TRUE_OFFSET), ref, "none").std)
+    assert stds[1] / stds[0] == pytest.approx(10.0, rel=0.1)
+
+
+def test_an_offset_at_the_edge_of_the_search_is_refused() -> None:
+    """A clock 1.5 s off, searched over ±1 s: the best is at the edge, not the offset, so the
+    estimate is left unshifted and says why."""
+    truth = row()
+    found = estimate_time_offset(truth.shifted(1.5), truth, "none", search=1.0)
+    assert found.offset == 0.0 and "edge" in found.refused
