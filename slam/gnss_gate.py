@@ -105,7 +105,8 @@ def _majority(
 
     n = len(stamps)
     step = np.diff(stamps)
-    outage = step > 3.0 * np.median(step) if n > 1 else np.zeros(0, dtype=bool)
+    moving = step[step > 0]  # repeated stamps do not make the usual interval zero
+    outage = step > 3.0 * np.median(moving) if moving.size else np.zeros(n - 1, dtype=bool)
     cut = ~reachable(np.arange(n - 1), np.arange(1, n)) | outage
     starts = np.r_[0, np.flatnonzero(cut) + 1]
     ends = np.r_[starts[1:] - 1, n - 1]
