@@ -142,16 +142,26 @@ def test_filter_refuses_an_existing_file_and_force_replaces_it(tmp_path: Path) -
     assert target.read_bytes()[:13] == b"#ROSBAG V2.0\n"
 
 
+def _ctrl_c() -> None:
+    raise KeyboardInterrupt
+
+
+def _sigterm() -> None:
+    os.kill(os.getpid(), signal.SIGTERM)  # a scheduler's kill, a closed terminal's stop
+
+
+@pytest.mark.parametrize("stop", [_ctrl_c, _sigterm])
 def test_an_interrupt_while_writing_keeps_the_previous_result(
-    tmp_path: Path, room_scan: Path, monkeypatch: pytest.MonkeyPatch
+    tmp_path: Path, room_scan: Path, monkeypatch: pytest.MonkeyPatch, stop
 ) -> None:
+    """Ctrl-C, and SIGTERM alike: the old result whole, no staging left, one line."""
     out = tmp_path / "out"
     assert run("room", room_scan, "--out", out).exit_code == 0
     before = snapshot(out)
 
     def half_written(points, fitted, cfg, counts, staging: Path) -> None:
         (staging / "room.json").write_text("{")
-        raise KeyboardInterrupt
+        stop()
 
     monkeypatch.setattr("slam.cli.room.write_room", half_written)
     result = run("room", room_scan, "--out", out)
@@ -163,6 +173,7 @@ def test_an_interrupt_while_writing_keeps_the_previous_result(
     result = run("room", room_scan, "--out", fresh)
     assert f"{fresh} was not created" in result.output and not fresh.exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "scans"]
+    assert signal.getsignal(signal.SIGTERM) == signal.SIG_DFL
 
 
 def test_an_interrupt_during_the_swap_lands_after_it(
@@ -304,26 +315,6 @@ def test_a_trajectory_named_in_a_map2d_config_is_an_input_too(tmp_path: Path) ->
     result = run("map2d", bag, "--config", config, "--out", data, "--force")
     assert_one_line_error(result, "holds the input", "traj.txt")
     assert (data / "traj.txt").exists()
-
-
-def test_a_sigterm_cleans_up_as_a_ctrl_c_does(
-    tmp_path: Path, room_scan: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    out = tmp_path / "out"
-    assert run("room", room_scan, "--out", out).exit_code == 0
-    before = snapshot(out)
-
-    def terminated(points, fitted, cfg, counts, staging: Path) -> None:
-        (staging / "room.json").write_text("{")
-        os.kill(os.getpid(), signal.SIGTERM)  # a scheduler's kill, a closed terminal's stop
-
-    monkeypatch.setattr("slam.cli.room.write_room", terminated)
-    result = run("room", room_scan, "--out", out)
-    assert result.exit_code == 130
-    assert f"{out} keeps its previous result" in result.output
-    assert snapshot(out) == before
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "scans"]  # no staging left
-    assert signal.getsignal(signal.SIGTERM) == signal.SIG_DFL
 
 
 def test_a_ctrl_c_inside_an_exec_still_exits_130(

@@ -143,26 +143,14 @@ def test_the_default_gate_keeps_a_car_and_rejects_what_no_car_reaches() -> None:
     assert judge(t, lla, max_speed=MAX_SPEED)[40] == UNREACHABLE
 
 
-def test_after_an_outage_the_chain_goes_on_from_the_majority_not_the_last_run() -> None:
-    """Five multipath fixes 40 m north, then 10 s without fixes: the drive after the outage can
-    be reached from the bad run's last fix as well as from the good fixes before it. The chain
-    takes the longer predecessor (the 30 good fixes), not the latest (the 5 bad ones)."""
-    t, lla = drive()
-    t = np.r_[t[:35], t[35:] + 10.0]  # the outage after the bad run
-    lla = np.array(pymap3d.enu2geodetic(t, 0.0 * t, 0.0 * t, *ORIGIN)).T
-    for k in range(30, 35):
-        lla[k] = moved(lla[k], 0.0, 40.0)
-    reasons = judge(t, lla)
-    assert [k for k, why in enumerate(reasons) if why is not None] == list(range(30, 35))
-    assert {reasons[k] for k in range(30, 35)} == {UNREACHABLE}
-
-
-def test_before_an_outage_a_bad_run_does_not_cut_off_the_drive_after_it() -> None:
-    """The mirror case: 10 s without fixes, then five multipath fixes 40 m north that the last
-    good fix before the outage can reach, then the drive again. The bad run is rejected and
+@pytest.mark.parametrize("outage_at", [35, 30])
+def test_a_bad_run_beside_an_outage_is_rejected_and_the_drive_kept(outage_at: int) -> None:
+    """Five multipath fixes 40 m north, with 10 s without fixes right after them (35) or right
+    before them (30): across the outage the bad run is reachable from the good fixes on the
+    other side. The chain takes the longer predecessor (the majority), not the latest run, and
     both stretches of the drive are kept."""
     t, lla = drive()
-    t = np.r_[t[:30], t[30:] + 10.0]  # the outage before the bad run
+    t = np.r_[t[:outage_at], t[outage_at:] + 10.0]
     lla = np.array(pymap3d.enu2geodetic(t, 0.0 * t, 0.0 * t, *ORIGIN)).T
     for k in range(30, 35):
         lla[k] = moved(lla[k], 0.0, 40.0)
