@@ -45,7 +45,7 @@ def local_hessian(map_hessian: np.ndarray, pose: np.ndarray) -> np.ndarray:
 class Degeneracy:
     """The whitened Hessian's weakest direction: `smallest` < threshold means degenerate."""
 
-    smallest: float  # whitened eigenvalue (1 = as constrained as the calibrated sigma says)
+    smallest: float  # whitened eigenvalue per refined point (see `odometry.degeneracy_threshold`)
     direction: np.ndarray  # (6,) unit eigenvector, rotation then translation, sensor frame
     weakest_weight: float  # the weight its direction got in the odometry factor (1 = full)
 

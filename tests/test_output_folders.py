@@ -394,3 +394,37 @@ def test_only_the_staging_folders_of_dead_runs_are_cleared(tmp_path: Path) -> No
     assert not stale.exists()
     assert (live / "half.txt").read_text() == "half"
     assert sorted(p.name for p in final.iterdir()) == [MARKER, "a.txt"]
+
+
+def test_a_result_that_cannot_be_moved_in_keeps_both(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The previous result goes back, and the new one stays staged, named in the one line (a
+    full disk, another process making the folder meanwhile)."""
+    final = tmp_path / "result"
+    with output(final, "test") as staging:
+        (staging / "a.txt").write_text("old")
+    replace = os.replace
+
+    def refused_in(src: Path, dst: Path) -> None:
+        if Path(dst) == final and Path(src).name == "result":  # the new one, not the old
+            raise OSError(28, "No space left on device")
+        replace(src, dst)
+
+    monkeypatch.setattr(output_folder.os, "replace", refused_in)
+    with pytest.raises(SlamError, match="could not be moved in") as error:
+        with output(final, "test") as staging:
+            (staging / "b.txt").write_text("new")
+    assert sorted(p.name for p in final.iterdir()) == [MARKER, "a.txt"]
+    kept = next(tmp_path.glob(".result.partial-*"))
+    assert str(kept) in str(error.value) and (kept / "result" / "b.txt").read_text() == "new"
+
+
+def test_a_mount_point_is_refused_before_any_work(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A folder another file system is mounted on cannot be renamed: the result would be lost
+    at the end."""
+    monkeypatch.setattr(output_folder.os.path, "ismount", lambda p: Path(p) == tmp_path / "m")
+    with pytest.raises(SlamError, match="is a mount point"), output(tmp_path / "m", "test"):
+        raise AssertionError("the work started")

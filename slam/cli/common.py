@@ -35,18 +35,22 @@ def _raise_interrupt(signum: int, frame: object) -> None:
     raise KeyboardInterrupt
 
 
+STOPS = (signal.SIGTERM, signal.SIGHUP)  # a kill or a scheduler's stop; a closed terminal
+
+
 @contextlib.contextmanager
 def _sigterm_as_ctrl_c() -> Iterator[None]:
-    """A SIGTERM (a kill, a scheduler's stop) unwinds as a Ctrl-C does, so that no half-written
-    output or held-aside previous result is left behind."""
+    """A SIGTERM or SIGHUP unwinds as a Ctrl-C does, so that no half-written output or
+    held-aside previous result is left behind."""
     if state.depth > 1 or threading.current_thread() is not threading.main_thread():
         yield
         return
-    previous = signal.signal(signal.SIGTERM, _raise_interrupt)
+    previous = [signal.signal(s, _raise_interrupt) for s in STOPS]
     try:
         yield
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for s, handler in zip(STOPS, previous, strict=True):
+            signal.signal(s, handler)
 
 
 def reports_errors(func: F) -> F:

@@ -3,8 +3,9 @@
 The rule for every command that writes: a path that does not exist is created; a folder that
 holds a previous result of the same command (it carries a marker file) is replaced as a whole;
 anything else (a folder with other files, an input, the current directory, a file where a folder
-is wanted) is refused before the work starts. `force` replaces a non-empty folder or an existing
-file, never an input, the current directory, the home folder or the root.
+is wanted) is refused before the work starts. `force` replaces a non-empty folder (or, for a
+command that writes a file, an existing file), never an input, the current directory, the home
+folder or the root.
 """
 
 from __future__ import annotations
@@ -79,8 +80,9 @@ def check_output(
     forceable: bool = True,
 ) -> None:
     """Refuse, with one line naming the path, every output that would lose a file the user had
-    or that cannot be written; `output` checks again when it starts writing. `forceable`: the
-    command has a --force to offer in the message."""
+    or that cannot be written. A command calls it before its work when it writes its output
+    only at the end; `output` calls it on entry. `forceable`: the command has a --force to offer
+    in the message."""
     final = Path(final).expanduser()
     where = final.resolve()
     for given in inputs:
@@ -149,13 +151,13 @@ def _clear_stale(final: Path) -> None:
 
 @contextmanager
 def _signals_held() -> Iterator[None]:
-    """Hold SIGINT and SIGTERM back for the swap, so an interrupt lands before or after it (any
+    """Hold SIGINT, SIGTERM and SIGHUP back for the swap, so an interrupt lands before or after it (any
     thread may receive a signal, so the handlers are swapped, not the thread's signal mask)."""
     if threading.current_thread() is not threading.main_thread():
         yield  # only the main thread receives Python's signals
         return
     received: list[int] = []
-    held = [signal.SIGINT, signal.SIGTERM]
+    held = [signal.SIGINT, signal.SIGTERM, signal.SIGHUP]
     previous = [signal.getsignal(s) for s in held]
     for s in held:
         signal.signal(s, lambda signum, frame: received.append(signum))
@@ -189,6 +191,11 @@ def output(
     check_output(final, command, inputs, force, "path" if kind == "path" else "folder")
     if final.is_symlink():
         final = final.resolve()  # the user's link stays; what it points to is replaced
+    if os.path.ismount(final):
+        raise SlamError(
+            f"{final} is a mount point: a result cannot be swapped in there whole; "
+            "give a new folder inside it"
+        )
     try:
         final.parent.mkdir(parents=True, exist_ok=True)
         _clear_stale(final)
@@ -200,7 +207,7 @@ def output(
     existed = final.exists() or final.is_symlink()
     previous = staging / ".previous"
     result = final if kind == "in_place" else staging / final.name
-    committed = False
+    committed = staged_kept = False
     try:
         if kind == "in_place":
             with _signals_held():
@@ -217,9 +224,14 @@ def output(
             (result / MARKER).write_text(json.dumps(marker) + "\n")
         with _signals_held():
             if kind != "in_place":
-                if existed:
-                    os.replace(final, previous)
-                os.replace(result, final)
+                try:
+                    _swap_in(result, final, previous)
+                except OSError as exc:
+                    staged_kept = True
+                    raise SlamError(
+                        f"{final}: the new result could not be moved in ({exc.strerror or exc}); "
+                        f"it is kept in {staging}, the previous result is where it was"
+                    ) from None
             remove_path(staging)
             committed = True
             _events.append((final, f"{final} was written complete"))
@@ -233,10 +245,25 @@ def output(
                 if held_aside:
                     os.replace(previous, final)
                 _events[:] = [e for e in _events if final not in e[0].parents]  # undone whole
-            remove_path(staging)
+            if not staged_kept:
+                remove_path(staging)
         if is_interrupt(exc):
             kept = "keeps its previous result" if existed else "was not created"
             _events.append((final, f"nothing new was written: {final} {kept}"))
+        raise
+
+
+def _swap_in(result: Path, final: Path, previous: Path) -> None:
+    """Move `result` to `final`, what was there aside to `previous` first; if the move fails,
+    what was there goes back (another process may have made `final` meanwhile: judged now)."""
+    had = final.exists() or final.is_symlink()
+    if had:
+        os.replace(final, previous)
+    try:
+        os.replace(result, final)
+    except OSError:
+        if had:
+            os.replace(previous, final)
         raise
 
 
