@@ -150,11 +150,15 @@ def _sigterm() -> None:
     os.kill(os.getpid(), signal.SIGTERM)  # a scheduler's kill, a closed terminal's stop
 
 
-@pytest.mark.parametrize("stop", [_ctrl_c, _sigterm])
+def _sighup() -> None:
+    os.kill(os.getpid(), signal.SIGHUP)  # the terminal closed, the ssh session dropped
+
+
+@pytest.mark.parametrize("stop", [_ctrl_c, _sigterm, _sighup])
 def test_an_interrupt_while_writing_keeps_the_previous_result(
     tmp_path: Path, room_scan: Path, monkeypatch: pytest.MonkeyPatch, stop
 ) -> None:
-    """Ctrl-C, and SIGTERM alike: the old result whole, no staging left, one line."""
+    """Ctrl-C, SIGTERM and SIGHUP alike: the old result whole, no staging left, one line."""
     out = tmp_path / "out"
     assert run("room", room_scan, "--out", out).exit_code == 0
     before = snapshot(out)
@@ -174,6 +178,7 @@ def test_an_interrupt_while_writing_keeps_the_previous_result(
     assert f"{fresh} was not created" in result.output and not fresh.exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "scans"]
     assert signal.getsignal(signal.SIGTERM) == signal.SIG_DFL
+    assert signal.getsignal(signal.SIGHUP) == signal.SIG_DFL
 
 
 def test_an_interrupt_during_the_swap_lands_after_it(
