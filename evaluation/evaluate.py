@@ -121,7 +121,7 @@ def evaluate(
     result = Matched(matched.ref, aligned, matched.ref_index)
     err = global_error(aligned, matched.ref)
     ps = per_second(aligned, matched.ref, options.delta, options.max_gap)
-    good, quality, source = _good_fixes(err, matched.ref, gnss, run_gnss, offset, options)
+    good, quality, source = _good_fixes(err, matched.ref, gnss, run_gnss, options)
     segments = split_errors(err.stamps, err.horizontal, good, quality, options.outage_after)
     segments["good_fixes"] = source
     return Evaluation(
@@ -148,11 +148,12 @@ def _good_fixes(
     ref: Trajectory,
     gnss: GnssEpochs | None,
     run_gnss: RunGnss | None,
-    offset: float,
     options: EvaluationOptions,
 ) -> tuple[np.ndarray, np.ndarray | None, str]:
     """Stamps of the good fixes outside the dropouts, each epoch's fix quality, and what the good
-    fixes are: those the run used (on the reference's clock), else the reference's RTK-fixed ones.
+    fixes are: those the run used, else the reference's RTK-fixed ones. The run's fixes keep their
+    stamps: they are GNSS stamps, on the reference's clock already (the bag's GNSS, or the
+    simulator's truth beside it); the time offset is the estimate's (its LiDAR clock), not theirs.
     Without any GNSS information, every reference epoch counts as covered but for the dropouts."""
     fixed = QUALITIES.index("rtk_fixed")
     quality = None
@@ -165,7 +166,7 @@ def _good_fixes(
     else:  # a truth reference: GNSS lost only in the dropouts
         good, source = err.stamps, "every reference epoch (a truth reference)"
     if run_gnss is not None:
-        good, source = run_gnss.stamps + offset, run_gnss.describe()
+        good, source = run_gnss.stamps, run_gnss.describe()
     for a, b in options.dropouts:
         good = good[(good < a) | (good > b)]
     return good, quality, source

@@ -13,7 +13,10 @@ import pytest
 from scipy.spatial.transform import Rotation
 from typer.testing import CliRunner
 
+from evaluation.evaluate import EvaluationOptions
+from evaluation.evaluate import evaluate as evaluate_run
 from evaluation.files import write_tum
+from evaluation.run_folder import RunGnss
 from evaluation.trajectory import Trajectory
 from slam.cli import app
 from slam.gnss_factors import GnssMeasurement
@@ -126,3 +129,23 @@ def test_outages_are_those_of_the_run(bag: Path, tmp_path: Path) -> None:
         assert segments["longest_outage_s"] == pytest.approx(10.0 - 1.0, abs=0.3)
         assert segments["since_loss"]["count"][1] > 0  # 5-10 s after the last fix
         assert "the 50 fixes the run used, dropout time:5-15" in report
+
+
+def test_the_time_offset_moves_the_estimate_not_the_runs_fixes() -> None:
+    """The LiDAR clock runs 2 s behind the GNSS: the offset brings the estimate onto the
+    reference's clock, while the fixes the run used are GNSS stamps on that clock already, so the
+    outage (dropout time:5-15) still starts 5 s in, not 7 s."""
+    t = T0 + np.arange(0.0, 20.0 + 1e-9, 0.1)
+    truth = Trajectory(t, enu(t), Rotation.identity(len(t)))
+    lidar = Trajectory(t - 2.0, enu(t), Rotation.identity(len(t)))
+    stamps = T0 + np.arange(0.0, 20.0, 0.2)
+    used = RunGnss(stamps[(stamps < T0 + 5.0) | (stamps >= T0 + 15.0)], ["time:5-15"])
+    result = evaluate_run(
+        lidar, truth, EvaluationOptions(align="none", time_offset=2.0), run_gnss=used
+    )
+    since = dict(
+        zip(np.round(result.matched.ref.stamps - T0, 1), result.since_good_fix, strict=True)
+    )
+    assert since[0.0] == 0.0 and since[15.0] == 0.0
+    assert since[6.0] == pytest.approx(6.0 - 4.8)  # 1.2 s after the last fix, at 4.8 s
+    assert result.global_error.horizontal.max() < 1e-6
