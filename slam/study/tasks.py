@@ -15,11 +15,12 @@ import numpy as np
 from evaluation.evaluate import Evaluation, EvaluationOptions, evaluate
 from evaluation.files import read_trajectory, write_tum
 from evaluation.reference import GnssReferenceConfig, load_reference
+from evaluation.run_folder import run_folder
 from frontends.chain import chain_from_names, split_names
 from slam.backend import FrontEnd, MapperResult, solve
 from slam.config import SlamConfig
 from slam.errors import SlamError
-from slam.gnss_dropout import GnssDropout, TimeWindow
+from slam.gnss_dropout import GnssDropout
 from slam.io.atomic import atomic_path
 from slam.io.open_source import open_source
 from slam.mapper import Mapper
@@ -143,7 +144,7 @@ def run_cell(
     }
     with atomic_path(cells_dir / cell.id) as tmp:
         points = write_outputs(result, config, tmp, report)
-        evaluation = _evaluate(tmp, result, bag, config, dropout, spec.align)
+        evaluation = _evaluate(tmp, result, bag, config, spec.align)
         summary = evaluation.summary()
         (tmp / "metrics.json").write_text(json.dumps(summary, indent=2))
         _write_picture_data(tmp, evaluation, points)
@@ -190,34 +191,25 @@ def _plain(value: Any) -> Any:
 
 
 def _evaluate(
-    folder: Path,
-    result: MapperResult,
-    bag: BagInput,
-    config: SlamConfig,
-    dropout: GnssDropout,
-    align: str,
+    folder: Path, result: MapperResult, bag: BagInput, config: SlamConfig, align: str
 ) -> Evaluation:
     """The cell's trajectory against the bag's reference: a TUM file, else the bag's own RTK
-    fixes in the run's ENU frame (same origin, so no offset is mistaken for error)."""
+    fixes in the run's ENU frame (same origin, so no offset is mistaken for error). Outages are
+    the run's, as `slam evaluate cells/ID` has them: the fixes it used (gnss_used.csv, after its
+    time, region and periodic dropouts and its gate), from the run folder just written."""
     lever = tuple(config.gnss.lever_arm or (0.0, 0.0, 0.0))
     meta = simulator_meta(bag.paths[0])
     origin = result.origin or (meta_origin(meta) if meta is not None else None)
     sources = list(bag.reference) or list(bag.paths)
     ref, gnss = load_reference(sources, GnssReferenceConfig(None, origin, lever_arm=lever))
-    start = float(result.stamps[0])
-    windows = [
-        (start + rule.start, start + min(rule.end, 1e12))
-        for rule in dropout.rules
-        if isinstance(rule, TimeWindow)
-    ]
     options = EvaluationOptions(
         align=("none" if result.frame == "enu" else "start") if align == "auto" else align,  # type: ignore[arg-type]
         lever_arm=lever if gnss is not None else (0.0, 0.0, 0.0),
-        dropouts=windows,
     )
+    run = run_folder(folder)
     estimate = read_trajectory(folder / "trajectory_tum.txt")
     estimate.name = folder.name
-    return evaluate(estimate, ref, options, gnss)
+    return evaluate(estimate, ref, options, gnss, run and run.gnss)
 
 
 def _error_at_outage_end(evaluation: Evaluation, cell: Cell, result: MapperResult) -> float | None:

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pymap3d
@@ -19,9 +20,12 @@ from evaluation.files import write_tum
 from evaluation.run_folder import RunGnss
 from evaluation.trajectory import Trajectory
 from slam.cli import app
+from slam.config import SlamConfig
 from slam.gnss_factors import GnssMeasurement
 from slam.outputs.gnss_used import GNSS_USED, write_gnss_used
 from slam.outputs.map_json import write_map_json
+from slam.study.cells import BagInput
+from slam.study.tasks import _evaluate as study_evaluate
 from tests.bagmaker import RawBag, fix_msg
 
 ORIGIN = (48.30, 11.60, 480.0)  # the first fix: where the mapper puts its ENU origin
@@ -149,3 +153,18 @@ def test_the_time_offset_moves_the_estimate_not_the_runs_fixes() -> None:
     assert since[0.0] == 0.0 and since[15.0] == 0.0
     assert since[6.0] == pytest.approx(6.0 - 4.8)  # 1.2 s after the last fix, at 4.8 s
     assert result.global_error.horizontal.max() < 1e-6
+
+
+def test_a_study_cell_has_the_outages_of_its_run(bag: Path, tmp_path: Path) -> None:
+    """A study cell's metrics.json and `slam evaluate cells/ID` agree: a periodic dropout
+    (GNSS 0-10 s, none 10-20 s) is an outage of the cell, though no time window says so."""
+    stamps = T0 + np.arange(0.0, 20.0, 0.2)
+    run = run_folder(tmp_path, bag, stamps[stamps < T0 + 10.0], ["periodic:20/10"])
+    result = SimpleNamespace(origin=ORIGIN, stamps=stamps, frame="enu")
+    cell_bag = BagInput("run", (bag,), (), None, False, "")
+    evaluation = study_evaluate(run, result, cell_bag, SlamConfig(), "auto")  # type: ignore[arg-type]
+    segments = evaluation.summary()["segments"]
+    assert segments["good_fixes"] == "the 50 fixes the run used, dropout periodic:20/10"
+    assert segments["longest_outage_s"] == pytest.approx(10.0 - 1.0, abs=0.3)
+    _, metrics, _ = evaluate([str(run), "--reference", str(bag), "--out", str(tmp_path / "eval")])
+    assert metrics["segments"] == segments
