@@ -10,19 +10,20 @@ the outage analysis, where a fix the gate rejects is no good fix.
 from __future__ import annotations
 
 from collections import Counter
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 import pymap3d
 
 from evaluation.files import read_trajectory
 from evaluation.trajectory import QUALITIES, Trajectory
-from slam.config import GnssConfig
+from slam.config import GnssConfig, SlamConfig
 from slam.config.input import InputConfig
 from slam.errors import SlamError
 from slam.gnss_factors import position_std
-from slam.gnss_gate import MAX_SPEED, gate_fixes
+from slam.gnss_gate import gate_fixes
 from slam.io.kitti import find_kitti_root
 from slam.io.open_source import open_source
 from slam.io.records import STATUS_FIX, STATUS_GBAS_FIX, GnssFix
@@ -35,7 +36,16 @@ class GnssReferenceConfig:
     qualities: tuple[str, ...] = ("rtk_fixed",)
     fixed_std: float = 0.05  # m: a GBAS fix with a larger horizontal std is RTK float
     lever_arm: tuple[float, float, float] = (0.0, 0.0, 0.0)  # antenna in the estimate's body frame
-    max_speed: float = MAX_SPEED  # m/s: the gate's speed, as the mapper's gnss.max_speed
+    gate: GnssConfig = field(default_factory=GnssConfig)  # the mapper's gate: speed, slack, stds
+    stamp_source: Literal["header", "record"] = "header"  # as the mapper's input.stamp_source
+
+    def as_run(self, config: SlamConfig, max_speed: float | None = None) -> GnssReferenceConfig:
+        """The bag's GNSS read as the run made with `config` read it: its stamps (so that they
+        are on the clock of its trajectory and gnss_used.csv), its topic unless one is given, and
+        its gate (its gnss.max_speed unless `max_speed` is given)."""
+        gate = config.gnss.model_copy(update={} if max_speed is None else {"max_speed": max_speed})
+        topic = self.topic or config.input.gnss_topic
+        return replace(self, topic=topic, gate=gate, stamp_source=config.input.stamp_source)
 
 
 @dataclass
@@ -59,7 +69,8 @@ def fix_quality(fix: GnssFix, fixed_std: float) -> str:
 def gnss_reference(bag: list[Path], config: GnssReferenceConfig) -> tuple[Trajectory, GnssEpochs]:
     """The accepted fixes as a reference trajectory (ENU), and all fixes with their quality."""
     fixes: list[GnssFix] = []
-    with open_source(bag, InputConfig(gnss_topic=config.topic)) as source:
+    opening = InputConfig(gnss_topic=config.topic, stamp_source=config.stamp_source)
+    with open_source(bag, opening) as source:
         topic = source.resolve_topic("gnss")
         fixes = [r for r in source.records(["gnss"]) if isinstance(r, GnssFix)]
     if not fixes:
@@ -78,9 +89,9 @@ def gnss_reference(bag: list[Path], config: GnssReferenceConfig) -> tuple[Trajec
             f"{bag[0]}: no fix of quality {', '.join(config.qualities)} on '{topic}' ({counts})"
         )
     lla = np.array([[f.latitude, f.longitude, f.altitude] for f in fixes])
-    weights = GnssConfig()  # the std of each fix as the mapper weighs it
+    weights = config.gate  # the std of each fix as the mapper weighs it
     std = np.array([position_std(fixes[i], weights) for i in accepted])
-    gate = gate_fixes(stamps[accepted], lla[accepted], std, config.max_speed)
+    gate = gate_fixes(stamps[accepted], lla[accepted], std, weights.max_speed, weights.speed_sigmas)
     rejected = Counter(why for why in gate.reasons if why is not None)
     counts |= dict(sorted(rejected.items()))
     if gate.origin is None:

@@ -1,6 +1,7 @@
 """What a `slam run` folder tells its evaluation: the ENU origin its map is local to (map.json), so
-that a GNSS reference is put in the run's own frame, and the fixes the run used (run.json,
-gnss_used.csv), so that outages are the run's (its dropouts, its gate), not the bag's."""
+that a GNSS reference is put in the run's own frame, the fixes the run used (run.json,
+gnss_used.csv), so that outages are the run's (its dropouts, its gate), not the bag's, and its
+effective config (config.yaml), so that a bag's GNSS is read as the run read it."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from slam.config import SlamConfig, load_config
 from slam.errors import SlamError
 from slam.outputs.gnss_used import read_gnss_used
 
@@ -31,6 +33,7 @@ class RunFolder:
     path: Path
     origin: tuple[float, float, float] | None  # lat, lon, alt of the map's ENU frame
     gnss: RunGnss | None  # None: the run did not record it, or the estimate is not its trajectory
+    config: SlamConfig | None = None  # config.yaml: its input.stamp_source, its GNSS gate
 
 
 def _json(path: Path) -> dict:
@@ -76,4 +79,10 @@ def run_folder(estimate: Path) -> RunFolder | None:
         return None
     content = _json(map_json)
     own = estimate.is_dir() or estimate.name == content.get("trajectory", "trajectory_tum.txt")
-    return RunFolder(folder, _origin(map_json, content), _gnss(folder) if own else None)
+    config = folder / "config.yaml"
+    return RunFolder(
+        folder,
+        _origin(map_json, content),
+        _gnss(folder) if own else None,
+        load_config(config) if config.is_file() else None,
+    )

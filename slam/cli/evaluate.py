@@ -21,6 +21,7 @@ from evaluation.report import markdown, write_metrics, write_report
 from evaluation.run_folder import RunFolder, run_folder
 from evaluation.trajectory import QUALITIES, Trajectory
 from slam.cli.common import ForceOption, console, err_console, reports_errors
+from slam.config import GnssConfig
 from slam.errors import SlamError
 from slam.gnss_gate import MAX_SPEED, impossible
 from slam.io.output_folder import check_output, output
@@ -113,19 +114,28 @@ def _origin_note(given: Origin | None, run: RunFolder | None) -> str | None:
 
 
 class References:
-    """The reference in each ENU origin asked for, read once per origin (a bag's GNSS moves with
-    the origin; a trajectory file does not)."""
+    """The reference in each ENU origin asked for, read once per origin and run config (a bag's
+    GNSS moves with the origin, and is read with the run's stamps and gate; a trajectory file is
+    neither)."""
 
     def __init__(self, paths: list[Path], config: GnssReferenceConfig) -> None:
         self.paths, self.config = paths, config
-        self.loaded: dict[Origin | None, tuple[Trajectory, GnssEpochs | None]] = {}
+        self.loaded: dict[tuple, tuple[Trajectory, GnssEpochs | None]] = {}
 
-    def at(self, origin: Origin | None, source: str) -> tuple[Trajectory, GnssEpochs | None]:
-        key = origin if is_bag(self.paths[0]) else None
+    def at(
+        self, origin: Origin | None, source: str, config: GnssReferenceConfig | None = None
+    ) -> tuple[Trajectory, GnssEpochs | None]:
+        config = replace(config or self.config, origin=origin)
+        bag = is_bag(self.paths[0])
+        key = (
+            (origin, config.topic, config.stamp_source, config.gate.model_dump_json())
+            if bag
+            else ()
+        )
         if key not in self.loaded:
-            if key is not None:
+            if bag and origin is not None:
                 console.print(f"ENU origin {origin} from {source}", highlight=False)
-            self.loaded[key] = load_reference(self.paths, replace(self.config, origin=key))
+            self.loaded[key] = load_reference(self.paths, config)
             _warn_skipped(self.paths[0], self.loaded[key][0].excluded)
         return self.loaded[key]
 
@@ -195,13 +205,14 @@ def evaluate(
         ),
     ] = None,
     max_speed: Annotated[
-        float,
+        float | None,
         typer.Option(
             min=0.1,
             help="m/s: a reference fix farther from the other fixes than this speed reaches is "
-            "rejected as unreachable, as the mapper's gnss.max_speed.",
+            "rejected as unreachable, as the mapper's gnss.max_speed (default: a run's own, from "
+            f"its config.yaml, else {MAX_SPEED:g}).",
         ),
-    ] = MAX_SPEED,
+    ] = None,
     dropout: Annotated[
         list[str] | None,
         typer.Option(help="START-END seconds from the reference start without GNSS (repeatable)."),
@@ -232,8 +243,9 @@ def evaluate(
     if info is not None and lever is None and "lever_arm" in info:
         lever = tuple(info["lever_arm"])
         console.print(f"lever arm {lever} from {meta}", highlight=False)
+    gate = GnssConfig() if max_speed is None else GnssConfig(max_speed=max_speed)
     gnss_cfg = GnssReferenceConfig(
-        gnss_topic, None, wanted, fixed_std, lever or (0.0, 0.0, 0.0), max_speed
+        gnss_topic, None, wanted, fixed_std, lever or (0.0, 0.0, 0.0), gate
     )
     references = References(reference, gnss_cfg)
     windows = [_window(w) for w in dropout or []]
@@ -256,7 +268,8 @@ def evaluate(
             origin, source = meta_origin(info), str(meta)
         else:
             origin, source = None, "the first accepted fix"
-        ref, gnss = references.at(origin, source)
+        own = gnss_cfg.as_run(run.config, max_speed) if run and run.config else None
+        ref, gnss = references.at(origin, source, own)
         est = read_trajectory(_estimate_file(path))
         _warn_skipped(path, est.excluded)
         est.name = path.name if path.is_dir() else path.stem

@@ -194,14 +194,16 @@ def _evaluate(
     folder: Path, result: MapperResult, bag: BagInput, config: SlamConfig, align: str
 ) -> Evaluation:
     """The cell's trajectory against the bag's reference: a TUM file, else the bag's own RTK
-    fixes in the run's ENU frame (same origin, so no offset is mistaken for error). Outages are
+    fixes in the run's ENU frame (same origin, so no offset is mistaken for error), read with the
+    cell's stamps and GNSS gate. Outages are
     the run's, as `slam evaluate cells/ID` has them: the fixes it used (gnss_used.csv, after its
     time, region and periodic dropouts and its gate), from the run folder just written."""
     lever = tuple(config.gnss.lever_arm or (0.0, 0.0, 0.0))
     meta = simulator_meta(bag.paths[0])
     origin = result.origin or (meta_origin(meta) if meta is not None else None)
     sources = list(bag.reference) or list(bag.paths)
-    ref, gnss = load_reference(sources, GnssReferenceConfig(None, origin, lever_arm=lever))
+    reading = GnssReferenceConfig(None, origin, lever_arm=lever).as_run(config)
+    ref, gnss = load_reference(sources, reading)
     options = EvaluationOptions(
         align=("none" if result.frame == "enu" else "start") if align == "auto" else align,  # type: ignore[arg-type]
         lever_arm=lever if gnss is not None else (0.0, 0.0, 0.0),

@@ -37,18 +37,21 @@ def enu(t: np.ndarray) -> np.ndarray:
     return np.c_[t - T0, np.zeros_like(t), np.zeros_like(t)]
 
 
-@pytest.fixture(scope="module")
-def bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """Fixes at 5 Hz: RTK float (0.2 m) for the first 3 s, RTK fixed (1 cm) after."""
-    path = tmp_path_factory.mktemp("bag") / "run.bag"
+def fix_bag(path: Path, delay: float = 0.0) -> Path:
+    """Fixes at 5 Hz: RTK float (0.2 m) for the first 3 s, RTK fixed (1 cm) after; recorded
+    `delay` s after their header stamps."""
     with RawBag(path, "ros1") as writer:
         for t in T0 + np.arange(0.0, 20.0, 0.2):
             lat, lon, alt = pymap3d.enu2geodetic(*enu(np.array([t]))[0], *ORIGIN)
             var = 0.04 if t < T0 + FLOAT_UNTIL else 1e-4
-            writer.write(
-                "/fix", "sensor_msgs/msg/NavSatFix", fix_msg(writer.ts, t, lat, lon, alt, 2, var), t
-            )
+            msg = fix_msg(writer.ts, t, lat, lon, alt, 2, var)
+            writer.write("/fix", "sensor_msgs/msg/NavSatFix", msg, t + delay)
     return path
+
+
+@pytest.fixture(scope="module")
+def bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return fix_bag(tmp_path_factory.mktemp("bag") / "run.bag")
 
 
 def run_folder(root: Path, bag: Path, used: np.ndarray, dropout: list[str]) -> Path:
@@ -168,3 +171,26 @@ def test_a_study_cell_has_the_outages_of_its_run(bag: Path, tmp_path: Path) -> N
     assert segments["longest_outage_s"] == pytest.approx(10.0 - 1.0, abs=0.3)
     _, metrics, _ = evaluate([str(run), "--reference", str(bag), "--out", str(tmp_path / "eval")])
     assert metrics["segments"] == segments
+
+
+def test_the_bag_is_read_with_the_runs_stamps_and_gate(tmp_path: Path) -> None:
+    """A run made with input.stamp_source: record, of a bag recorded 1 s after its header stamps,
+    has its trajectory and fixes on the record clock: read by its header stamps, the bag's GNSS
+    would be 1 s (1 m) off. A run's gnss.max_speed of 0.1 m/s without slack finds every fix of
+    the 1 m/s drive unreachable, unless --max-speed says otherwise."""
+    bag = fix_bag(tmp_path / "late.bag", delay=1.0)
+    stamps = T0 + np.arange(0.0, 20.0, 0.2)
+    run = run_folder(tmp_path, bag, stamps + 1.0, [])
+    t = T0 + np.arange(0.0, 20.0 + 1e-9, 0.1)
+    write_tum(Trajectory(t + 1.0, enu(t), Rotation.identity(len(t))), run / "trajectory_tum.txt")
+    (run / "config.yaml").write_text("input: {stamp_source: record}\n")
+    _, metrics, _ = evaluate([str(run), "--reference", str(bag), "--out", str(tmp_path / "a")])
+    assert metrics["global_error"]["max"] < 0.01
+    config = "input: {stamp_source: record}\ngnss: {max_speed: 0.1, speed_sigmas: 0}\n"
+    (run / "config.yaml").write_text(config)
+    args = [str(run), "--reference", str(bag), "--align", "none", "--no-plots"]
+    refused = CliRunner().invoke(app, ["evaluate", *args, "--out", str(tmp_path / "b")])
+    assert refused.exit_code != 0 and "unreachable" in refused.output
+    out = ["--max-speed", "40", "--out", str(tmp_path / "c")]
+    _, metrics, _ = evaluate([str(run), "--reference", str(bag), *out])
+    assert metrics["global_error"]["max"] < 0.01
