@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pymap3d
@@ -13,12 +14,18 @@ import pytest
 from scipy.spatial.transform import Rotation
 from typer.testing import CliRunner
 
+from evaluation.evaluate import EvaluationOptions
+from evaluation.evaluate import evaluate as evaluate_run
 from evaluation.files import write_tum
+from evaluation.run_folder import RunGnss
 from evaluation.trajectory import Trajectory
 from slam.cli import app
+from slam.config import SlamConfig
 from slam.gnss_factors import GnssMeasurement
 from slam.outputs.gnss_used import GNSS_USED, write_gnss_used
 from slam.outputs.map_json import write_map_json
+from slam.study.cells import BagInput
+from slam.study.tasks import _evaluate as study_evaluate
 from tests.bagmaker import RawBag, fix_msg
 
 ORIGIN = (48.30, 11.60, 480.0)  # the first fix: where the mapper puts its ENU origin
@@ -30,18 +37,21 @@ def enu(t: np.ndarray) -> np.ndarray:
     return np.c_[t - T0, np.zeros_like(t), np.zeros_like(t)]
 
 
-@pytest.fixture(scope="module")
-def bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """Fixes at 5 Hz: RTK float (0.2 m) for the first 3 s, RTK fixed (1 cm) after."""
-    path = tmp_path_factory.mktemp("bag") / "run.bag"
+def fix_bag(path: Path, delay: float = 0.0) -> Path:
+    """Fixes at 5 Hz: RTK float (0.2 m) for the first 3 s, RTK fixed (1 cm) after; recorded
+    `delay` s after their header stamps."""
     with RawBag(path, "ros1") as writer:
         for t in T0 + np.arange(0.0, 20.0, 0.2):
             lat, lon, alt = pymap3d.enu2geodetic(*enu(np.array([t]))[0], *ORIGIN)
             var = 0.04 if t < T0 + FLOAT_UNTIL else 1e-4
-            writer.write(
-                "/fix", "sensor_msgs/msg/NavSatFix", fix_msg(writer.ts, t, lat, lon, alt, 2, var), t
-            )
+            msg = fix_msg(writer.ts, t, lat, lon, alt, 2, var)
+            writer.write("/fix", "sensor_msgs/msg/NavSatFix", msg, t + delay)
     return path
+
+
+@pytest.fixture(scope="module")
+def bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return fix_bag(tmp_path_factory.mktemp("bag") / "run.bag")
 
 
 def run_folder(root: Path, bag: Path, used: np.ndarray, dropout: list[str]) -> Path:
@@ -126,3 +136,61 @@ def test_outages_are_those_of_the_run(bag: Path, tmp_path: Path) -> None:
         assert segments["longest_outage_s"] == pytest.approx(10.0 - 1.0, abs=0.3)
         assert segments["since_loss"]["count"][1] > 0  # 5-10 s after the last fix
         assert "the 50 fixes the run used, dropout time:5-15" in report
+
+
+def test_the_time_offset_moves_the_estimate_not_the_runs_fixes() -> None:
+    """The LiDAR clock runs 2 s behind the GNSS: the offset brings the estimate onto the
+    reference's clock, while the fixes the run used are GNSS stamps on that clock already, so the
+    outage (dropout time:5-15) still starts 5 s in, not 7 s."""
+    t = T0 + np.arange(0.0, 20.0 + 1e-9, 0.1)
+    truth = Trajectory(t, enu(t), Rotation.identity(len(t)))
+    lidar = Trajectory(t - 2.0, enu(t), Rotation.identity(len(t)))
+    stamps = T0 + np.arange(0.0, 20.0, 0.2)
+    used = RunGnss(stamps[(stamps < T0 + 5.0) | (stamps >= T0 + 15.0)], ["time:5-15"])
+    result = evaluate_run(
+        lidar, truth, EvaluationOptions(align="none", time_offset=2.0), run_gnss=used
+    )
+    since = dict(
+        zip(np.round(result.matched.ref.stamps - T0, 1), result.since_good_fix, strict=True)
+    )
+    assert since[0.0] == 0.0 and since[15.0] == 0.0
+    assert since[6.0] == pytest.approx(6.0 - 4.8)  # 1.2 s after the last fix, at 4.8 s
+    assert result.global_error.horizontal.max() < 1e-6
+
+
+def test_a_study_cell_has_the_outages_of_its_run(bag: Path, tmp_path: Path) -> None:
+    """A study cell's metrics.json and `slam evaluate cells/ID` agree: a periodic dropout
+    (GNSS 0-10 s, none 10-20 s) is an outage of the cell, though no time window says so."""
+    stamps = T0 + np.arange(0.0, 20.0, 0.2)
+    run = run_folder(tmp_path, bag, stamps[stamps < T0 + 10.0], ["periodic:20/10"])
+    result = SimpleNamespace(origin=ORIGIN, stamps=stamps, frame="enu")
+    cell_bag = BagInput("run", (bag,), (), None, False, "")
+    evaluation = study_evaluate(run, result, cell_bag, SlamConfig(), "auto")  # type: ignore[arg-type]
+    segments = evaluation.summary()["segments"]
+    assert segments["good_fixes"] == "the 50 fixes the run used, dropout periodic:20/10"
+    assert segments["longest_outage_s"] == pytest.approx(10.0 - 1.0, abs=0.3)
+    _, metrics, _ = evaluate([str(run), "--reference", str(bag), "--out", str(tmp_path / "eval")])
+    assert metrics["segments"] == segments
+
+
+def test_the_bag_is_read_with_the_runs_stamps_and_gate(tmp_path: Path) -> None:
+    """A run made with input.stamp_source: record, of a bag recorded 1 s after its header stamps,
+    has its trajectory and fixes on the record clock: read by its header stamps, the bag's GNSS
+    would be 1 s (1 m) off. A run's gnss.max_speed of 0.1 m/s without slack finds every fix of
+    the 1 m/s drive unreachable, unless --max-speed says otherwise."""
+    bag = fix_bag(tmp_path / "late.bag", delay=1.0)
+    stamps = T0 + np.arange(0.0, 20.0, 0.2)
+    run = run_folder(tmp_path, bag, stamps + 1.0, [])
+    t = T0 + np.arange(0.0, 20.0 + 1e-9, 0.1)
+    write_tum(Trajectory(t + 1.0, enu(t), Rotation.identity(len(t))), run / "trajectory_tum.txt")
+    (run / "config.yaml").write_text("input: {stamp_source: record}\n")
+    _, metrics, _ = evaluate([str(run), "--reference", str(bag), "--out", str(tmp_path / "a")])
+    assert metrics["global_error"]["max"] < 0.01
+    config = "input: {stamp_source: record}\ngnss: {max_speed: 0.1, speed_sigmas: 0}\n"
+    (run / "config.yaml").write_text(config)
+    args = [str(run), "--reference", str(bag), "--align", "none", "--no-plots"]
+    refused = CliRunner().invoke(app, ["evaluate", *args, "--out", str(tmp_path / "b")])
+    assert refused.exit_code != 0 and "unreachable" in refused.output
+    out = ["--max-speed", "40", "--out", str(tmp_path / "c")]
+    _, metrics, _ = evaluate([str(run), "--reference", str(bag), *out])
+    assert metrics["global_error"]["max"] < 0.01
