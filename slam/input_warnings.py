@@ -38,6 +38,12 @@ def input_warnings(counts: dict[str, int], gnss: dict[str, Any], config: SlamCon
             f"{counts['out_of_range_scans']} of {scans} scans had "
             f"{out_of_range_reason(config.odometry)}: the motion was carried on over them"
         )
+    if counts.get("bad_time_scans"):
+        lines.append(
+            f"{counts['bad_time_scans']} of {scans + counts['bad_time_scans']} scans skipped: "
+            "their per-point times fit no "
+            "unit, unlike the scans before them (input.time_field names the field and its scale)"
+        )
     if counts.get("scan_gaps"):
         lines.append(
             f"{counts['scan_gaps']} gaps between scans longer than {GAP_SWEEPS:g} sweeps, the "

@@ -121,6 +121,7 @@ class Mapper:
         counts.update(scan_gaps(front.stamps, self.config.input.sweep_period))
         counts["nodes"] = len(front.stamps)
         counts["late_records"] = source.stats.late
+        counts["bad_time_scans"] = source.stats.bad_time_scans
         front_end = front.finish(fixes, counts)
         front_end.seconds = dict(self.seconds)
         front_end.source_format = source.format

@@ -20,6 +20,7 @@ from slam.io.ros1_chunks import chunk_of, corrupt_chunk
 from slam.io.scan_decoding import decode_laserscan, decode_pointcloud2
 from slam.io.source import ALL_KINDS, RecordKind, StreamStats, TopicInfo, reorder_by_stamp
 from slam.io.stamps import stamp_to_sec
+from slam.io.time_fields import TimeFieldError
 
 POINTCLOUD2 = "sensor_msgs/msg/PointCloud2"
 LASERSCAN = "sensor_msgs/msg/LaserScan"
@@ -297,13 +298,22 @@ class BagSource:
             for decoded in reordered:
                 ahead.append(decoded)
                 if len(ahead) > DECODE_AHEAD:
-                    yield self._counted(ahead.popleft().result())
+                    yield from self._counted(ahead.popleft())
             while ahead:
-                yield self._counted(ahead.popleft().result())
+                yield from self._counted(ahead.popleft())
 
-    def _counted(self, record: Record) -> Record:
+    def _counted(self, decoded: Future) -> Iterator[Record]:
+        """The decoded record, counted; a scan whose times fit no unit once scans have come is
+        skipped and counted, not the end of the run."""
+        try:
+            record = decoded.result()
+        except TimeFieldError:
+            if not self.stats.yielded.get(Scan.__name__):
+                raise
+            self.stats.bad_time_scans += 1
+            return
         self.stats.count(type(record).__name__)
-        return record
+        yield record
 
 
 def _format_of(reader: AnyReader) -> str:

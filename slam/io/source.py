@@ -30,6 +30,7 @@ class StreamStats:
 
     yielded: dict[str, int] = field(default_factory=dict)
     late: int = 0  # records whose stamp came after the reorder window had passed it
+    bad_time_scans: int = 0  # scans after the first whose per-point times fit no unit: skipped
 
     def count(self, kind: str) -> None:
         self.yielded[kind] = self.yielded.get(kind, 0) + 1

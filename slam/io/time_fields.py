@@ -25,6 +25,11 @@ UNITS: tuple[tuple[str, float], ...] = (("s", 1.0), ("ms", 1e-3), ("us", 1e-6), 
 FIT = 5.0
 
 
+class TimeFieldError(SlamError):
+    """A sweep's per-point times fit no unit. Refused on the first scan of a topic; a later
+    scan that does not fit (one garbled sweep in an hour) is skipped and counted instead."""
+
+
 @dataclass(frozen=True)
 class TimeField:
     """Which field holds per-point time; `scale` (seconds per unit) and `absolute` are given by
@@ -93,7 +98,7 @@ def time_unit(
         return TimeUnit(spec.scale or 1.0, spec.absolute)
     bad = int(np.count_nonzero(~np.isfinite(values)))
     if bad:  # no unit makes them times, and their span would read as NaN
-        raise SlamError(
+        raise TimeFieldError(
             f"{where}: per-point time field '{spec.name}' holds NaN or inf in {bad} of "
             f"{values.size} points; name another field with input.time_field"
         )
@@ -101,7 +106,7 @@ def time_unit(
     if spec.scale is not None:
         unit = TimeUnit(spec.scale, spec.absolute)
         if not _fits(low, high, unit, stamp, period):
-            raise SlamError(
+            raise TimeFieldError(
                 f"{where}: input.time_field '{spec.name}' read with scale {spec.scale:g}"
                 f"{' as absolute time' if spec.absolute else ' as offsets'} gives "
                 f"{_described(low, high, unit, stamp)}, not one sweep of about "
@@ -121,7 +126,7 @@ def time_unit(
         if _fits(low, high, TimeUnit(scale, absolute), stamp, period)
     ]
     if not candidates:
-        raise SlamError(
+        raise TimeFieldError(
             f"{where}: per-point time field '{spec.name}' fits no unit (s, ms, us, ns) as one "
             f"sweep of about input.sweep_period {period:g} s: its values run from {low:.6g} to "
             f"{high:.6g} (span {high - low:.6g}) with header.stamp at {stamp:.3f} s; say what "

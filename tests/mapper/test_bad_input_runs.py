@@ -221,3 +221,19 @@ def test_an_imu_on_another_clock_is_refused_where_its_factors_are_asked_for(
         "none of the 30 IMU samples",
         "falls within the scans",
     )
+
+
+def test_one_garbled_sweep_later_in_the_drive_is_skipped_and_counted(tmp_path: Path) -> None:
+    """Its times fit no unit, unlike the scans before it: one scan lost, not the whole run
+    (the first scan's misfit is still refused: there is nothing to tell a glitch from a unit)."""
+    garbled = T0 + 0.2
+    bag = write_bag(
+        tmp_path / "glitch.bag",
+        scans=5,
+        times=lambda stamp: np.linspace(0, 4e9, 3000) if stamp == garbled else NS_OFFSETS,
+    )
+    result = slam_run(tmp_path, bag)
+    counts = report(tmp_path, result)["counts"]
+    assert counts["bad_time_scans"] == 1 and counts["nodes"] == 4
+    (line,) = warnings_of(result)
+    assert line.startswith("warning: 1 of 5 scans skipped") and "input.time_field" in line
