@@ -433,3 +433,12 @@ def test_a_mount_point_is_refused_before_any_work(
     monkeypatch.setattr(output_folder.os.path, "ismount", lambda p: Path(p) == tmp_path / "m")
     with pytest.raises(SlamError, match="is a mount point"), output(tmp_path / "m", "test"):
         raise AssertionError("the work started")
+
+
+def test_an_output_written_with_dots_is_the_folder_it_names(
+    tmp_path: Path, room_scan: Path
+) -> None:
+    result = run("room", room_scan, "--out", tmp_path / "fresh" / "sub" / "..")
+    assert result.exit_code == 0, result.output
+    assert sorted(p.name for p in (tmp_path / "fresh").iterdir())[:2] == [MARKER, "config.yaml"]
+    assert not (tmp_path / "fresh" / "sub").exists()

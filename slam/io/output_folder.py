@@ -35,6 +35,11 @@ def reset_events() -> None:
     _events.clear()
 
 
+def _plain(path: Path) -> Path:
+    """`~` expanded and `..` folded, so that `out/..` is named as the folder it is."""
+    return Path(os.path.abspath(Path(path).expanduser()))
+
+
 def _is_within(path: Path, folder: Path) -> bool:
     return path == folder or folder in path.parents
 
@@ -83,7 +88,7 @@ def check_output(
     or that cannot be written. A command calls it before its work when it writes its output
     only at the end; `output` calls it on entry. `forceable`: the command has a --force to offer
     in the message."""
-    final = Path(final).expanduser()
+    final = _plain(final)
     where = final.resolve()
     for given in inputs:
         source = Path(given).expanduser().resolve()
@@ -187,7 +192,7 @@ def output(
     "in_place": `final` itself, the previous result held aside meanwhile (for a command whose
     steps record the paths they write, such as the demo).
     """
-    final = Path(final).expanduser()
+    final = _plain(final)
     check_output(final, command, inputs, force, "path" if kind == "path" else "folder")
     if final.is_symlink():
         final = final.resolve()  # the user's link stays; what it points to is replaced
@@ -271,7 +276,7 @@ def claim_folder(final: Path, command: str, inputs: Sequence[Path] = ()) -> None
     """For a command that fills its folder step by step and resumes there (a study): `final` is
     checked as `output` checks it, but never replaced; it is created and marked as the
     command's, so that running the same command again goes on in it."""
-    final = Path(final).expanduser()
+    final = _plain(final)
     check_output(final, command, inputs, forceable=False)
     try:
         final.mkdir(parents=True, exist_ok=True)
