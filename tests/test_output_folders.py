@@ -67,7 +67,7 @@ def test_the_current_directory_and_above_are_refused(
     before = snapshot(tmp_path)
     for out in (".", str(work), "..", str(work.parent)):
         result = run("room", room_scan, "--out", out, "--force")
-        assert_one_line_error(result, out, "current directory")
+        assert_one_line_error(result, os.path.abspath(out), "current directory")
     assert snapshot(tmp_path) == before
 
 
