@@ -93,8 +93,8 @@ def _majority(
 ) -> np.ndarray:
     """(N,) True for the largest chain of time-ordered fixes in which each is reachable from the
     one before. Runs of consecutive agreeing fixes are taken whole, so the chain is a longest path
-    over the runs (few: one or two per outlier), joined where a run's last fix reaches the next
-    run's first. A run is also cut where the fixes stop for a while (more than three times their
+    over the runs (one or two per outlier, but nearly one per fix where the fixes jitter by more
+    than their std claims), joined where a run's last fix reaches a later run's first. A run is also cut where the fixes stop for a while (more than three times their
     usual interval): across an outage a bad run reaches the good fixes on either side, and taken
     whole with them it would push out the good fixes on its other side."""
 
@@ -112,10 +112,32 @@ def _majority(
     ends = np.r_[starts[1:] - 1, n - 1]
     best = ends - starts + 1  # fixes in the best chain that ends with each run
     before = np.full(len(starts), -1)
+    # A run that ended `horizon` or more before another starts reaches it whatever the positions:
+    # no two fixes are farther apart than the diagonal of their bounding box (the slack only
+    # adds). Those old runs are summed up in a running best (the earliest of its maximum, like
+    # np.argmax), so only the recent ones are tested: linear in the runs, not quadratic.
+    diagonal = float(np.linalg.norm(pos.max(axis=0) - pos.min(axis=0)))
+    # a margin for rounding: relative on the distances, a millisecond on epoch-sized stamps
+    horizon = diagonal * (1.0 + 1e-6) / max_speed + 1e-3 if max_speed > 0 else np.inf
+    end_stamps, end_pos, end_std = stamps[ends], pos[ends], std[ends]  # in time order
+    old = 0  # runs [0, old) ended `horizon` or more before run s starts
+    old_best, old_run = 0, -1
     for s in range(1, len(starts)):
-        joins = np.flatnonzero(reachable(ends[:s], np.full(s, starts[s])))
-        if joins.size:
-            r = joins[np.argmax(best[joins])]
+        j = starts[s]
+        while old < s and end_stamps[old] <= stamps[j] - horizon:
+            if best[old] > old_best:
+                old_best, old_run = int(best[old]), old
+            old += 1
+        r = old_run
+        if old < s:  # reachable() on the recent runs, on slices
+            distance = np.linalg.norm(pos[j] - end_pos[old:s], axis=1)
+            slack = sigmas * np.hypot(end_std[old:s], std[j])
+            joins = distance <= max_speed * (stamps[j] - end_stamps[old:s]) + slack
+            chains = np.where(joins, best[old:s], 0)
+            nearer = int(np.argmax(chains))  # the earliest of the longest
+            if chains[nearer] > old_best:  # ties go to the old run: the earlier index
+                r = old + nearer
+        if r >= 0:
             before[s], best[s] = r, best[s] + best[r]
     kept = np.zeros(n, dtype=bool)
     s = int(np.argmax(best))

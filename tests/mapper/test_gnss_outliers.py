@@ -10,7 +10,15 @@ import pytest
 
 from slam.config import GnssConfig
 from slam.gnss_factors import select_fixes
-from slam.gnss_gate import IMPOSSIBLE, MAX_SPEED, UNREACHABLE, gate_fixes, impossible
+from slam.gnss_gate import (
+    IMPOSSIBLE,
+    MAX_SPEED,
+    SPEED_SIGMAS,
+    UNREACHABLE,
+    _majority,
+    gate_fixes,
+    impossible,
+)
 from tests.mapper.test_gnss_selection import ORIGIN, SCANS, fix
 
 MOWER = 5.0  # m/s: the tight gate a mower's config may set (the default suits a car too)
@@ -157,3 +165,78 @@ def test_a_bad_run_beside_an_outage_is_rejected_and_the_drive_kept(outage_at: in
     reasons = judge(t, lla)
     assert [k for k, why in enumerate(reasons) if why is not None] == list(range(30, 35))
     assert {reasons[k] for k in range(30, 35)} == {UNREACHABLE}
+
+
+def quadratic_majority(
+    stamps: np.ndarray, pos: np.ndarray, std: np.ndarray, max_speed: float, sigmas: float
+) -> np.ndarray:
+    """The gate's chain the straightforward way: every earlier run tested against each run."""
+
+    def reachable(i: int, j: int) -> bool:
+        distance = np.linalg.norm(pos[j] - pos[i])
+        return distance <= max_speed * (stamps[j] - stamps[i]) + sigmas * np.hypot(std[i], std[j])
+
+    n = len(stamps)
+    step = np.diff(stamps)
+    moving = step[step > 0]
+    usual = np.median(moving) if moving.size else np.inf
+    starts = [0] + [k + 1 for k in range(n - 1) if not reachable(k, k + 1) or step[k] > 3 * usual]
+    ends = [*(s - 1 for s in starts[1:]), n - 1]
+    best = [e - s + 1 for s, e in zip(starts, ends, strict=True)]
+    before = [-1] * len(starts)
+    for s in range(1, len(starts)):
+        chain = [-1, 0]  # the predecessor and its best; the earliest wins a tie
+        for r in range(s):
+            if reachable(ends[r], starts[s]) and best[r] > chain[1]:
+                chain = [r, best[r]]
+        if chain[0] >= 0:
+            before[s], best[s] = chain[0], best[s] + chain[1]
+    kept = np.zeros(n, dtype=bool)
+    s = int(np.argmax(best))
+    while s >= 0:
+        kept[starts[s] : ends[s] + 1] = True
+        s = before[s]
+    return kept
+
+
+def noisy_fixes(
+    seed: int, n: int = 1000, jitter: float = 3.0, rate: float = 10.0, wild: float = 100.0
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Stamps, ENU positions and stds of laps at a few m/s with metre jitter under a claimed std
+    of centimetres, multipath runs, jumps and outages: most fixes are runs of their own, and the
+    bag lasts long against the fixes' spread over the speed limit (most earlier runs are old)."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) / rate + 1.7e9  # epoch-sized stamps, as in a bag
+    for at in rng.choice(n, 4, replace=False):
+        t[at:] += rng.uniform(2.0, 30.0)  # outages
+    radius, speed = rng.uniform(5.0, 30.0), rng.uniform(1.0, 4.0)  # laps of a small park
+    heading = speed * (t - t[0]) / radius
+    path = radius * np.c_[np.cos(heading), np.sin(heading), 0.0 * t]
+    pos = path + rng.normal(0.0, jitter, (n, 3)) * [1.0, 1.0, 0.3]
+    for at in rng.choice(n - 10, 6, replace=False):
+        pos[at : at + rng.integers(1, 10)] += rng.normal(0.0, 30.0, 3)  # multipath runs
+    pos[rng.choice(n, 2, replace=False)] += rng.normal(0.0, wild, (2, 3))  # jumps
+    std = np.where(rng.random(n) < 0.8, 0.03, rng.uniform(0.03, 2.0, n))
+    return t, pos, std
+
+
+@pytest.mark.parametrize("seed", range(8))
+@pytest.mark.parametrize("max_speed", [MOWER, MAX_SPEED])
+def test_the_linear_chain_is_the_quadratic_one(seed: int, max_speed: float) -> None:
+    """Old runs are taken as reachable without testing them: the same chain as testing every
+    earlier run, on jittery fixes with outliers and outages (ties included: whole numbers)."""
+    t, pos, std = noisy_fixes(seed, jitter=[0.3, 3.0][seed % 2])
+    kept = _majority(t, pos, std, max_speed, SPEED_SIGMAS)
+    assert kept.tolist() == quadratic_majority(t, pos, std, max_speed, SPEED_SIGMAS).tolist()
+
+
+def test_a_tie_between_an_old_and_a_recent_run_goes_to_the_earlier() -> None:
+    """Run 3 is reachable from run 0 (old: it ended more than the fixes' spread over the speed
+    limit before) and from run 1 (recent), both chains of one fix: np.argmax's tie-breaking, the
+    earlier run, as when every earlier run was tested. Run 2 is not reachable from run 3's
+    start; run 3's second fix makes it the longest chain."""
+    t = np.array([0.0, 55.0, 109.9, 110.0, 110.1])
+    pos = np.c_[[0.0, 100.0, 0.0, 50.0, 50.0], np.zeros((5, 2))]
+    kept = _majority(t, pos, np.zeros(5), 1.0, SPEED_SIGMAS)
+    assert kept.tolist() == [True, False, False, True, True]
+    assert kept.tolist() == quadratic_majority(t, pos, np.zeros(5), 1.0, SPEED_SIGMAS).tolist()
