@@ -21,7 +21,16 @@ import time
 import numpy as np
 import pymap3d
 
-from slam.gnss_gate import MAX_SPEED, SPEED_SIGMAS, _majority, _positions, gate_fixes
+from slam.gnss_gate import (
+    MAX_SPEED,
+    SPEED_SIGMAS,
+    _majority,
+    _positions,
+    chain_fixes,
+    gate_fixes,
+    reachable,
+    runs,
+)
 
 ORIGIN = (48.3, 11.6, 480.0)
 RATE = 10.0  # Hz
@@ -53,33 +62,18 @@ def fixes(n: int, drive: str, seed: int) -> tuple[np.ndarray, np.ndarray, np.nda
 def quadratic_majority(
     stamps: np.ndarray, pos: np.ndarray, std: np.ndarray, max_speed: float, sigmas: float
 ) -> np.ndarray:
-    """The gate's chain as it was: each run tested against every earlier one."""
-
-    def reachable(i: np.ndarray, j: np.ndarray) -> np.ndarray:
-        distance = np.linalg.norm(pos[j] - pos[i], axis=1)
-        slack = sigmas * np.hypot(std[i], std[j])
-        return distance <= max_speed * (stamps[j] - stamps[i]) + slack
-
-    n = len(stamps)
-    step = np.diff(stamps)
-    moving = step[step > 0]
-    outage = step > 3.0 * np.median(moving) if moving.size else np.zeros(n - 1, dtype=bool)
-    cut = ~reachable(np.arange(n - 1), np.arange(1, n)) | outage
-    starts = np.r_[0, np.flatnonzero(cut) + 1]
-    ends = np.r_[starts[1:] - 1, n - 1]
+    """The gate's chain the plain way: each run tested against every earlier one."""
+    starts, ends = runs(stamps, pos, std, max_speed, sigmas)
     best = ends - starts + 1
     before = np.full(len(starts), -1)
     for s in range(1, len(starts)):
-        joins = np.flatnonzero(reachable(ends[:s], np.full(s, starts[s])))
+        earlier = np.arange(s)
+        heads = np.full(s, starts[s])
+        joins = np.flatnonzero(reachable(stamps, pos, std, max_speed, sigmas, ends[earlier], heads))
         if joins.size:
             r = joins[np.argmax(best[joins])]
             before[s], best[s] = r, best[s] + best[r]
-    kept = np.zeros(n, dtype=bool)
-    s = int(np.argmax(best))
-    while s >= 0:
-        kept[starts[s] : ends[s] + 1] = True
-        s = int(before[s])
-    return kept
+    return chain_fixes(len(stamps), starts, ends, best, before)
 
 
 def timed(function, *args) -> tuple[float, object]:

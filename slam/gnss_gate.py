@@ -98,18 +98,7 @@ def _majority(
     usual interval): across an outage a bad run reaches the good fixes on either side, and taken
     whole with them it would push out the good fixes on its other side."""
 
-    def reachable(i: np.ndarray, j: np.ndarray) -> np.ndarray:
-        distance = np.linalg.norm(pos[j] - pos[i], axis=1)
-        slack = sigmas * np.hypot(std[i], std[j])
-        return distance <= max_speed * (stamps[j] - stamps[i]) + slack
-
-    n = len(stamps)
-    step = np.diff(stamps)
-    moving = step[step > 0]  # repeated stamps do not make the usual interval zero
-    outage = step > 3.0 * np.median(moving) if moving.size else np.zeros(n - 1, dtype=bool)
-    cut = ~reachable(np.arange(n - 1), np.arange(1, n)) | outage
-    starts = np.r_[0, np.flatnonzero(cut) + 1]
-    ends = np.r_[starts[1:] - 1, n - 1]
+    starts, ends = runs(stamps, pos, std, max_speed, sigmas)
     best = ends - starts + 1  # fixes in the best chain that ends with each run
     before = np.full(len(starts), -1)
     # A run that ended `horizon` or more before another starts reaches it whatever the positions:
@@ -139,6 +128,41 @@ def _majority(
                 r = old + nearer
         if r >= 0:
             before[s], best[s] = r, best[s] + best[r]
+    return chain_fixes(len(stamps), starts, ends, best, before)
+
+
+def reachable(
+    stamps: np.ndarray,
+    pos: np.ndarray,
+    std: np.ndarray,
+    max_speed: float,
+    sigmas: float,
+    i: np.ndarray,
+    j: np.ndarray,
+) -> np.ndarray:
+    """Whether fix j could be driven to from fix i (element-wise), with the fixes' std as slack."""
+    distance = np.linalg.norm(pos[j] - pos[i], axis=1)
+    slack = sigmas * np.hypot(std[i], std[j])
+    return distance <= max_speed * (stamps[j] - stamps[i]) + slack
+
+
+def runs(
+    stamps: np.ndarray, pos: np.ndarray, std: np.ndarray, max_speed: float, sigmas: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """First and last fix of each run of consecutive fixes that agree, cut at outages too."""
+    n = len(stamps)
+    step = np.diff(stamps)
+    moving = step[step > 0]  # repeated stamps do not make the usual interval zero
+    outage = step > 3.0 * np.median(moving) if moving.size else np.zeros(n - 1, dtype=bool)
+    agree = reachable(stamps, pos, std, max_speed, sigmas, np.arange(n - 1), np.arange(1, n))
+    starts = np.r_[0, np.flatnonzero(~agree | outage) + 1]
+    return starts, np.r_[starts[1:] - 1, n - 1]
+
+
+def chain_fixes(
+    n: int, starts: np.ndarray, ends: np.ndarray, best: np.ndarray, before: np.ndarray
+) -> np.ndarray:
+    """(n,) True for the fixes of the longest chain, followed back from its last run."""
     kept = np.zeros(n, dtype=bool)
     s = int(np.argmax(best))
     while s >= 0:
