@@ -22,8 +22,7 @@ from evaluation.trajectory import QUALITIES, Trajectory
 from slam.config import GnssConfig, SlamConfig
 from slam.config.input import InputConfig
 from slam.errors import SlamError
-from slam.gnss_factors import position_std
-from slam.gnss_gate import gate_fixes
+from slam.gnss_factors import judge_fixes
 from slam.io.kitti import find_kitti_root
 from slam.io.open_source import open_source
 from slam.io.records import STATUS_FIX, STATUS_GBAS_FIX, GnssFix
@@ -89,9 +88,7 @@ def gnss_reference(bag: list[Path], config: GnssReferenceConfig) -> tuple[Trajec
             f"{bag[0]}: no fix of quality {', '.join(config.qualities)} on '{topic}' ({counts})"
         )
     lla = np.array([[f.latitude, f.longitude, f.altitude] for f in fixes])
-    weights = config.gate  # the std of each fix as the mapper weighs it
-    std = np.array([position_std(fixes[i], weights) for i in accepted])
-    gate = gate_fixes(stamps[accepted], lla[accepted], std, weights.max_speed, weights.speed_sigmas)
+    gate = judge_fixes(fixes, stamps, lla, accepted, config.gate)
     rejected = Counter(why for why in gate.reasons if why is not None)
     counts |= dict(sorted(rejected.items()))
     if gate.origin is None:

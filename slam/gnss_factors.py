@@ -13,7 +13,7 @@ import pymap3d
 
 from slam.config.gnss import GnssConfig
 from slam.gnss_dropout import GnssDropout
-from slam.gnss_gate import gate_fixes
+from slam.gnss_gate import FixGate, gate_fixes
 from slam.io.records import COVARIANCE_TYPE_UNKNOWN, GnssFix
 
 
@@ -64,10 +64,18 @@ def fix_covariance(fix: GnssFix, config: GnssConfig) -> np.ndarray:
     return (v * np.maximum(w, floor)) @ v.T
 
 
-def position_std(fix: GnssFix, config: GnssConfig) -> float:
-    """m: the 3D std of the fix as weighed (the root of its covariance's trace), the slack the
-    speed gate gives it."""
-    return float(np.sqrt(np.trace(fix_covariance(fix, config))))
+def judge_fixes(
+    fixes: Sequence[GnssFix],
+    stamps: np.ndarray,
+    lla: np.ndarray,
+    chosen: np.ndarray,
+    config: GnssConfig,
+) -> FixGate:
+    """`gnss_gate` on the fixes `chosen` (indices into `fixes`, `stamps`, `lla`), each given the
+    3D std it is weighed with (the root of its covariance's trace) as the speed gate's slack:
+    the mapper and the evaluation judge fixes alike."""
+    std = np.array([np.sqrt(np.trace(fix_covariance(fixes[i], config))) for i in chosen])
+    return gate_fixes(stamps[chosen], lla[chosen], std, config.max_speed, config.speed_sigmas)
 
 
 def _gate(fix: GnssFix, config: GnssConfig) -> str | None:
@@ -106,8 +114,7 @@ def select_fixes(
     lla = np.array([[f.latitude, f.longitude, f.altitude] for f in fixes])
     gate = [_gate(f, config) for f in fixes]
     good = np.flatnonzero([g is None for g in gate])
-    std = np.array([position_std(fixes[i], config) for i in good])
-    judged = gate_fixes(stamps[good], lla[good], std, config.max_speed, config.speed_sigmas)
+    judged = judge_fixes(fixes, stamps, lla, good, config)
     for i, why in zip(good, judged.reasons, strict=True):
         gate[i] = why
     origin = config.origin
