@@ -49,11 +49,26 @@ def _listing(names: list[str]) -> str:
     return shown + (f" and {len(names) - 3} more" if len(names) > 3 else "")
 
 
-def _marker_command(folder: Path) -> str | None:
+def _marker(folder: Path) -> dict:
+    """The marker of a result folder ({} where there is none, or it is unreadable)."""
     try:
-        return str(json.loads((folder / MARKER).read_text())["command"])
-    except (OSError, ValueError, KeyError, TypeError):
-        return None
+        content = json.loads((folder / MARKER).read_text())
+    except (OSError, ValueError):
+        return {}
+    return content if isinstance(content, dict) else {}
+
+
+def _marker_command(folder: Path) -> str | None:
+    command = _marker(folder).get("command")
+    return None if command is None else str(command)
+
+
+def _mark(folder: Path, command: str, files: list[str] | None = None) -> None:
+    """Mark `folder` as `command`'s result; `files`: what it wrote (a study's grows: none)."""
+    marker = {"command": command, "version": __version__}
+    if files is not None:
+        marker["files"] = files
+    (folder / MARKER).write_text(json.dumps(marker) + "\n")
 
 
 def _contents(folder: Path) -> list[str]:
@@ -69,9 +84,8 @@ def _contents(folder: Path) -> list[str]:
 def _added(folder: Path) -> list[str]:
     """What the user put into a previous result: the paths its marker does not list (a study's
     marker lists none, for a study only grows)."""
-    try:
-        written = json.loads((folder / MARKER).read_text())["files"]
-    except (OSError, ValueError, KeyError, TypeError):
+    written = _marker(folder).get("files")
+    if not isinstance(written, list):
         return []
     return [p for p in _contents(folder) if p not in set(written)]
 
@@ -225,8 +239,7 @@ def output(
         if not result.exists():
             raise SlamError(f"{final}: the command wrote nothing")
         if result.is_dir():
-            marker = {"command": command, "version": __version__, "files": _contents(result)}
-            (result / MARKER).write_text(json.dumps(marker) + "\n")
+            _mark(result, command, _contents(result))
         with _signals_held():
             if kind != "in_place":
                 try:
@@ -281,8 +294,7 @@ def claim_folder(final: Path, command: str, inputs: Sequence[Path] = ()) -> None
     try:
         final.mkdir(parents=True, exist_ok=True)
         if _marker_command(final) != command:
-            marker = {"command": command, "version": __version__}
-            (final / MARKER).write_text(json.dumps(marker) + "\n")
+            _mark(final, command)
     except OSError as exc:
         raise SlamError(f"{final}: cannot write there ({exc.strerror or exc})") from None
     _events.append(
