@@ -5,8 +5,9 @@ from __future__ import annotations
 
 import signal
 import threading
-from collections.abc import Iterator
-from contextlib import contextmanager
+from collections.abc import Iterator, Sequence
+from contextlib import AbstractContextManager, contextmanager
+from typing import Any
 
 
 class SlamError(Exception):
@@ -35,16 +36,23 @@ def ignore_ctrl_c() -> None:
 
 
 @contextmanager
-def workers_deaf_to_ctrl_c() -> Iterator[None]:
+def signal_handlers(signals: Sequence[int], handler: Any) -> Iterator[None]:
+    """`handler` for `signals` inside, the previous handlers restored after. Off the main thread
+    it does nothing: only the main thread may set handlers, and only it runs Python's."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = [signal.signal(s, handler) for s in signals]
+    try:
+        yield
+    finally:
+        for s, before in zip(signals, previous, strict=True):
+            signal.signal(s, before if before is not None else signal.SIG_DFL)
+
+
+def workers_deaf_to_ctrl_c() -> AbstractContextManager[None]:
     """Start worker processes inside: they inherit SIGINT ignored, from their first instant. A
     Ctrl-C at the terminal reaches the whole process group, and a worker that took it would
     print its own traceback; this way only the command hears it, and stops its workers. Keep it
     short: a Ctrl-C inside is lost (one can only ignore a signal for a child, not hold it)."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
+    return signal_handlers((signal.SIGINT,), signal.SIG_IGN)

@@ -2,18 +2,17 @@
 
 from __future__ import annotations
 
-import contextlib
 import functools
 import signal
-import threading
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
+from contextlib import AbstractContextManager
 from pathlib import Path
 from typing import Annotated, Any, TypeVar
 
 import typer
 from rich.console import Console
 
-from slam.errors import SlamError, is_interrupt
+from slam.errors import SlamError, is_interrupt, signal_handlers
 from slam.io.output_folder import interrupt_message, reset_events
 
 console = Console()
@@ -38,19 +37,10 @@ def _raise_interrupt(signum: int, frame: object) -> None:
 STOPS = (signal.SIGTERM, signal.SIGHUP)  # a kill or a scheduler's stop; a closed terminal
 
 
-@contextlib.contextmanager
-def _sigterm_as_ctrl_c() -> Iterator[None]:
+def _sigterm_as_ctrl_c() -> AbstractContextManager[None]:
     """A SIGTERM or SIGHUP unwinds as a Ctrl-C does, so that no half-written output or
-    held-aside previous result is left behind."""
-    if state.depth > 1 or threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = [signal.signal(s, _raise_interrupt) for s in STOPS]
-    try:
-        yield
-    finally:
-        for s, handler in zip(STOPS, previous, strict=True):
-            signal.signal(s, handler)
+    held-aside previous result is left behind (set by the outermost command only)."""
+    return signal_handlers(STOPS if state.depth == 1 else (), _raise_interrupt)
 
 
 def reports_errors(func: F) -> F:

@@ -13,13 +13,12 @@ from __future__ import annotations
 import json
 import os
 import signal
-import threading
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 
 from slam import __version__
-from slam.errors import SlamError, is_interrupt
+from slam.errors import SlamError, is_interrupt, signal_handlers
 from slam.io.atomic import remove_path
 
 MARKER = ".solarslam.json"
@@ -170,23 +169,16 @@ def _clear_stale(final: Path) -> None:
 
 @contextmanager
 def _signals_held() -> Iterator[None]:
-    """Hold SIGINT, SIGTERM and SIGHUP back for the swap, so an interrupt lands before or after it (any
-    thread may receive a signal, so the handlers are swapped, not the thread's signal mask)."""
-    if threading.current_thread() is not threading.main_thread():
-        yield  # only the main thread receives Python's signals
-        return
+    """Hold SIGINT, SIGTERM and SIGHUP back for the swap, so an interrupt lands before or after it
+    (any thread may receive a signal, so the handlers are swapped, not the thread's signal mask)."""
     received: list[int] = []
-    held = [signal.SIGINT, signal.SIGTERM, signal.SIGHUP]
-    previous = [signal.getsignal(s) for s in held]
-    for s in held:
-        signal.signal(s, lambda signum, frame: received.append(signum))
-    try:
+    with signal_handlers(
+        (signal.SIGINT, signal.SIGTERM, signal.SIGHUP),
+        lambda signum, frame: received.append(signum),
+    ):
         yield
-    finally:
-        for s, handler in zip(held, previous, strict=True):
-            signal.signal(s, handler if handler is not None else signal.SIG_DFL)
-        for signum in dict.fromkeys(received):
-            signal.raise_signal(signum)
+    for signum in dict.fromkeys(received):
+        signal.raise_signal(signum)
 
 
 @contextmanager
