@@ -7,6 +7,7 @@ from typing import Any
 import numpy as np
 
 from slam.io.bag_source import LASERSCAN, POINTCLOUD2, BagSource
+from slam.io.compaction import compact_valid
 from slam.io.kitti import KittiSource
 from slam.io.pointcloud2 import DATATYPES, cloud_array, cloud_fields
 from slam.io.source import Source
@@ -79,9 +80,7 @@ def _time_field_info(source: BagSource, topic: str, msg: Any, spec: TimeField) -
     """The time field and the unit its values fit (those of the cloud's valid points)."""
     where = f"{source.path}: topic '{topic}'"
     arr = cloud_array(msg, where)
-    xyz = np.column_stack([arr[axis].astype(np.float64) for axis in "xyz"])
-    valid = np.isfinite(xyz).all(axis=1) & (xyz != 0).any(axis=1)
-    values = arr[spec.name][valid].astype(np.float64)
+    *_, values = compact_valid(arr["x"], arr["y"], arr["z"], None, None, arr[spec.name])
     stamp = stamp_to_sec(msg.header.stamp)
     unit = time_unit(values, spec, stamp, source.config.sweep_period, where)
     return {"name": spec.name, "driver": spec.driver, "unit": unit.label, "absolute": unit.absolute}
