@@ -8,7 +8,6 @@ from typing import Any
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from evaluation.alignment import AlignMode, alignment, collinear
 from evaluation.association import Matched, associate
 from evaluation.evo_metrics import ape, rpe
 from evaluation.metrics import GlobalError, PerSecond, global_error, per_second, statistics
@@ -16,7 +15,8 @@ from evaluation.reference import GnssEpochs
 from evaluation.run_folder import RunGnss
 from evaluation.segments import nearest_quality, split_errors, time_since_good
 from evaluation.time_offset import OffsetEstimate, estimate_time_offset
-from evaluation.trajectory import QUALITIES, Trajectory
+from slam.geometry.alignment import AlignMode, alignment, collinear
+from slam.geometry.trajectory import QUALITIES, Trajectory
 
 
 @dataclass

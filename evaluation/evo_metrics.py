@@ -10,7 +10,7 @@ from evo.core import metrics as evo_metrics
 from evo.core.trajectory import PoseTrajectory3D
 from evo.core.units import Unit
 
-from evaluation.trajectory import Trajectory
+from slam.geometry.trajectory import Trajectory
 
 STATS = ("rmse", "mean", "median", "std", "min", "max", "sse")
 

@@ -8,7 +8,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from evaluation.association import interpolate
-from evaluation.trajectory import Trajectory
+from slam.geometry.trajectory import Trajectory
 
 
 def statistics(values: np.ndarray) -> dict[str, float]:

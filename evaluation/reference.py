@@ -2,7 +2,7 @@
 
 GNSS fixes go to a local ENU frame with pymap3d around an origin (the first accepted fix that
 agrees with the others, or one given). Every fix keeps its quality; only those of the accepted
-qualities that pass the mapper's gate (`slam.gnss_gate`: no impossible coordinates, no position the
+qualities that pass the mapper's gate (`slam.gnss.gate`: no impossible coordinates, no position the
 vehicle cannot have reached) become reference epochs, the others are counted by reason and kept for
 the outage analysis, where a fix the gate rejects is no good fix.
 """
@@ -17,15 +17,15 @@ from typing import Literal
 import numpy as np
 import pymap3d
 
-from evaluation.files import read_trajectory
-from evaluation.trajectory import QUALITIES, Trajectory
 from slam.config import GnssConfig, SlamConfig
 from slam.config.input import InputConfig
 from slam.errors import SlamError
-from slam.gnss_factors import judge_fixes
+from slam.geometry.trajectory import QUALITIES, Trajectory
+from slam.gnss.fixes import judge_fixes
 from slam.io.kitti import find_kitti_root
 from slam.io.open_source import open_source
 from slam.io.records import STATUS_FIX, STATUS_GBAS_FIX, GnssFix
+from slam.io.trajectory_files import read_trajectory
 
 
 @dataclass

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from evaluation.metrics import statistics
-from evaluation.trajectory import QUALITIES
+from slam.geometry.trajectory import QUALITIES
 
 SINCE_LOSS_BINS = (0.0, 5.0, 10.0, 20.0, 40.0, 80.0, 160.0, np.inf)
 

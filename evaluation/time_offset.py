@@ -15,9 +15,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from evaluation.alignment import AlignMode, umeyama, yaw_translation
 from evaluation.association import interpolate
-from evaluation.trajectory import Trajectory
+from slam.geometry.alignment import AlignMode, umeyama, yaw_translation
+from slam.geometry.trajectory import Trajectory
 
 MAX_STD = 0.03  # s: a larger 1-sigma and the offset is refused (a header stamp is 0.1 s off)
 MIN_RESIDUAL = 0.01  # m: positions are not known better than this, whatever the fit says

@@ -19,7 +19,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from evaluation.evaluate import EvaluationOptions, evaluate  # noqa: E402
 from evaluation.evo_metrics import to_evo  # noqa: E402
 from evaluation.reference import GnssEpochs  # noqa: E402
-from evaluation.trajectory import QUALITIES, Trajectory  # noqa: E402
+from slam.geometry.trajectory import QUALITIES, Trajectory  # noqa: E402
 
 
 def hour_of_driving(

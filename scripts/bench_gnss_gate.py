@@ -21,7 +21,7 @@ import time
 import numpy as np
 import pymap3d
 
-from slam.gnss_gate import (
+from slam.gnss.gate import (
     MAX_SPEED,
     SPEED_SIGMAS,
     _majority,

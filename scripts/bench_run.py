@@ -31,8 +31,8 @@ from kiss_icp.config import KISSConfig
 from kiss_icp.kiss_icp import KissICP
 
 from evaluation.evaluate import EvaluationOptions, evaluate
-from evaluation.files import read_trajectory
 from slam.io.open_source import open_source
+from slam.io.trajectory_files import read_trajectory
 
 ROOT = Path(__file__).resolve().parents[1]
 SLAM = [sys.executable, "-m", "slam"]

@@ -25,7 +25,7 @@ import numpy as np
 from bench_run import ROOT, SLAM, _oracle, accuracy, false_closures, simulate
 from scipy.spatial.transform import Slerp
 
-from evaluation.files import read_trajectory
+from slam.io.trajectory_files import read_trajectory
 
 CHILD = "--true-rotations"  # the script runs itself as `slam` with the truth's rotations
 HELD = 1e-5  # rad: the refinement's rotation prior per step; the truth's rotation is kept
@@ -35,7 +35,7 @@ def map_with_true_rotations(truth: Path, slam_args: list[str]) -> None:
     """`slam` with the odometry's rotations replaced by the truth's (in this process only)."""
     import slam.mapper
     from slam.cli import main
-    from slam.odometry import Odometry
+    from slam.odometry.registration import Odometry
 
     reference = read_trajectory(truth)
     slerp = Slerp(reference.stamps, reference.orientations)

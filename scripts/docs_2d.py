@@ -20,7 +20,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from slam.outputs.ply import read_map_ply  # noqa: E402
 from slam.planar.laser_input import write_laser_csv  # noqa: E402
-from slam.planar.scenes import (  # noqa: E402
+from slam.sim.planar.floor_plan import PlanarScanner, distance_to_plan  # noqa: E402
+from slam.sim.planar.laser_bag import simulate_laser_bag  # noqa: E402
+from slam.sim.planar.scenes import (  # noqa: E402
     NESTS,
     ROOM_SCANNER,
     ROOM_SIZE,
@@ -31,8 +33,6 @@ from slam.planar.scenes import (  # noqa: E402
     write_layer_files,
     ydlidar,
 )
-from slam.planar.sim2d import PlanarScanner, distance_to_plan  # noqa: E402
-from slam.planar.sim_bag import simulate_laser_bag  # noqa: E402
 
 
 def slam(*args: str) -> None:

@@ -13,19 +13,19 @@ import numpy as np
 
 from frontends.base import subset_scan
 from frontends.chain import FilterChain
-from slam.backend import FrontEnd, MapperResult, solve
 from slam.config import SlamConfig
-from slam.gnss_dropout import GnssDropout
-from slam.imu_factors import ImuTrack
-from slam.imu_prediction import ImuMotionPrediction
+from slam.gnss.dropout import GnssDropout
+from slam.graph.solve import FrontEnd, MapperResult, solve
+from slam.graph.submaps import SubmapBuilder
+from slam.imu.preintegration import ImuTrack
 from slam.io.gravity import attach_gravity
 from slam.io.imu_screen import require_imu, skip_nonfinite_imu
 from slam.io.records import GnssFix, ImuSample, Scan
+from slam.io.scan_gaps import scan_gaps
 from slam.io.source import Source
-from slam.odometry import Odometry
-from slam.scan_gaps import scan_gaps
-from slam.scan_usability import RangeSpan, too_few_scans
-from slam.submaps import SubmapBuilder
+from slam.odometry.imu_prediction import ImuMotionPrediction
+from slam.odometry.registration import Odometry
+from slam.odometry.scan_usability import RangeSpan, too_few_scans
 
 __all__ = ["Mapper", "MapperResult"]
 

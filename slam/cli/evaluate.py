@@ -11,20 +11,20 @@ import numpy as np
 import pymap3d
 import typer
 
-from evaluation.alignment import ALIGN_MODES
 from evaluation.evaluate import EvaluationOptions
 from evaluation.evaluate import evaluate as run_evaluation
-from evaluation.files import SKIPPED_ROWS, read_trajectory
 from evaluation.plots import plot_all
 from evaluation.reference import GnssEpochs, GnssReferenceConfig, is_bag, load_reference
 from evaluation.report import markdown, write_metrics, write_report
 from evaluation.run_folder import RunFolder, run_folder
-from evaluation.trajectory import QUALITIES, Trajectory
 from slam.cli.common import ForceOption, console, err_console, reports_errors
 from slam.config import GnssConfig
 from slam.errors import SlamError
-from slam.gnss_gate import MAX_SPEED, impossible
+from slam.geometry.alignment import ALIGN_MODES
+from slam.geometry.trajectory import QUALITIES, Trajectory
+from slam.gnss.gate import MAX_SPEED, impossible
 from slam.io.output_folder import check_output, output
+from slam.io.trajectory_files import SKIPPED_ROWS, read_trajectory
 from slam.sim.meta import meta_origin, simulator_meta
 
 Origin = tuple[float, float, float]

@@ -12,12 +12,12 @@ from frontends.chain import chain_from_names, split_names
 from slam.cli.common import ConfigOption, ForceOption, console, err_console, reports_errors
 from slam.cli.progress import progress_bars
 from slam.config import load_config
-from slam.gnss_dropout import GnssDropout
+from slam.gnss.dropout import GnssDropout
 from slam.io.open_source import open_source
 from slam.io.output_folder import output
 from slam.mapper import Mapper, MapperResult
-from slam.run_outputs import write_outputs
-from slam.run_report import run_report
+from slam.outputs.run_outputs import write_outputs
+from slam.outputs.run_report import run_report
 from slam.sim.meta import apply_meta_defaults
 
 EXAMPLES = """

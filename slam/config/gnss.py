@@ -6,7 +6,7 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from slam.gnss_gate import MAX_SPEED, SPEED_SIGMAS
+from slam.gnss.gate import MAX_SPEED, SPEED_SIGMAS
 
 Latitude = Annotated[float, Field(ge=-90, le=90)]
 Longitude = Annotated[float, Field(ge=-180, le=180)]

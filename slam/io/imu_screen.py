@@ -22,7 +22,7 @@ from slam.errors import SlamError
 from slam.io.records import ImuSample, Record
 
 if TYPE_CHECKING:
-    from slam.imu_factors import ImuTrack
+    from slam.imu.preintegration import ImuTrack
 
 
 def is_finite(sample: ImuSample) -> bool:

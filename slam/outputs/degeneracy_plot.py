@@ -12,8 +12,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.colors import LogNorm  # noqa: E402
 
-from slam.degeneracy import Degeneracy  # noqa: E402
 from slam.io.atomic import atomic_path  # noqa: E402
+from slam.odometry.degeneracy import Degeneracy  # noqa: E402
 
 _AXES = ("roll", "pitch", "yaw", "x", "y", "z")
 _COLORS = ("tab:purple", "tab:brown", "tab:red", "tab:blue", "tab:orange", "tab:green")

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from slam.errors import SlamError
-from slam.gnss_factors import GnssMeasurement
+from slam.gnss.fixes import GnssMeasurement
 from slam.io.atomic import atomic_path
 
 GNSS_USED = "gnss_used.csv"

@@ -12,11 +12,11 @@ from typing import Any
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from evaluation.files import read_trajectory
 from frontends.builtin.dbscan import Dbscan, DbscanConfig
 from slam.errors import SlamError
 from slam.io.bag_source import LASERSCAN, BagSource
 from slam.io.records import Scan
+from slam.io.trajectory_files import read_trajectory
 from slam.planar.laser_input import bag_laser_scans, bag_odometry
 from slam.planar.occupancy import OccupancyGrid, build_grid
 from slam.planar.scan_map import ScanMap, project_scans

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from evaluation.trajectory import Trajectory
+from slam.geometry.trajectory import Trajectory
 
 
 @dataclass

@@ -19,8 +19,8 @@ from pathlib import Path
 from typing import Any
 
 from slam import __version__
-from slam.backend import FrontEnd
 from slam.config import SlamConfig
+from slam.graph.solve import FrontEnd
 from slam.io.atomic import atomic_path
 
 CHUNK = 8 << 20

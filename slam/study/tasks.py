@@ -13,19 +13,19 @@ from typing import Any
 import numpy as np
 
 from evaluation.evaluate import Evaluation, EvaluationOptions, evaluate
-from evaluation.files import read_trajectory, write_tum
 from evaluation.reference import GnssReferenceConfig, load_reference
 from evaluation.run_folder import run_folder
 from frontends.chain import chain_from_names, split_names
-from slam.backend import FrontEnd, MapperResult, solve
 from slam.config import SlamConfig
 from slam.errors import SlamError
-from slam.gnss_dropout import GnssDropout
+from slam.gnss.dropout import GnssDropout
+from slam.graph.solve import FrontEnd, MapperResult, solve
 from slam.io.atomic import atomic_path
 from slam.io.open_source import open_source
+from slam.io.trajectory_files import read_trajectory, write_tum
 from slam.mapper import Mapper
-from slam.run_outputs import write_outputs
-from slam.run_report import run_report
+from slam.outputs.run_outputs import write_outputs
+from slam.outputs.run_report import run_report
 from slam.sim.config import SimConfig, sim_config
 from slam.sim.meta import apply_meta_defaults, meta_origin, simulator_meta
 from slam.sim.simulation import bag_name

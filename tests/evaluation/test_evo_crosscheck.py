@@ -15,7 +15,7 @@ import pytest
 from evaluation.association import associate
 from evaluation.evaluate import EvaluationOptions, evaluate
 from evaluation.evo_metrics import rpe
-from evaluation.files import read_trajectory
+from slam.io.trajectory_files import read_trajectory
 
 EVO_BIN = Path(sys.executable).parent
 

@@ -10,7 +10,7 @@ from evaluation.association import associate, interpolate
 from evaluation.evaluate import EvaluationOptions, evaluate
 from evaluation.segments import split_errors, time_since_good
 from evaluation.time_offset import estimate_time_offset
-from evaluation.trajectory import Trajectory
+from slam.geometry.trajectory import Trajectory
 
 
 def straight(duration: float = 20.0, rate: float = 10.0, speed: float = 1.0) -> Trajectory:

@@ -9,10 +9,10 @@ import pytest
 from scipy.spatial.transform import Rotation
 from typer.testing import CliRunner
 
-from evaluation.files import read_trajectory, write_tum
 from evaluation.reference import GnssReferenceConfig, gnss_reference
-from evaluation.trajectory import Trajectory
 from slam.cli import app
+from slam.geometry.trajectory import Trajectory
+from slam.io.trajectory_files import read_trajectory, write_tum
 from tests.bagmaker import RawBag, fix_msg
 
 runner = CliRunner()

@@ -11,10 +11,10 @@ import pytest
 from typer.testing import CliRunner
 
 from evaluation.reference import GnssReferenceConfig, gnss_reference
-from evaluation.trajectory import QUALITIES
 from slam.cli import app
 from slam.errors import SlamError
-from slam.gnss_gate import IMPOSSIBLE, UNREACHABLE
+from slam.geometry.trajectory import QUALITIES
+from slam.gnss.gate import IMPOSSIBLE, UNREACHABLE
 from tests.bagmaker import RawBag, fix_msg
 
 ORIGIN = (48.30, 11.60, 480.0)

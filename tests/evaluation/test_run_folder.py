@@ -16,12 +16,12 @@ from typer.testing import CliRunner
 
 from evaluation.evaluate import EvaluationOptions
 from evaluation.evaluate import evaluate as evaluate_run
-from evaluation.files import write_tum
 from evaluation.run_folder import RunGnss
-from evaluation.trajectory import Trajectory
 from slam.cli import app
 from slam.config import SlamConfig
-from slam.gnss_factors import GnssMeasurement
+from slam.geometry.trajectory import Trajectory
+from slam.gnss.fixes import GnssMeasurement
+from slam.io.trajectory_files import write_tum
 from slam.outputs.gnss_used import GNSS_USED, write_gnss_used
 from slam.outputs.map_json import write_map_json
 from slam.study.cells import BagInput

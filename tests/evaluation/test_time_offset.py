@@ -9,7 +9,7 @@ from scipy.spatial.transform import Rotation
 
 from evaluation.evaluate import EvaluationOptions, evaluate
 from evaluation.time_offset import MAX_STD, estimate_time_offset
-from evaluation.trajectory import Trajectory
+from slam.geometry.trajectory import Trajectory
 
 TRUE_OFFSET = -0.10  # s to add to the estimate's stamps
 

@@ -10,7 +10,7 @@ from slam.cli import app
 from slam.io import Scan, open_source
 from slam.io.bag_source import BagSource
 from slam.sim.simulation import simulate
-from tests.sim.conftest import small_config
+from tests.slam.sim.conftest import small_config
 
 runner = CliRunner()
 

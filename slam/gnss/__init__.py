@@ -1,0 +1,1 @@
+"""GNSS in the graph: which fixes are believed (gate, quality), their factor, and imposed outages."""

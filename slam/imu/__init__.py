@@ -1,0 +1,1 @@
+"""IMU preintegration and its velocity and bias states in the pose graph."""

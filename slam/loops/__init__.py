@@ -1,0 +1,1 @@
+"""Loop closures between submaps: candidates, verification against aliasing, factors, consistency, place recognition."""

@@ -1,0 +1,232 @@
+"""Scan-matching odometry: KISS-ICP with deskew from per-point times, refined against a map of
+voxel Gaussians, stamped at the instant its pose describes.
+
+Two stages: KISS-ICP (coarse voxels, robust to a poor guess) gives each step; the Gaussian map
+(slam/odometry/gaussian_map.py) then aligns the deskewed sweep precisely, leaning on thin structure rather
+than foliage. The refined motion feeds back into KISS-ICP as its prediction and deskew motion.
+
+Each sweep is deskewed (slam/odometry/deskew.py, on the true time scale: KISS-ICP's own rescales the times
+of whatever points a filter left to the whole step) to the time of its latest point, and the pose
+estimated at that instant, so our pose stamp is `sweep_start + max(time)`, not `header.stamp`
+(which marks the start of an Ouster sweep): stamping with `header.stamp` would put the whole
+trajectory ~0.1 s late.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+from kiss_icp.config import KISSConfig
+
+from slam.config.odometry import OdometryConfig
+from slam.geometry.so3 import so3_log
+from slam.geometry.voxel_hash import first_in_voxel
+from slam.io.records import Scan
+from slam.odometry.coarse_icp import CoarseIcp
+from slam.odometry.degeneracy import local_hessian, per_point
+from slam.odometry.deskew import deskew
+from slam.odometry.forward_axis import ForwardAxis
+from slam.odometry.gaussian_map import GaussianMap, MotionPrior
+
+_RANGE_MARGIN = 2.0  # m: more than deskewing moves a point
+JUMP_SIGMAS = 40.0  # motion-prior sigmas (0.2 m, 0.1 rad by default) KISS-ICP's step may leave
+# the prediction by: a mower's speed changes by a centimetre a scan, its turn rate by milliradians
+
+
+@dataclass
+class OdometryStep:
+    """One registered scan: the sensor pose (odometry frame) at `stamp`, and the sweep deskewed
+    into the sensor frame at that instant."""
+
+    stamp: float
+    pose: np.ndarray  # 4x4, sensor to odometry frame
+    points: np.ndarray  # (N, 3) deskewed, sensor frame at `stamp`
+    intensity: np.ndarray | None
+    hessian: np.ndarray | None = None  # 6x6 over sensor-frame perturbations, from the refinement
+
+
+def kiss_config(config: OdometryConfig) -> KISSConfig:
+    """KISS-ICP's own config. Range cropping is ours (so deskewed points keep their intensity);
+    KISS-ICP gets a range a little wider, so that it drops nothing and keeps the point order.
+    (Its adaptive threshold scales rotation error by max_range, so that must stay realistic.)"""
+    kiss = KISSConfig()
+    kiss.data.max_range = config.max_range + _RANGE_MARGIN
+    kiss.data.min_range = 0.0
+    kiss.data.deskew = config.deskew
+    kiss.mapping.voxel_size = config.effective_voxel_size()
+    kiss.mapping.max_points_per_voxel = config.max_points_per_voxel
+    kiss.adaptive_threshold.initial_threshold = config.initial_threshold
+    kiss.adaptive_threshold.min_motion_th = config.min_motion
+    kiss.registration.max_num_threads = config.threads
+    return kiss
+
+
+class Odometry:
+    """Registers scans one after another; `pose_stamp` says which instant each pose describes."""
+
+    def __init__(self, config: OdometryConfig, sweep_period: float = 0.1) -> None:
+        self.config = config
+        self.sweep_period = sweep_period
+        self.coarse = CoarseIcp(kiss_config(config))
+        if config.threads > 0:  # the refinement's threads, as KISS-ICP's
+            numba.set_num_threads(min(config.threads, numba.config.NUMBA_NUM_THREADS))
+        self.gaussians = GaussianMap(config.refine_voxel, config.refine_radius)
+        self.pose = np.eye(4)
+        self._step = np.eye(4)
+        self.steps = 0
+        self.forward = ForwardAxis(config.forward_axis, config.wheel_origin)
+        self._last_stamp: float | None = None  # the previous pose's instant
+        self.jumps = 0  # scans whose KISS-ICP step was replaced by the prediction
+
+    def pose_stamp(self, scan: Scan) -> float:
+        """The instant the registered pose describes: the latest point when points are timed
+        (the sweep is deskewed to it), else the middle of the sweep."""
+        if scan.time is not None and scan.time.size and self.config.deskew:
+            return float(scan.sweep_start + scan.time.max())
+        return float(scan.sweep_start + 0.5 * self.sweep_period)
+
+    def register(
+        self, scan: Scan, prediction: np.ndarray | None = None, rotation_only: bool = False
+    ) -> OdometryStep:
+        """Register the next scan; `prediction` (the IMU's motion since the last scan, in the
+        sensor frame) replaces the constant-velocity guess, for matching and deskewing.
+        `rotation_only`: only its rotation is known (the first step: no velocity yet), so the
+        refinement is held to the gyro's rotation and its translation is left to the scan."""
+        points, intensity, times = self._cropped(scan)
+        if points.shape[0] < self.config.min_points:  # nothing to match (out of range): keep moving
+            self.pose = self.pose @ self._step
+            self.coarse.carry(self._step)
+            self.steps += 1
+            self._last_stamp = self.pose_stamp(scan)
+            return OdometryStep(self._last_stamp, self.pose.copy(), np.zeros((0, 3)), None)
+        stamp = self.pose_stamp(scan)
+        guess = self._guess(prediction)
+        motion = guess if guess is not None else self.coarse.motion
+        timed = times is not None and self.config.deskew and np.ptp(times) > 0
+        if timed and self._last_stamp is not None and stamp > self._last_stamp:
+            # ours, on the true time scale (slam/odometry/deskew.py); KISS-ICP gets no times and so
+            # leaves the points as they are
+            reference = stamp - float(scan.sweep_start)
+            duration = stamp - self._last_stamp
+            points = deskew(points, times, reference, duration, motion)
+        self._last_stamp = stamp
+        match = self.coarse.match(points, motion)
+        deskewed = match.frame
+        if deskewed.shape[0] != points.shape[0]:  # a point deskewed onto the origin
+            intensity = None
+        kiss = match.pose
+        previous = self.pose
+        step = np.linalg.inv(self.coarse.pose) @ kiss  # KISS-ICP's step
+        if guess is not None and self._jumped(step, guess, rotation_only):
+            step = guess  # the refinement starts from the prediction instead
+            kiss = match.guess  # and KISS-ICP takes the scan in there, not where it slipped to
+            self.jumps += 1
+        self.coarse.keep(match, kiss)
+        self.pose = previous @ step
+        hessian = None
+        if self.config.refine:
+            if len(self.gaussians):
+                sample = _at_most(deskewed, self.config.refine_sample, self.config.refine_points)
+                alignment = self.gaussians.align(
+                    sample,
+                    self.pose,
+                    self.config.refine_iterations,
+                    self.config.refine_kernel,
+                    self._motion_prior(previous, guess, rotation_only),
+                )
+                self.pose = alignment.pose
+                hessian = local_hessian(per_point(alignment.information, alignment.used), self.pose)
+            dense = _at_most(deskewed, self.config.refine_map_sample, 4 * self.config.refine_points)
+            self.gaussians.insert(dense @ self.pose[:3, :3].T + self.pose[:3, 3], self.pose[:3, 3])
+            self._step = np.linalg.inv(previous) @ self.pose
+            self.forward.observe(self._step)
+        self.steps += 1
+        return OdometryStep(stamp, self.pose.copy(), deskewed, intensity, hessian)
+
+    def _jumped(self, step: np.ndarray, guess: np.ndarray, rotation_only: bool) -> bool:
+        """Whether KISS-ICP's step left the predicted one by more than JUMP_SIGMAS of the motion
+        prior. Its coarse matching slips along a row now and then; the refinement usually pulls
+        the pose back, but on a thin cloud (panel_pole at a row end) a slip of metres made it
+        match the wrong voxels and run off by tens of metres."""
+        c = self.config
+        if c.motion_prior_translation is None:
+            return False
+        off = np.linalg.inv(guess) @ step
+        angle = float(np.linalg.norm(so3_log(np.ascontiguousarray(off[:3, :3]))))
+        slipped = np.linalg.norm(off[:3, 3]) > JUMP_SIGMAS * c.motion_prior_translation
+        return bool(
+            (slipped and not rotation_only) or angle > JUMP_SIGMAS * c.motion_prior_rotation
+        )
+
+    def _guess(self, prediction: np.ndarray | None) -> np.ndarray | None:
+        """The motion since the last scan for matching, deskewing and the motion prior: the
+        IMU's, else the refined constant velocity once known (None: KISS-ICP's own), moving
+        only forward where the vehicle is held to its wheels."""
+        if prediction is None and not (self.config.refine and self.steps >= 2):
+            return None
+        motion = prediction if prediction is not None else self._step
+        return self.forward.along(motion) if self.config.nonholonomic else motion
+
+    def _motion_prior(
+        self, previous: np.ndarray, guess: np.ndarray | None, rotation_only: bool
+    ) -> MotionPrior | None:
+        """The pose the guessed motion predicts, once it is known (its translation free where
+        only the rotation is; firmer sideways and up where the vehicle is held to its wheels)."""
+        c = self.config
+        if c.motion_prior_translation is None or guess is None:
+            return None
+        pose = previous @ guess
+        if rotation_only:
+            return MotionPrior(pose, c.motion_prior_rotation, np.inf)
+        chord = self.forward.chord(guess) if c.nonholonomic else None
+        if chord is None or c.motion_prior_lateral is None:
+            return MotionPrior(pose, c.motion_prior_rotation, c.motion_prior_translation)
+        lateral = min(c.motion_prior_lateral, c.motion_prior_translation)
+        return MotionPrior(
+            pose,
+            c.motion_prior_rotation,
+            c.motion_prior_translation,
+            lateral,
+            previous[:3, :3] @ chord,
+        )
+
+    def _cropped(self, scan: Scan) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
+        points = np.ascontiguousarray(scan.points, np.float64)
+        keep = _in_range(points, self.config.min_range**2, self.config.max_range**2)
+        intensity = None if scan.intensity is None else scan.intensity[keep]
+        return points[keep], intensity, None if scan.time is None else scan.time[keep]
+
+
+@numba.njit(cache=True, nogil=True)
+def _in_range(points, low2, high2):  # pragma: no cover - compiled
+    """Indices of the points whose squared range lies in [low2, high2] (one pass, no temporaries:
+    half the time numpy's masks took on a 64-beam sweep)."""
+    out = np.empty(points.shape[0], np.int64)
+    m = 0
+    for i in range(points.shape[0]):
+        r2 = points[i, 0] ** 2 + points[i, 1] ** 2 + points[i, 2] ** 2
+        if low2 <= r2 <= high2:
+            out[m] = i
+            m += 1
+    return out[:m]
+
+
+def _at_most(points: np.ndarray, spacing: float, most: int) -> np.ndarray:
+    """One point per `spacing` cell, thinned evenly to at most `most` (a 128-beam sweep in a city
+    holds many times the cells of a 64-beam one in a field)."""
+    keep = first_in_voxel(points, spacing)
+    if keep.size > most:  # evenly spaced picks: no jump in count as a scene grows
+        keep = keep[np.linspace(0, keep.size - 1, most).astype(np.int64)]
+    return points[keep]
+
+
+def step_sigmas(relative: np.ndarray, config: OdometryConfig) -> np.ndarray:
+    """Per-axis standard deviations (rotation rad x3, translation m x3, GTSAM's Pose3 order) of
+    one odometry step: a floor plus a part proportional to the motion."""
+    distance = float(np.linalg.norm(relative[:3, 3]))
+    angle = float(np.arccos(np.clip((np.trace(relative[:3, :3]) - 1) / 2, -1.0, 1.0)))
+    rot = config.sigma_rotation + config.sigma_rotation_per_rad * angle
+    trans = config.sigma_translation + config.sigma_translation_per_m * distance
+    return np.array([rot, rot, rot, trans, trans, trans])

@@ -1,0 +1,88 @@
+from __future__ import annotations
+
+import multiprocessing
+import time
+from pathlib import Path
+
+import numpy as np
+
+from slam.config import SlamConfig
+from slam.graph.solve import FrontEnd
+from slam.study.cache import FrontEndCache, content_hash, front_end_key
+
+
+def tiny_front(n: int = 3) -> FrontEnd:
+    poses = np.stack([np.eye(4)] * n)
+    poses[:, 0, 3] = np.arange(n)
+    return FrontEnd(np.arange(n, dtype=float), poses, [None] * n, [], [], None, None, {"nodes": n})
+
+
+def test_content_hash_follows_the_bytes_and_is_remembered(tmp_path: Path) -> None:
+    bag = tmp_path / "a.bag"
+    bag.write_bytes(b"x" * 1000)
+    memo = tmp_path / "memo"
+    first = content_hash([bag], memo)
+    assert len(list(memo.iterdir())) == 1
+    assert content_hash([bag], memo) == first == content_hash([bag])
+    bag.write_bytes(b"x" * 999 + b"y")
+    assert content_hash([bag], memo) != first  # size and mtime are in the memo's key
+    folder = tmp_path / "ros2"
+    folder.mkdir()
+    (folder / "metadata.yaml").write_text("m")
+    (folder / "ros2_0.db3").write_bytes(b"d")
+    before = content_hash([folder])
+    (folder / "ros2_0.db3").write_bytes(b"e")
+    assert content_hash([folder]) != before
+
+
+def test_front_end_key_changes_with_what_the_front_end_depends_on() -> None:
+    config = SlamConfig()
+    key = front_end_key("bag", [{"name": "min_height", "min_z": 0.2}], config)
+    assert key == front_end_key("bag", [{"name": "min_height", "min_z": 0.2}], SlamConfig())
+    assert key != front_end_key("other", [{"name": "min_height", "min_z": 0.2}], config)
+    assert key != front_end_key("bag", [{"name": "min_height", "min_z": 0.3}], config)
+    changed = SlamConfig()
+    changed.odometry.voxel_size = 1.0
+    assert key != front_end_key("bag", [{"name": "min_height", "min_z": 0.2}], changed)
+    threads = SlamConfig()
+    threads.odometry.threads = 1  # speed only
+    gnss = SlamConfig()
+    gnss.gnss.enabled = False  # the back end's business
+    assert key == front_end_key("bag", [{"name": "min_height", "min_z": 0.2}], threads)
+    assert key == front_end_key("bag", [{"name": "min_height", "min_z": 0.2}], gnss)
+
+
+def _slow_make(folder: str, log: str) -> tuple[bool, int]:
+    def make() -> FrontEnd:
+        with open(log, "a") as f:
+            f.write("made\n")
+        time.sleep(1.0)
+        return tiny_front(5)
+
+    front, cached = FrontEndCache(Path(folder)).get_or_make("k", make)
+    return cached, len(front.stamps)
+
+
+def test_concurrent_workers_make_an_entry_once(tmp_path: Path) -> None:
+    log = tmp_path / "log.txt"
+    with multiprocessing.get_context("spawn").Pool(2) as pool:
+        results = pool.starmap(_slow_make, [(str(tmp_path / "c"), str(log))] * 2)
+    assert log.read_text().count("made") == 1
+    assert sorted(cached for cached, _ in results) == [False, True]
+    assert all(n == 5 for _, n in results)
+    assert sorted(p.name for p in (tmp_path / "c").iterdir()) == ["k.lock", "k.pkl"]
+
+
+def test_a_failed_make_stores_nothing(tmp_path: Path) -> None:
+    cache = FrontEndCache(tmp_path)
+
+    def broken() -> FrontEnd:
+        raise RuntimeError("bag unreadable")
+
+    try:
+        cache.get_or_make("k", broken)
+    except RuntimeError:
+        pass
+    assert not cache.has("k")
+    front, cached = cache.get_or_make("k", tiny_front)
+    assert not cached and cache.load("k").counts == {"nodes": 3}
