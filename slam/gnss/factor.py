@@ -12,6 +12,8 @@ from __future__ import annotations
 import gtsam
 import numpy as np
 
+from slam.graph.robust import robust
+
 
 def _antenna(pose: gtsam.Pose3, lever: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Antenna position of a pose, and its 3x6 Jacobian in GTSAM's (rotation, translation) order."""
@@ -54,10 +56,4 @@ def gnss_noise(covariance: np.ndarray, kernel: str, width: float) -> gtsam.noise
     """Gaussian from the fix's covariance (variances), under a robust kernel whose width is in
     standard deviations (the residual it sees is whitened)."""
     gaussian = gtsam.noiseModel.Gaussian.Covariance(np.asarray(covariance, dtype=np.float64))
-    if kernel == "none":
-        return gaussian
-    estimator = {
-        "huber": gtsam.noiseModel.mEstimator.Huber,
-        "cauchy": gtsam.noiseModel.mEstimator.Cauchy,
-    }[kernel]
-    return gtsam.noiseModel.Robust.Create(estimator.Create(width), gaussian)
+    return robust(gaussian, kernel, width)

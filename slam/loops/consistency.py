@@ -16,14 +16,9 @@ from scipy.stats import chi2
 
 from slam.config.loops import LoopConfig
 from slam.graph.pose_graph import PoseGraph, Solution
-from slam.loops.search import (
-    INCONSISTENT,
-    LoopClosure,
-    LoopRejection,
-    LoopSearch,
-    closure_factor,
-    closure_information,
-)
+from slam.loops.closure import INCONSISTENT, LoopClosure, LoopRejection
+from slam.loops.factor import closure_factor, closure_information
+from slam.loops.search import LoopSearch
 
 
 def closure_residual(closure: LoopClosure, poses: np.ndarray, config: LoopConfig) -> float:

@@ -16,7 +16,7 @@ from slam.geometry.trajectory import Trajectory
 from slam.geometry.voxel_grid import voxel_downsample
 from slam.io.json_report import write_json
 from slam.io.trajectory_files import write_tum
-from slam.loops.search import closure_information
+from slam.loops.factor import closure_information
 from slam.mapper import MapperResult
 from slam.outputs.degeneracy_plot import render_degeneracy
 from slam.outputs.gnss_used import GNSS_USED, write_gnss_used

@@ -11,8 +11,9 @@ from gtsam.symbol_shorthand import X
 from slam.config.graph import GraphConfig
 from slam.config.loops import LoopConfig
 from slam.graph.pose_graph import PoseGraph
+from slam.loops.closure import INCONSISTENT, LoopClosure
 from slam.loops.consistency import closure_residual, solve_with_closures
-from slam.loops.search import INCONSISTENT, LoopClosure, LoopSearch
+from slam.loops.search import LoopSearch
 
 
 def _pose(x: float, y: float, yaw: float) -> np.ndarray:

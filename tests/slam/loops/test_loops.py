@@ -13,22 +13,15 @@ import pytest
 from gtsam.symbol_shorthand import X
 from scipy.spatial.transform import Rotation
 
-from slam import loops
 from slam.config.loops import LoopConfig
 from slam.config.odometry import OdometryConfig
 from slam.graph.submaps import Submap
-from slam.loops.search import (
-    LoopClosure,
-    LoopRejection,
-    LoopSearch,
-    _refined,
-    closure_factor,
-    closure_information,
-    closure_noise,
-    find_candidates,
-    search_loops,
-    verify,
-)
+from slam.loops import verification
+from slam.loops.candidates import find_candidates
+from slam.loops.closure import LoopClosure, LoopRejection
+from slam.loops.factor import closure_factor, closure_information, closure_noise
+from slam.loops.search import LoopSearch, search_loops
+from slam.loops.verification import _refined, verify
 
 SPACING = 4.5  # m between row centres (along x); rows run along y
 POLE_PITCH = 4.0
@@ -336,12 +329,12 @@ def test_the_final_alignment_uses_the_odometry_gaussians(middle, monkeypatch) ->
     target, query, truth = middle
     built: list[float] = []
 
-    class Recorded(loops.GaussianMap):
+    class Recorded(verification.GaussianMap):
         def __init__(self, voxel: float, radius: float) -> None:
             built.append(voxel)
             super().__init__(voxel, radius)
 
-    monkeypatch.setattr(loops, "GaussianMap", Recorded)
+    monkeypatch.setattr(verification, "GaussianMap", Recorded)
     odometry = OdometryConfig(refine_voxel=0.7, refine_sample=0.3, refine_map_sample=0.2)
     refined = _refined(target, query, truth @ pose(0.08, 0.1, 0.5, z=0.05), LoopConfig(), odometry)
     assert built == [0.7]
