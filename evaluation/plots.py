@@ -12,13 +12,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from evaluation.evaluate import Evaluation  # noqa: E402
-from slam.io.atomic import atomic_path  # noqa: E402
-
-
-def save_figure(fig: plt.Figure, path: Path) -> None:
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=130, bbox_inches="tight", format="png")
-    plt.close(fig)
+from slam.io.figures import save_figure  # noqa: E402
 
 
 def plot_all(results: list[Evaluation], out: Path) -> list[Path]:

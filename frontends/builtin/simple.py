@@ -10,6 +10,7 @@ from scipy.ndimage import minimum_filter
 from scipy.spatial import cKDTree
 
 from frontends.base import Filter, FilterConfig
+from slam.geometry.voxel_hash import first_in_voxel
 from slam.io.records import Scan
 
 
@@ -107,15 +108,8 @@ class Voxel(Filter):
     Config = VoxelConfig
 
     def keep(self, scan: Scan) -> np.ndarray:
-        ijk = np.floor(scan.points / self.config.size).astype(np.int64)
-        if len(ijk) == 0:
-            return np.zeros(0, bool)
-        ijk -= ijk.min(axis=0)
-        span = ijk.max(axis=0) + 1
-        keys = ijk[:, 0] + span[0] * (ijk[:, 1] + span[1] * ijk[:, 2])  # one integer per voxel
-        _, first = np.unique(keys, return_index=True)
         keep = np.zeros(len(scan), bool)
-        keep[first] = True
+        keep[first_in_voxel(scan.points, self.config.size)] = True
         return keep
 
 

@@ -23,7 +23,7 @@ from slam.graph.pose_graph import PoseGraph, Solution
 from slam.imu.preintegration import (
     ImuTrack,
     bias_prior,
-    imu_extrinsic,
+    configured_extrinsic,
     imu_factor,
     imu_params,
     initial_velocities,
@@ -81,7 +81,7 @@ def add_imu(
     velocities)."""
     c = config.imu
     gravity = local_gravity(track, float(stamps[0]), config)
-    extrinsic = imu_extrinsic(config.input.imu_rotation, c.translation or (0.0, 0.0, 0.0))
+    extrinsic = configured_extrinsic(config)
     params = imu_params(c, extrinsic, gravity)
     zero = gtsam.imuBias.ConstantBias()
     keys = keyframes(stamps, c.keyframe_interval)

@@ -127,6 +127,12 @@ def imu_extrinsic(
     return pose
 
 
+def configured_extrinsic(config: SlamConfig) -> np.ndarray:
+    """The IMU's pose in the LiDAR frame as configured: input.imu_rotation about imu.translation
+    (the LiDAR origin when unset), for the prediction and the factors alike."""
+    return imu_extrinsic(config.input.imu_rotation, config.imu.translation or (0.0, 0.0, 0.0))
+
+
 def imu_params(
     config: ImuConfig, imu_to_lidar: np.ndarray, gravity: float
 ) -> gtsam.PreintegrationCombinedParams:

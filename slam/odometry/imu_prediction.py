@@ -28,7 +28,7 @@ from slam.config import SlamConfig
 from slam.imu.preintegration import (
     STANDARD_GRAVITY,
     ImuTrack,
-    imu_extrinsic,
+    configured_extrinsic,
     imu_params,
     local_gravity,
     preintegrate,
@@ -43,9 +43,7 @@ class ImuMotionPrediction:
     def __init__(self, track: ImuTrack, config: SlamConfig) -> None:
         self.track = track
         self.config = config
-        extrinsic = imu_extrinsic(
-            config.input.imu_rotation, config.imu.translation or (0.0, 0.0, 0.0)
-        )
+        extrinsic = configured_extrinsic(config)
         self.to_imu = extrinsic[:3, :3].T  # LiDAR-frame rates into the IMU frame
         # the preintegrated deltas leave gravity out; it is added in the odometry frame
         self.params = imu_params(config.imu, extrinsic, STANDARD_GRAVITY)

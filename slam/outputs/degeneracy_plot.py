@@ -12,7 +12,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.colors import LogNorm  # noqa: E402
 
-from slam.io.atomic import atomic_path  # noqa: E402
+from slam.io.figures import save_figure
 from slam.odometry.degeneracy import Degeneracy  # noqa: E402
 
 _AXES = ("roll", "pitch", "yaw", "x", "y", "z")
@@ -63,6 +63,4 @@ def render_degeneracy(
     bottom.set_ylabel("y (m)")
     bottom.set_title("Where (optimized trajectory)")
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=110, format="png")
-    plt.close(fig)
+    save_figure(fig, path, dpi=110, tight=False)

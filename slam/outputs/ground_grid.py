@@ -14,7 +14,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from mpl_toolkits.axes_grid1.anchored_artists import AnchoredSizeBar  # noqa: E402
 
-from slam.io.atomic import atomic_path  # noqa: E402
+from slam.io.figures import save_figure
 
 # Line styles of comparison tracks by name; other names get matplotlib's next colour, dotted.
 _TRACK_STYLES = {
@@ -125,9 +125,7 @@ class GroundGrid:
         ax.set(xlabel="east (m)", ylabel="north (m)", title=title)
         ax.legend(loc="upper right", fontsize=8)
         ax.set_aspect("equal")
-        with atomic_path(path) as tmp:
-            fig.savefig(tmp, dpi=110, bbox_inches="tight", format="png")
-        plt.close(fig)
+        save_figure(fig, path, dpi=110)
 
 
 def _bulk(mass: np.ndarray, keep: float = 0.995) -> tuple[int, int]:

@@ -12,7 +12,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from evaluation.plots import save_figure  # noqa: E402
+from slam.io.figures import save_figure  # noqa: E402
 
 if TYPE_CHECKING:
     from slam.planar.layers import LayerResult, TrackedObject

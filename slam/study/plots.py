@@ -9,7 +9,8 @@ from typing import Any
 
 import numpy as np
 
-from evaluation.plots import plt, save_figure
+from evaluation.plots import plt
+from slam.io.figures import save_figure
 from slam.study.cells import slug
 
 

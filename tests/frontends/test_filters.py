@@ -136,6 +136,18 @@ def test_voxel_keeps_one_point_per_voxel() -> None:
     np.testing.assert_array_equal(keep, [True, False, True, False, True])
 
 
+def test_voxel_keeps_the_first_point_of_every_voxel_of_a_real_sized_scan() -> None:
+    """The same points as the lexicographic first-occurrence of each voxel's integer key."""
+    points = np.random.default_rng(3).uniform(-60, 60, size=(50_000, 3)) * [1, 1, 0.1]
+    keep = get_filter("voxel", {"size": 0.7})(Scan(0.0, points))
+    ijk = np.floor(points / 0.7).astype(np.int64)
+    _, first = np.unique(ijk, axis=0, return_index=True)
+    expected = np.zeros(len(points), bool)
+    expected[first] = True
+    assert 1000 < keep.sum() < len(points)
+    np.testing.assert_array_equal(keep, expected)
+
+
 def test_random_sample_keeps_its_share_and_repeats_per_stamp() -> None:
     points = np.random.default_rng(5).normal(size=(100_000, 3))
     sample = get_filter("random_sample", {"fraction": 0.99})
