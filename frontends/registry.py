@@ -9,20 +9,15 @@ from typing import Any
 from pydantic import ValidationError
 
 from frontends.base import Filter
+from frontends.builtin import BUILTIN_FILTERS
 from slam.errors import SlamError
 
 ENTRY_POINT_GROUP = "solarslam.frontends"
 
 
-def _builtins() -> dict[str, type[Filter]]:
-    from frontends.builtin import BUILTIN_FILTERS
-
-    return {f.name: f for f in BUILTIN_FILTERS}
-
-
 def available() -> dict[str, type[Filter]]:
     """Name to filter class; a plug-in cannot shadow a built-in."""
-    found = _builtins()
+    found: dict[str, type[Filter]] = {f.name: f for f in BUILTIN_FILTERS}
     for ep in entry_points(group=ENTRY_POINT_GROUP):
         if ep.name in found:
             continue

@@ -4,17 +4,17 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from frontends.chain import FilterChain
+from frontends.class_labels import semantic_kitti_classes, simulator_labels
 from slam.errors import SlamError
 from slam.io.records import Scan
 
-# SemanticKITTI label ids (lower 16 bits of a .label entry).
-SEMANTIC_KITTI = {"ground": (40, 44, 48, 49, 60, 72), "vegetation": (70, 71)}
+# The label sources a chain is scored against come with the scoring.
+__all__ = ["ClassScores", "score", "semantic_kitti_classes", "simulator_labels"]
 
 
 @dataclass
@@ -44,25 +44,6 @@ class ClassScores:
                 "removed": float(1 - kept),
             }
         return out
-
-
-def simulator_labels(path: Path) -> tuple[np.ndarray, tuple[str, ...], np.ndarray]:
-    """labels.npz of `slam simulate`: (scans × points) classes in cloud order, class names, and
-    each scan's header stamp."""
-    try:
-        data = np.load(path)
-        return data["labels"], tuple(str(n) for n in data["class_names"]), data["stamps"]
-    except (OSError, KeyError, ValueError) as exc:
-        raise SlamError(f"{path}: not a simulator labels.npz ({exc})") from exc
-
-
-def semantic_kitti_classes(raw: np.ndarray) -> np.ndarray:
-    """SemanticKITTI .label entries to 0 other, 1 ground, 2 vegetation."""
-    semantic = raw & 0xFFFF
-    out = np.zeros(raw.shape, np.uint8)
-    out[np.isin(semantic, SEMANTIC_KITTI["ground"])] = 1
-    out[np.isin(semantic, SEMANTIC_KITTI["vegetation"])] = 2
-    return out
 
 
 def score(

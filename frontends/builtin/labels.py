@@ -15,7 +15,7 @@ import numpy as np
 from pydantic import Field
 
 from frontends.base import Filter, FilterConfig
-from frontends.scoring import simulator_labels
+from frontends.class_labels import simulator_labels
 from slam.errors import SlamError
 from slam.io.records import Scan
 

@@ -7,9 +7,9 @@ import open3d as o3d
 import pytest
 from typer.testing import CliRunner
 
+from frontends.class_labels import semantic_kitti_classes
 from frontends.clustering import cluster_scores, dbscan_labels, dbscan_noise
 from frontends.registry import get_filter
-from frontends.scoring import semantic_kitti_classes
 from slam.cli import app
 from slam.io.records import Scan
 

@@ -11,8 +11,8 @@ import pytest
 
 from frontends.base import subset_scan
 from frontends.chain import chain_from_names
+from frontends.class_labels import simulator_labels
 from frontends.registry import get_filter
-from frontends.scoring import simulator_labels
 from slam.errors import SlamError
 from slam.io import Scan, open_source
 from tests.frontends.test_cli_filters import short_row
