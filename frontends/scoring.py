@@ -9,12 +9,10 @@ from typing import Any
 import numpy as np
 
 from frontends.chain import FilterChain
-from frontends.class_labels import semantic_kitti_classes, simulator_labels
 from slam.errors import SlamError
 from slam.io.records import Scan
 
-# The label sources a chain is scored against come with the scoring.
-__all__ = ["ClassScores", "score", "semantic_kitti_classes", "simulator_labels"]
+__all__ = ["ClassScores", "score"]
 
 
 @dataclass

@@ -12,8 +12,9 @@ import typer
 from rich.table import Table
 
 from frontends.chain import FilterChain, build_chain, presets, split_names
+from frontends.class_labels import semantic_kitti_classes, simulator_labels
 from frontends.registry import available
-from frontends.scoring import score, semantic_kitti_classes, simulator_labels
+from frontends.scoring import score
 from slam.cli.common import ForceOption, ScanTopicOption, console, reports_errors
 from slam.cli.progress import progress_bar
 from slam.config.input import InputConfig
