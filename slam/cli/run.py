@@ -9,7 +9,16 @@ from typing import Annotated, Any
 import typer
 
 from frontends.chain import chain_from_names, split_names
-from slam.cli.common import ConfigOption, ForceOption, console, err_console, reports_errors
+from slam.cli.common import (
+    ConfigOption,
+    ForceOption,
+    GnssTopicOption,
+    ImuTopicOption,
+    ScanTopicOption,
+    console,
+    err_console,
+    reports_errors,
+)
 from slam.cli.progress import progress_bars
 from slam.config import load_config
 from slam.gnss.dropout import GnssDropout
@@ -24,6 +33,7 @@ EXAMPLES = """
 [bold]Examples[/]
 
   slam run park.bag --out runs/park/
+  slam run park.mcap --out runs/park/ --scan-topic /ouster/points --imu-topic /ouster/imu
   slam run park.bag --out runs/ransac/ --filter ransac_ground --no-gnss
   slam run sim/run.bag --out runs/ends/ --gnss-dropout region:sim/rows.geojson
   slam run park.bag --out runs/outage/ --gnss-dropout time:60-120 --gnss-dropout periodic:90/30
@@ -60,6 +70,9 @@ def run(
             help="GNSS outage for studies, repeatable: time:A-B, region:F.geojson, keep:F.geojson, periodic:P/D.",
         ),
     ] = None,
+    scan_topic: ScanTopicOption = None,
+    imu_topic: ImuTopicOption = None,
+    gnss_topic: GnssTopicOption = None,
     force: ForceOption = False,
 ) -> None:
     """Map a recording: KISS-ICP odometry, a GTSAM pose graph with GNSS factors, a map.
@@ -70,6 +83,9 @@ def run(
     """
     started = time.perf_counter()
     cfg = load_config(config)
+    for kind, topic in (("scan", scan_topic), ("imu", imu_topic), ("gnss", gnss_topic)):
+        if topic is not None:
+            setattr(cfg.input, f"{kind}_topic", topic)
     if gnss is not None:
         cfg.gnss.enabled = gnss
     if gnss_dropout:

@@ -11,6 +11,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+import yaml
 from typer.testing import CliRunner
 
 from slam.cli import app
@@ -237,3 +238,27 @@ def test_one_garbled_sweep_later_in_the_drive_is_skipped_and_counted(tmp_path: P
     assert counts["bad_time_scans"] == 1 and counts["nodes"] == 4
     (line,) = warnings_of(result)
     assert line.startswith("warning: 1 of 5 scans skipped") and "input.time_field" in line
+
+
+def test_a_bag_with_two_clouds_is_mapped_once_the_topic_is_named(tmp_path: Path) -> None:
+    """The error names the option that chooses, and `slam run` has it."""
+    bag = tmp_path / "two.bag"
+    rng = np.random.default_rng(4)
+    with RawBag(bag, "ros1") as b:
+        for k in range(4):
+            for topic in ("/front/points", "/rear/points"):
+                xyz = box_scene(rng) + [0.05 * k, 0.0, 0.0]
+                cloud = scene_cloud(b.ts, T0 + 0.1 * k, xyz, ("t", "u4"), NS_OFFSETS)
+                b.write(topic, "sensor_msgs/msg/PointCloud2", cloud, T0 + 0.1 * k + 0.13)
+    assert_refused(
+        slam_run(tmp_path, bag),
+        tmp_path,
+        "(/front/points, /rear/points); choose one with --scan-topic",
+    )
+    (tmp_path / "c.yaml").write_text(CHEAP)
+    args = ["run", str(bag), "--out", str(tmp_path / "out"), "-c", str(tmp_path / "c.yaml")]
+    result = CliRunner().invoke(app, [*args, "--scan-topic", "/rear/points"])
+    assert result.exit_code == 0, result.output
+    config = yaml.safe_load((tmp_path / "out" / "config.yaml").read_text())
+    assert config["input"]["scan_topic"] == "/rear/points"
+    assert json.loads((tmp_path / "out" / "run.json").read_text())["counts"]["nodes"] == 4
