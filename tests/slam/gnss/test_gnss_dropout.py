@@ -313,3 +313,43 @@ def test_write_rows_region_names_a_bad_meta(tmp_path: Path) -> None:
     with pytest.raises(SlamError, match="not a simulator meta.json"):
         write_rows_region(bad, tmp_path / "rows.geojson")
     assert not (tmp_path / "rows.geojson").exists()
+
+
+def _crossing_reference(rings: list[list[list[float]]], lon: np.ndarray, lat: np.ndarray):
+    """An independent point-in-polygon test: matplotlib's crossing count, outer ring minus holes."""
+    from matplotlib.path import Path as MplPath
+
+    points = np.c_[lon, lat]
+    outer, *holes = (MplPath(np.array(ring)).contains_points(points) for ring in rings)
+    return outer & ~np.any(holes, axis=0) if holes else outer
+
+
+def test_area_agrees_with_a_crossing_count_off_the_edges(tmp_path: Path) -> None:
+    rng = np.random.default_rng(26)
+    angle = np.linspace(0.0, 2 * np.pi, 200, endpoint=False)
+    radius = 4.0 * (1 + 0.2 * np.sin(7 * angle))
+    outer = np.c_[5 + radius * np.cos(angle), 5 + radius * np.sin(angle)].tolist()
+    holes = [  # well inside the outer ring, as a park's are
+        [[x, y], [x, y + 0.5], [x + 1.0, y + 0.5], [x + 1.0, y], [x, y]]
+        for x in (3.0, 4.25, 5.5)
+        for y in (3.5, 4.75, 6.0)
+    ]
+    rings = [[*outer, outer[0]], *holes]
+    rule = parse_dropout(f"region:{geojson(tmp_path, polygon(rings))}")
+    lon, lat = rng.uniform(0, 10, (2, 100_000))
+    inside = rule.dropped(np.zeros(lon.size), lat, lon)
+    np.testing.assert_array_equal(inside, _crossing_reference(rings, lon, lat))
+    assert 0.3 < inside.mean() < 0.7  # both answers well represented
+
+
+def test_a_fix_on_an_edge_is_outside(tmp_path: Path) -> None:
+    path = geojson(tmp_path, polygon([SQUARE[0], HOLE]))
+    # on the outer ring's four sides and a corner, on the hole's sides, and one inside
+    lon = np.array([5.0, 0.0, 5.0, 10.0, 10.0, 5.0, 5.0, 2.0])
+    lat = np.array([0.0, 5.0, 10.0, 5.0, 10.0, 4.0, 6.0, 2.0])
+    t = np.zeros(lon.size)
+    on_edge = [False] * 7 + [True]
+    np.testing.assert_array_equal(parse_dropout(f"region:{path}").dropped(t, lat, lon), on_edge)
+    np.testing.assert_array_equal(
+        parse_dropout(f"keep:{path}").dropped(t, lat, lon), np.logical_not(on_edge)
+    )
