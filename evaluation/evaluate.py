@@ -1,15 +1,20 @@
-"""One estimate against one reference: association, alignment, every metric, as one result."""
+"""One estimate against one reference: association, alignment, every metric, as one result.
+
+APE and RPE are evo's own, through its API. evo is an optional extra (GPL-3.0), imported only
+here and only when installed; without it `ape` and `rpe` are None and a note says why.
+"""
 
 from __future__ import annotations
 
+import importlib
 from dataclasses import dataclass, field
+from types import ModuleType
 from typing import Any
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
 from evaluation.association import Matched, associate
-from evaluation.evo_metrics import ape, rpe
 from evaluation.metrics import GlobalError, PerSecond, global_error, per_second, statistics
 from evaluation.reference import GnssEpochs
 from evaluation.run_folder import RunGnss
@@ -44,8 +49,8 @@ class Evaluation:
     time_offset: float
     global_error: GlobalError
     per_second: PerSecond
-    ape: dict[str, float]
-    rpe: dict[str, float] | None
+    ape: dict[str, float] | None  # None without evo
+    rpe: dict[str, float] | None  # None without evo or without orientations
     segments: dict[str, Any]
     since_good_fix: np.ndarray  # s since the last good GNSS fix, per reference epoch
     options: EvaluationOptions
@@ -114,10 +119,7 @@ def evaluate(
         notes.append(
             "se3 alignment of a straight drive: the rotation about its line is free, left at zero"
         )
-    if options.align == "se3" and options.align_first is None and not line:
-        aligned_ape = ape(matched.est, matched.ref, align_se3=True)  # exactly evo_ape -a
-    else:
-        aligned_ape = ape(aligned, matched.ref)
+    evo_ape, evo_rpe = _evo_errors(matched, aligned, options, line, notes)
     result = Matched(matched.ref, aligned, matched.ref_index)
     err = global_error(aligned, matched.ref)
     ps = per_second(aligned, matched.ref, options.delta, options.max_gap)
@@ -130,8 +132,8 @@ def evaluate(
         time_offset=float(offset),
         global_error=err,
         per_second=ps,
-        ape=aligned_ape,
-        rpe=rpe(aligned, matched.ref, options.rpe_delta, options.rpe_unit),
+        ape=evo_ape,
+        rpe=evo_rpe,
         segments=segments,
         since_good_fix=time_since_good(err.stamps, good),
         options=options,
@@ -141,6 +143,35 @@ def evaluate(
         offset_estimate=found,
         notes=notes,
     )
+
+
+EVO_MISSING = "APE and RPE not computed: evo is not installed (pip install 'solarslam[evo]')"
+
+
+def evo_metrics() -> ModuleType | None:
+    """`evaluation.evo_metrics`, or None when evo is not installed."""
+    try:
+        return importlib.import_module("evaluation.evo_metrics")
+    except ModuleNotFoundError as exc:
+        if exc.name != "evo" and not str(exc.name).startswith("evo."):
+            raise
+        return None
+
+
+def _evo_errors(
+    matched: Matched, aligned: Trajectory, options: EvaluationOptions, line: bool, notes: list[str]
+) -> tuple[dict[str, float] | None, dict[str, float] | None]:
+    """evo's APE and RPE of the aligned estimate; (None, None) and a note without evo. On all
+    epochs of a drive that is not a line, se3 is evo's own alignment (exactly `evo_ape -a`)."""
+    evo = evo_metrics()
+    if evo is None:
+        notes.append(EVO_MISSING)
+        return None, None
+    if options.align == "se3" and options.align_first is None and not line:
+        ape = evo.ape(matched.est, matched.ref, align_se3=True)
+    else:
+        ape = evo.ape(aligned, matched.ref)
+    return ape, evo.rpe(aligned, matched.ref, options.rpe_delta, options.rpe_unit)
 
 
 def _good_fixes(

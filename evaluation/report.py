@@ -62,7 +62,7 @@ def markdown(results: list[Evaluation], reference_name: str, plots: list[Path]) 
         lines.append(
             f"| {r.name} | {_fmt(g['mean'])} | {_fmt(g['median'])} | {_fmt(g['rmse'])} | {_fmt(g['max'])} | "
             f"{_fmt(g['final'])} | {_fmt(p['along'])} | {_fmt(p['cross'])} | {_fmt(p['total'])} | "
-            f"{_fmt(s['ape'].get('rmse'))} | {_offset(r)} |"
+            f"{_fmt((s['ape'] or {}).get('rmse'))} | {_offset(r)} |"
         )
     lines += [
         "",

@@ -156,7 +156,7 @@ def run_cell(
             "per_s_along_m": summary["per_second"]["along"],
             "per_s_cross_m": summary["per_second"]["cross"],
             "per_s_total_m": summary["per_second"]["total"],
-            "ape_rmse_m": summary["ape"]["rmse"],
+            "ape_rmse_m": (summary["ape"] or {}).get("rmse"),
             "outage_end_m": _error_at_outage_end(evaluation, cell, result),
             "gnss_used": report["gnss"]["used"],
             "closures": len(result.loops.accepted) if result.loops is not None else 0,
