@@ -81,6 +81,22 @@ def test_ply_round_trip_through_our_reader_and_open3d(tmp_path: Path) -> None:
     np.testing.assert_array_equal(np.asarray(legacy.points), read)
 
 
+def test_ply_records_are_those_of_open3ds_tensor_writer(tmp_path: Path) -> None:
+    rng = np.random.default_rng(6)
+    points, intensity = rng.uniform(-800, 800, (500, 3)), rng.uniform(0, 4000, 500)
+    cloud = o3d.t.geometry.PointCloud(o3d.core.Tensor(points.astype(np.float32)))
+    cloud.point.intensity = o3d.core.Tensor(intensity.astype(np.float32)[:, None])
+    assert o3d.t.io.write_point_cloud(str(tmp_path / "open3d.ply"), cloud)
+    write_map_ply(tmp_path / "ours.ply", points, intensity)
+    ours, theirs = ((tmp_path / name).read_bytes() for name in ("ours.ply", "open3d.ply"))
+    records = [data[data.index(b"end_header\n") :] for data in (ours, theirs)]
+    assert records[0] == records[1]
+    for read, expected in zip(
+        read_map_ply(tmp_path / "open3d.ply"), read_map_ply(tmp_path / "ours.ply"), strict=True
+    ):
+        np.testing.assert_array_equal(read, expected)
+
+
 def test_ply_without_intensity_and_with_no_points(tmp_path: Path) -> None:
     write_map_ply(tmp_path / "a.ply", np.ones((3, 3)), None)
     points, intensity = read_map_ply(tmp_path / "a.ply")
