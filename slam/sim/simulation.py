@@ -14,8 +14,8 @@ import numpy as np
 
 from slam.io.atomic import atomic_path
 from slam.io.bag_writer import BagWriter
-from slam.sim.config import SimConfig
-from slam.sim.gnss import QUALITIES, GnssReceiver
+from slam.sim.config import GnssConfig, ImuConfig, LidarConfig, SimConfig
+from slam.sim.gnss import QUALITIES, GnssEpoch, GnssReceiver
 from slam.sim.imu import Imu
 from slam.sim.lidar import Lidar
 from slam.sim.regions import write_rows_region
@@ -94,6 +94,69 @@ class _Queue:
             heapq.heappop(self.heap)[2]()
 
 
+@dataclass
+class _Clock:
+    """When each message falls: the whole sweeps, and the IMU and GNSS stamps within them."""
+
+    period: float
+    scans: int
+    imu_times: np.ndarray
+    gnss_times: np.ndarray
+
+    @classmethod
+    def of(cls, config: SimConfig, period: float, duration: float) -> _Clock:
+        scans = int(np.floor(duration / period + 1e-9))
+        return cls(
+            period,
+            scans,
+            _sample_times(scans * period, config.imu.rate_hz),
+            _sample_times(scans * period, config.gnss.rate_hz),
+        )
+
+    @property
+    def duration(self) -> float:
+        return self.scans * self.period
+
+    def in_sweep(self, times: np.ndarray, k: int) -> np.ndarray:
+        """The stamps of `times` that fall in sweep k."""
+        return times[np.floor(times / self.period + 1e-6).astype(int) == k]
+
+
+def _sample_times(duration: float, rate_hz: float) -> np.ndarray:
+    return np.arange(int(np.floor(duration * rate_hz + 1e-6))) / rate_hz
+
+
+@dataclass
+class _Truth:
+    """What the simulator knows behind the bag: every point's class, the sweep stamps, every GNSS
+    epoch's truth, the label statistics and the top-down map."""
+
+    labels: np.ndarray
+    stamps: np.ndarray
+    topdown: TopDownMap
+    stats: LabelStats = field(default_factory=LabelStats)
+    epochs: list[GnssEpoch] = field(default_factory=list)
+
+    @classmethod
+    def empty(cls, config: SimConfig, scene: Scene, scans: int) -> _Truth:
+        margin = config.park.fence_margin + 2.0
+        topdown = TopDownMap(
+            (scene.x_min - margin, scene.x_max + margin),
+            (scene.y_min - margin, scene.y_max + margin),
+        )
+        labels = np.zeros((scans, config.lidar.beams * config.lidar.columns), np.uint8)
+        return cls(labels, np.zeros(scans), topdown)
+
+    def add_sweep(
+        self, k: int, points: np.ndarray, cls: np.ndarray, trajectory: Trajectory, clock: _Clock
+    ) -> None:
+        start = k * clock.period
+        self.labels[k] = cls
+        self.stamps[k] = EPOCH + start
+        self.stats.add(cls, points["range"] * 1e-3)
+        self.topdown.add_sweep(points, trajectory, start, clock.period)
+
+
 def simulate(
     config: SimConfig,
     out_dir: Path,
@@ -109,83 +172,104 @@ def simulate(
     scene = Scene(config)
     trajectory = Trajectory(config, scene)
     lidar = Lidar(config.lidar)
-    seeds = np.random.SeedSequence(config.seed).spawn(3)
-    imu_rng, gnss_rng = (np.random.default_rng(s) for s in seeds[1:])
-    imu = Imu(config.imu, imu_rng)
-    receiver = GnssReceiver(config.gnss, scene, gnss_rng)
-    lever = np.asarray(config.gnss.lever_arm, dtype=np.float64)
-
-    period = lidar.period
-    duration = trajectory.duration
-    n_scans = int(np.floor(duration / period + 1e-9))
-    imu_times = (
-        np.arange(int(np.floor(n_scans * period * config.imu.rate_hz + 1e-6))) / config.imu.rate_hz
-    )
-    gnss_times = (
-        np.arange(int(np.floor(n_scans * period * config.gnss.rate_hz + 1e-6)))
-        / config.gnss.rate_hz
-    )
-    imu_scan = np.floor(imu_times / period + 1e-6).astype(int)  # the sweep each sample falls in
-    gnss_scan = np.floor(gnss_times / period + 1e-6).astype(int)
-    stats = LabelStats()
-    margin = config.park.fence_margin + 2.0
-    topdown = TopDownMap(
-        (scene.x_min - margin, scene.x_max + margin), (scene.y_min - margin, scene.y_max + margin)
-    )
-    labels = np.zeros((n_scans, config.lidar.beams * config.lidar.columns), np.uint8)
-    stamps = np.zeros(n_scans)
-    epochs = []
-    lc, ic, gc = config.lidar, config.imu, config.gnss
-
+    imu, receiver = _imu_and_receiver(config, scene)
+    clock = _Clock.of(config, lidar.period, trajectory.duration)
+    truth = _Truth.empty(config, scene, clock.scans)
     bag = out_dir / bag_name(config)
     with BagWriter(bag, config.format) as writer:
         queue = _Queue(writer)
         for k, (points, cls) in enumerate(
-            sweeps(config, scene, trajectory, lidar, n_scans, workers)
+            sweeps(config, scene, trajectory, lidar, clock.scans, workers)
         ):
-            start = k * period
-            for sample in imu.samples(trajectory, imu_times[imu_scan == k]):
-                sample.stamp += EPOCH
-                queue.push(sample.stamp + 0.001, lambda s=sample: writer.write_imu(ic.topic, s))
-            for t in gnss_times[gnss_scan == k]:
-                antenna = trajectory.position(t) + trajectory.rotation(t).apply(lever)
-                epoch = receiver.epoch(float(t), antenna)
-                epoch.fix.stamp += EPOCH
-                epochs.append(epoch)
-                queue.push(
-                    epoch.fix.stamp + 0.05, lambda f=epoch.fix: writer.write_gnss(gc.topic, f)
-                )
-            labels[k] = cls
-            stamps[k] = EPOCH + start
-            stats.add(cls, points["range"] * 1e-3)
-            topdown.add_sweep(points, trajectory, start, period)
-            queue.push(
-                EPOCH + start + period + lc.latency,
-                lambda p=points, s=EPOCH + start: writer.write_cloud(
-                    lc.topic, s, lc.frame_id, p, record_time=s + period + lc.latency
-                ),
+            _queue_imu(queue, config.imu, imu, trajectory, clock.in_sweep(clock.imu_times, k))
+            truth.epochs += _queue_gnss(
+                queue, config.gnss, receiver, trajectory, clock.in_sweep(clock.gnss_times, k)
             )
-            queue.flush(EPOCH + start)
+            truth.add_sweep(k, points, cls, trajectory, clock)
+            _queue_cloud(queue, config.lidar, points, EPOCH + k * clock.period, clock.period)
+            queue.flush(EPOCH + k * clock.period)
             if progress is not None:
-                progress(k + 1, n_scans)
+                progress(k + 1, clock.scans)
         queue.flush()
+    return _write_truth(out_dir, bag, config, scene, trajectory, clock, truth)
 
-    _write_reference(out_dir / "reference_tum.txt", trajectory, n_scans * period)
-    with atomic_path(out_dir / "labels.npz") as tmp:
-        with open(tmp, "wb") as f:
-            np.savez_compressed(
-                f,
-                labels=labels,
-                stamps=stamps,
-                class_names=np.array(CLASS_NAMES),
-                beams=lc.beams,
-                columns=lc.columns,
-            )
-    _write_gnss_truth(out_dir / "gnss_truth.csv", epochs)
-    topdown.render(out_dir / "topdown.png", trajectory, n_scans * period)
-    quality_counts = {q: sum(1 for e in epochs if QUALITIES[e.quality] == q) for q in QUALITIES}
+
+def _imu_and_receiver(config: SimConfig, scene: Scene) -> tuple[Imu, GnssReceiver]:
+    """The IMU and the GNSS receiver, each with its own noise stream from the seed."""
+    seeds = np.random.SeedSequence(config.seed).spawn(3)
+    imu_rng, gnss_rng = (np.random.default_rng(s) for s in seeds[1:])
+    return Imu(config.imu, imu_rng), GnssReceiver(config.gnss, scene, gnss_rng)
+
+
+def _queue_imu(
+    queue: _Queue, config: ImuConfig, imu: Imu, trajectory: Trajectory, times: np.ndarray
+) -> None:
+    """The IMU samples at `times`, recorded 1 ms after their stamp."""
+    for sample in imu.samples(trajectory, times):
+        sample.stamp += EPOCH
+        queue.push(sample.stamp + 0.001, lambda s=sample: queue.writer.write_imu(config.topic, s))
+
+
+def _queue_gnss(
+    queue: _Queue,
+    config: GnssConfig,
+    receiver: GnssReceiver,
+    trajectory: Trajectory,
+    times: np.ndarray,
+) -> list[GnssEpoch]:
+    """The fixes of the antenna (at the lever arm) at `times`, recorded 50 ms after their stamp."""
+    lever = np.asarray(config.lever_arm, dtype=np.float64)
+    epochs = []
+    for t in times:
+        antenna = trajectory.position(t) + trajectory.rotation(t).apply(lever)
+        epoch = receiver.epoch(float(t), antenna)
+        epoch.fix.stamp += EPOCH
+        epochs.append(epoch)
+        queue.push(
+            epoch.fix.stamp + 0.05, lambda f=epoch.fix: queue.writer.write_gnss(config.topic, f)
+        )
+    return epochs
+
+
+def _queue_cloud(
+    queue: _Queue, config: LidarConfig, points: np.ndarray, stamp: float, period: float
+) -> None:
+    """The sweep stamped at its start, recorded when it ends plus the driver's latency."""
+    record_time = stamp + period + config.latency
+    queue.push(
+        record_time,
+        lambda: queue.writer.write_cloud(
+            config.topic, stamp, config.frame_id, points, record_time=record_time
+        ),
+    )
+
+
+def _write_truth(
+    out_dir: Path,
+    bag: Path,
+    config: SimConfig,
+    scene: Scene,
+    trajectory: Trajectory,
+    clock: _Clock,
+    truth: _Truth,
+) -> SimulationResult:
+    """The files beside the bag: reference, labels, GNSS truth, top-down map, meta.json, rows."""
+    _write_reference(out_dir / "reference_tum.txt", trajectory, clock.duration)
+    _write_labels(out_dir / "labels.npz", truth, config.lidar)
+    _write_gnss_truth(out_dir / "gnss_truth.csv", truth.epochs)
+    truth.topdown.render(out_dir / "topdown.png", trajectory, clock.duration)
+    quality_counts = {
+        q: sum(1 for e in truth.epochs if QUALITIES[e.quality] == q) for q in QUALITIES
+    }
     result = SimulationResult(
-        out_dir, bag, n_scans, imu_times.size, len(epochs), n_scans * period, stats, quality_counts
+        out_dir,
+        bag,
+        clock.scans,
+        clock.imu_times.size,
+        len(truth.epochs),
+        clock.duration,
+        truth.stats,
+        quality_counts,
     )
     _write_meta(out_dir / "meta.json", config, scene, trajectory, result)
     write_rows_region(out_dir / "meta.json", out_dir / "rows.geojson")
@@ -205,7 +289,20 @@ def _write_reference(path: Path, trajectory: Trajectory, duration: float) -> Non
         )
 
 
-def _write_gnss_truth(path: Path, epochs: list) -> None:
+def _write_labels(path: Path, truth: _Truth, lidar: LidarConfig) -> None:
+    with atomic_path(path) as tmp:
+        with open(tmp, "wb") as f:
+            np.savez_compressed(
+                f,
+                labels=truth.labels,
+                stamps=truth.stamps,
+                class_names=np.array(CLASS_NAMES),
+                beams=lidar.beams,
+                columns=lidar.columns,
+            )
+
+
+def _write_gnss_truth(path: Path, epochs: list[GnssEpoch]) -> None:
     with atomic_path(path) as tmp, open(tmp, "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(
