@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""`slam compare` scaling and cache reuse (issue 8), measured in one run on this machine.
+"""`slam compare` scaling and cache reuse, measured in one run on this machine.
 
 1. The same 8-cell sweep (2 simulated rows x 4 pre-filters, one GNSS scenario) on a local
    cluster of 1 worker and of 2 workers, each from an empty study folder: goal >= 1.7x faster.

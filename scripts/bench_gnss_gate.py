@@ -1,16 +1,17 @@
-"""The GNSS gate's time on an hour of noisy fixes, against the quadratic chain it replaced.
+"""The GNSS gate's time on an hour of noisy fixes, against the plain quadratic chain.
 
 Fixes at 10 Hz with 3 m of jitter under a claimed std of 3 cm (a receiver that overstates its
-accuracy) are almost each a run of their own, so the runs are as many as the fixes. The gate used
-to test each run against every earlier one (4.9 s on 36k fixes); now only the runs that ended
-less than the fixes' spread over the speed limit before, the older ones being reachable anyway.
+accuracy) are almost each a run of their own, so the runs are as many as the fixes. The quadratic
+chain tests each run against every earlier one (4.9 s on 36k fixes). The gate tests only the runs
+that ended less than the fixes' spread over the speed limit before; the older ones are reachable
+anyway.
 
     .venv/bin/python scripts/bench_gnss_gate.py                     # a mower's laps in a park
     .venv/bin/python scripts/bench_gnss_gate.py --drive street      # a car's 30 km
     .venv/bin/python scripts/bench_gnss_gate.py --reference 36000   # the quadratic one on all
 
-The quadratic reference runs on the first `--reference` fixes (it is slow), the new gate on the
-same ones and on all of them; both must keep the same fixes.
+The quadratic chain runs on the first `--reference` fixes (it is slow), the gate on the same ones
+and on all of them; both must keep the same fixes.
 """
 
 from __future__ import annotations

@@ -2,7 +2,7 @@
 step's rotation taken from the simulator's truth (a gyro without error, held in the refinement),
 unfiltered and with the ground removed exactly.
 
-Issue 7 lets a filter preset cost at most 10% of `none`'s mean error. Without GNSS, a perfect
+`bench_run.py` lets a filter preset cost at most 10% of `none`'s mean error. Without GNSS, a perfect
 ground filter (the simulator's labels, `bench_run.py --oracles ground`) costs more than that on
 every serpentine tried. If the ground's cost were the heading the scans lose, true rotations
 would close the gap; this prints both pairs side by side, from the same bag in the same run.
