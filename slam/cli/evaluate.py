@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import json
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Annotated
 
@@ -11,7 +11,7 @@ import numpy as np
 import pymap3d
 import typer
 
-from evaluation.evaluate import EvaluationOptions
+from evaluation.evaluate import Evaluation, EvaluationOptions
 from evaluation.evaluate import evaluate as run_evaluation
 from evaluation.plots import plot_all
 from evaluation.reference import GnssEpochs, GnssReferenceConfig, is_bag, load_reference
@@ -118,8 +118,16 @@ class References:
     GNSS moves with the origin, and is read with the run's stamps and gate; a trajectory file is
     neither)."""
 
-    def __init__(self, paths: list[Path], config: GnssReferenceConfig) -> None:
+    def __init__(
+        self,
+        paths: list[Path],
+        config: GnssReferenceConfig,
+        simulator: dict | None = None,
+        max_speed: float | None = None,
+    ) -> None:
         self.paths, self.config = paths, config
+        self.simulator = simulator  # the meta.json of the simulation beside the reference
+        self.max_speed = max_speed  # --max-speed, which overrides a run's own gate
         self.loaded: dict[tuple, tuple[Trajectory, GnssEpochs | None]] = {}
 
     def at(
@@ -138,6 +146,112 @@ class References:
             self.loaded[key] = load_reference(self.paths, config)
             _warn_skipped(self.paths[0], self.loaded[key][0].excluded)
         return self.loaded[key]
+
+    def for_run(
+        self, run: RunFolder | None, given: Origin | None
+    ) -> tuple[Trajectory, GnssEpochs | None]:
+        """The reference for one estimate, read as its run read the GNSS, in the ENU origin
+        given by --origin, else the run's own, else the simulator's, else the first good fix."""
+        if given is not None:
+            origin, source = given, "--origin"
+        elif run is not None and run.origin is not None:
+            origin, source = run.origin, str(run.path / "map.json")
+        elif self.simulator is not None:
+            origin, source = meta_origin(self.simulator), str(self.paths[0].parent / "meta.json")
+        else:
+            origin, source = None, "the first accepted fix"
+        own = self.config.as_run(run.config, self.max_speed) if run and run.config else None
+        return self.at(origin, source, own)
+
+
+@dataclass
+class _Flags:
+    """The flags `slam evaluate` parses itself, checked."""
+
+    qualities: tuple[str, ...]
+    lever_arm: tuple[float, ...] | None
+    origin: Origin | None
+
+
+def _read_flags(align: str, qualities: str, lever_arm: str | None, origin: str | None) -> _Flags:
+    if align not in ALIGN_MODES:
+        raise SlamError(f"--align {align}: choose from {', '.join(ALIGN_MODES)}")
+    wanted = tuple(q.strip() for q in qualities.split(",") if q.strip())
+    if not wanted or any(q not in QUALITIES[1:-1] for q in wanted):
+        raise SlamError(f"--qualities {qualities}: choose from rtk_fixed, rtk_float, single")
+    lever = _floats(lever_arm, 3, "--lever-arm")
+    origin_lla = _floats(origin, 3, "--origin")
+    if origin_lla is not None and impossible(np.array([origin_lla]))[0]:
+        raise SlamError(f"--origin {origin}: not a latitude, longitude and altitude on Earth")
+    return _Flags(wanted, lever, origin_lla)
+
+
+def _load_reference(
+    paths: list[Path],
+    flags: _Flags,
+    gnss_topic: str | None,
+    fixed_std: float,
+    max_speed: float | None,
+) -> References:
+    """The reference files and how to read their GNSS; the lever arm defaults to the one in the
+    meta.json of the simulation beside them."""
+    info = simulator_meta(paths[0]) if paths[0].suffix != ".txt" else None
+    lever = flags.lever_arm
+    if info is not None and lever is None and "lever_arm" in info:
+        lever = tuple(info["lever_arm"])
+        console.print(f"lever arm {lever} from {paths[0].parent / 'meta.json'}", highlight=False)
+    gate = GnssConfig() if max_speed is None else GnssConfig(max_speed=max_speed)
+    gnss_cfg = GnssReferenceConfig(
+        gnss_topic, None, flags.qualities, fixed_std, lever or (0.0, 0.0, 0.0), gate
+    )
+    return References(paths, gnss_cfg, info, max_speed)
+
+
+def _evaluate_estimate(
+    path: Path,
+    references: References,
+    options: EvaluationOptions,
+    windows: list[tuple[float, float]],
+    given_origin: Origin | None,
+) -> tuple[Evaluation, str]:
+    """One estimate against its reference, its notes printed; and the reference's name."""
+    run = run_folder(path)
+    ref, gnss = references.for_run(run, given_origin)
+    est = read_trajectory(_estimate_file(path))
+    _warn_skipped(path, est.excluded)
+    est.name = path.name if path.is_dir() else path.stem
+    dropouts = [(ref.stamps[0] + a, ref.stamps[0] + b) for a, b in windows]
+    try:
+        result = run_evaluation(
+            est, ref, replace(options, dropouts=dropouts), gnss, run and run.gnss
+        )
+    except ValueError as exc:
+        raise SlamError(f"{path}: {exc}") from exc
+    mismatch = _origin_note(given_origin, run) if gnss is not None else None
+    result.notes += [mismatch] if mismatch else []
+    for note in result.notes:
+        err_console.print(f"[yellow]note:[/] {path}: {note}", highlight=False, soft_wrap=True)
+    return result, ref.name
+
+
+def _write_outputs(
+    results: list[Evaluation],
+    reference_name: str,
+    out: Path,
+    inputs: list[Path],
+    force: bool,
+    plots: bool,
+) -> None:
+    """metrics.json, report.md and the figures in `out`; the table on the console."""
+    with output(out, "evaluate", inputs, force) as staging:
+        figures = plot_all(results, staging) if plots else []
+        write_metrics(results, staging / "metrics.json")
+        write_report(results, reference_name, figures, staging / "report.md")
+    console.print(markdown(results, reference_name, []), highlight=False)
+    console.print(
+        f"wrote {out / 'metrics.json'}, {out / 'report.md'}"
+        + (f" and {len(figures)} plots" if figures else "")
+    )
 
 
 @reports_errors
@@ -227,27 +341,11 @@ def evaluate(
     time, the per-second error, the trajectories from above and the error against time since GNSS
     loss. Several estimates give one comparison table.
     """
-    if align not in ALIGN_MODES:
-        raise SlamError(f"--align {align}: choose from {', '.join(ALIGN_MODES)}")
-    wanted = tuple(q.strip() for q in qualities.split(",") if q.strip())
-    if not wanted or any(q not in QUALITIES[1:-1] for q in wanted):
-        raise SlamError(f"--qualities {qualities}: choose from rtk_fixed, rtk_float, single")
-    lever = _floats(lever_arm, 3, "--lever-arm")
-    origin_lla = _floats(origin, 3, "--origin")
-    if origin_lla is not None and impossible(np.array([origin_lla]))[0]:
-        raise SlamError(f"--origin {origin}: not a latitude, longitude and altitude on Earth")
+    flags = _read_flags(align, qualities, lever_arm, origin)
     reference = reference or default_reference(estimates[0])
-    check_output(out, "evaluate", [*estimates, *reference], force)
-    info = simulator_meta(reference[0]) if reference[0].suffix != ".txt" else None
-    meta = reference[0].parent / "meta.json"
-    if info is not None and lever is None and "lever_arm" in info:
-        lever = tuple(info["lever_arm"])
-        console.print(f"lever arm {lever} from {meta}", highlight=False)
-    gate = GnssConfig() if max_speed is None else GnssConfig(max_speed=max_speed)
-    gnss_cfg = GnssReferenceConfig(
-        gnss_topic, None, wanted, fixed_std, lever or (0.0, 0.0, 0.0), gate
-    )
-    references = References(reference, gnss_cfg)
+    inputs = [*estimates, *reference]
+    check_output(out, "evaluate", inputs, force)
+    references = _load_reference(reference, flags, gnss_topic, fixed_std, max_speed)
     windows = [_window(w) for w in dropout or []]
     options = EvaluationOptions(
         align=align,  # type: ignore[arg-type]
@@ -255,46 +353,15 @@ def evaluate(
         delta=delta,
         max_gap=max_gap,
         time_offset=None if estimate_offset else time_offset,
-        lever_arm=gnss_cfg.lever_arm if is_bag(reference[0]) else (0.0, 0.0, 0.0),
+        lever_arm=references.config.lever_arm if is_bag(reference[0]) else (0.0, 0.0, 0.0),
     )
-    results = []
+    results, reference_name = [], ""
     for path in estimates:
-        run = run_folder(path)
-        if origin_lla is not None:
-            origin, source = origin_lla, "--origin"
-        elif run is not None and run.origin is not None:
-            origin, source = run.origin, str(run.path / "map.json")
-        elif info is not None:
-            origin, source = meta_origin(info), str(meta)
-        else:
-            origin, source = None, "the first accepted fix"
-        own = gnss_cfg.as_run(run.config, max_speed) if run and run.config else None
-        ref, gnss = references.at(origin, source, own)
-        est = read_trajectory(_estimate_file(path))
-        _warn_skipped(path, est.excluded)
-        est.name = path.name if path.is_dir() else path.stem
-        dropouts = [(ref.stamps[0] + a, ref.stamps[0] + b) for a, b in windows]
-        try:
-            results.append(
-                run_evaluation(
-                    est, ref, replace(options, dropouts=dropouts), gnss, run and run.gnss
-                )
-            )
-        except ValueError as exc:
-            raise SlamError(f"{path}: {exc}") from exc
-        mismatch = _origin_note(origin_lla, run) if gnss is not None else None
-        results[-1].notes += [mismatch] if mismatch else []
-        for note in results[-1].notes:
-            err_console.print(f"[yellow]note:[/] {path}: {note}", highlight=False, soft_wrap=True)
-    with output(out, "evaluate", [*estimates, *reference], force) as staging:
-        figures = plot_all(results, staging) if plots else []
-        write_metrics(results, staging / "metrics.json")
-        write_report(results, ref.name, figures, staging / "report.md")
-    console.print(markdown(results, ref.name, []), highlight=False)
-    console.print(
-        f"wrote {out / 'metrics.json'}, {out / 'report.md'}"
-        + (f" and {len(figures)} plots" if figures else "")
-    )
+        result, reference_name = _evaluate_estimate(
+            path, references, options, windows, flags.origin
+        )
+        results.append(result)
+    _write_outputs(results, reference_name, out, inputs, force, plots)
 
 
 evaluate.__doc__ = (evaluate.__doc__ or "") + "\n\n" + EXAMPLES
