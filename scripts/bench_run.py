@@ -1,11 +1,13 @@
 """The mapper's targets, measured on the simulator (1024 columns) and on the real KITTI drive
 from ../shared.
 
-Issue 6: a 130 m row in high vegetation (no GNSS, GNSS only at the row ends, RTK throughout).
-Issue 7: the row in low vegetation without GNSS; the serpentine in high vegetation (two corridors
-and a return, a loop) without GNSS, where loop closures must be found and none false, and with
-GNSS only at the row ends; every filter preset against `none` on the issue 7 drives; throughput
-against plain KISS-ICP on the same bag in the same run; KITTI's real-time factor and path length.
+Accuracy: a 130 m row in high vegetation, without GNSS, with GNSS only at the row ends, and with
+RTK throughout. A row in low vegetation, without GNSS. The serpentine in high vegetation
+(two corridors and a return, a loop) without GNSS, with GNSS only at the row ends, and with the IMU
+factors; its loop closures must be found, and none may be false. Filters: every filter preset
+against `none` on three of these cases, and the exact removal of simulated classes by their
+labels. Throughput: `slam run` against plain KISS-ICP on the same bag in the same run. KITTI: the
+real-time factor, and the path length against plain KISS-ICP's.
 
     .venv/bin/python scripts/bench_run.py --out /tmp/bench_run            # about 100 minutes
     .venv/bin/python scripts/bench_run.py --out /tmp/bench_run --seconds 40 --no-presets  # a look
@@ -23,7 +25,9 @@ import subprocess
 import sys
 import time
 from collections.abc import Callable
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import yaml
@@ -46,9 +50,16 @@ TARGETS = {  # case: (mean, final, per-second total), metres; None = no target
     "serpentine high, GNSS at row ends": (0.05, None, None),
     "serpentine high, no GNSS, IMU": (0.50, None, None),
 }
+SIMULATIONS = {  # simulation: (its folder in --out, simulator preset, GNSS model)
+    "row high": ("sim_park", "row_high", "park"),
+    "row open": ("sim_open", "row_high", "open"),
+    "row low": ("sim_row_low", "row_low", "park"),
+    "serpentine high": ("sim_serpentine_high", "serpentine_high", "park"),
+}
 PRESET_CASES = ("row low, no GNSS", "serpentine high, no GNSS", "serpentine high, GNSS at row ends")
 PRESET_COST = 0.10  # a filter may cost this fraction of `none`'s mean error
 FALSE_CLOSURE = 0.5  # m: a closure this far from the true relative pose is false
+THROUGHPUT_SCANS = 600  # each throughput run stops after this many scans
 
 
 def sh(args: list[str]) -> None:
@@ -132,7 +143,47 @@ def verdict(value: float, target: float | None) -> str:
     return f"{value:7.3f} {'ok ' if value <= target else 'NO '}{target:<4g}"
 
 
-def main() -> None:
+class Case(NamedTuple):
+    """One accuracy case: the simulation it drives, its `slam run` flags, its alignment."""
+
+    sim: str
+    flags: list[str]
+    align: str
+
+
+@dataclass
+class Bench:
+    """What the tables share: the arguments, and the bags once simulated."""
+
+    args: argparse.Namespace
+    bags: dict[str, Path] = field(default_factory=dict)
+
+    @property
+    def out(self) -> Path:
+        return self.args.out
+
+    def folder(self, sim: str) -> Path:
+        """Where the simulation `sim` is written."""
+        return self.out / SIMULATIONS[sim][0]
+
+    def bag(self, sim: str) -> Path:
+        """The simulation's bag, simulated the first time a case asks for it."""
+        if sim not in self.bags:
+            _, preset, gnss = SIMULATIONS[sim]
+            self.bags[sim] = simulate(
+                self.folder(sim), preset, self.args.seconds, gnss, self.args.seed
+            )
+        return self.bags[sim]
+
+    def truth(self, sim: str) -> Path:
+        return self.folder(sim) / "reference_tum.txt"
+
+    def ends(self, sim: str) -> list[str]:
+        """The `slam run` flags that keep GNSS only outside the rows."""
+        return ["--gnss-dropout", f"region:{self.folder(sim) / 'rows.geojson'}"]
+
+
+def parse_args() -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("/tmp/bench_run"))
     parser.add_argument(
@@ -173,116 +224,113 @@ def main() -> None:
         help="run only these cases (the presets then only on those of them in PRESET_CASES); "
         "none at all: throughput and KITTI only",
     )
-    args = parser.parse_args()
-    out = args.out
-    out.mkdir(parents=True, exist_ok=True)  # the IMU case's config is written first
-    sims = {
-        "row high": out / "sim_park",
-        "row open": out / "sim_open",
-        "row low": out / "sim_row_low",
-        "serpentine high": out / "sim_serpentine_high",
-    }
-    presets = {"row high": "row_high", "row open": "row_high", "row low": "row_low"}
-    bags: dict[str, Path] = {}
+    return parser.parse_args()
 
-    def bag(sim: str) -> Path:
-        """The simulation's bag, simulated the first time a case asks for it."""
-        if sim not in bags:
-            bags[sim] = simulate(sims[sim], presets.get(sim, "serpentine_high"), args.seconds,
-                                 "open" if sim == "row open" else "park", args.seed)  # fmt: skip
-        return bags[sim]
 
-    def ends(sim: str) -> list[str]:
-        return ["--gnss-dropout", f"region:{sims[sim] / 'rows.geojson'}"]
-
-    imu = str(out / "imu_config.yaml")  # the opt-in IMU factors, for comparison
+def accuracy_cases(bench: Bench) -> dict[str, Case]:
+    """Every case of TARGETS, by name; writes the IMU case's config."""
+    imu = str(bench.out / "imu_config.yaml")  # the opt-in IMU factors, for comparison
     Path(imu).write_text("imu: {enabled: true}\n")
-    cases = {  # name: (simulation, slam run flags, evaluation alignment)
-        "row high, no GNSS": ("row high", ["--no-gnss"], "start"),
-        "row high, GNSS at row ends": ("row high", ends("row high"), "none"),
-        "row high, RTK throughout": ("row open", [], "none"),
-        "row low, no GNSS": ("row low", ["--no-gnss"], "start"),
-        "serpentine high, no GNSS": ("serpentine high", ["--no-gnss"], "start"),
-        "serpentine high, GNSS at row ends": ("serpentine high", ends("serpentine high"), "none"),
-        "serpentine high, no GNSS, IMU": (
-            "serpentine high",
-            ["--no-gnss", "--config", imu],
-            "start",
+    return {
+        "row high, no GNSS": Case("row high", ["--no-gnss"], "start"),
+        "row high, GNSS at row ends": Case("row high", bench.ends("row high"), "none"),
+        "row high, RTK throughout": Case("row open", [], "none"),
+        "row low, no GNSS": Case("row low", ["--no-gnss"], "start"),
+        "serpentine high, no GNSS": Case("serpentine high", ["--no-gnss"], "start"),
+        "serpentine high, GNSS at row ends": Case(
+            "serpentine high", bench.ends("serpentine high"), "none"
+        ),
+        "serpentine high, no GNSS, IMU": Case(
+            "serpentine high", ["--no-gnss", "--config", imu], "start"
         ),
     }
+
+
+def accuracy_table(bench: Bench, cases: dict[str, Case]) -> dict[str, float]:
+    """One line per case asked for, against its targets; returns each case's mean error."""
     print(
         f"{'case':34s} {'mean (m)':>16s} {'final (m)':>16s} {'per-s total':>16s} "
         f"{'GNSS used':>10s} {'closures (false)':>17s}"
     )
-    reports, means = {}, {}
+    means = {}
     for name, (sim, extra, align) in cases.items():
-        if name not in args.cases:
+        if name not in bench.args.cases:
             continue
-        run = out / _slug(name)
-        reports[name] = slam_run(bag(sim), run, *extra)
-        truth = sims[sim] / "reference_tum.txt"
-        m = accuracy(run, truth, align)
+        run = bench.out / _slug(name)
+        report = slam_run(bench.bag(sim), run, *extra)
+        m = accuracy(run, bench.truth(sim), align)
         means[name] = m["global_error"]["mean"]
-        found, false = false_closures(run, truth)
+        found, false = false_closures(run, bench.truth(sim))
         mean, final, per_s = TARGETS[name]
         print(
             f"{name:34s} {verdict(m['global_error']['mean'], mean)} "
             f"{verdict(m['global_error']['final'], final)} "
-            f"{verdict(m['per_second']['total'], per_s)} {reports[name]['gnss']['used']:>10d} "
+            f"{verdict(m['per_second']['total'], per_s)} {report['gnss']['used']:>10d} "
             f"{found:>12d} ({false})"
         )
     print(
         "thesis, for reference: 1.048 m mean, ~2 m final, 0.034 m per second without GNSS; "
         "0.095 m mean with GNSS at the row ends"
     )
+    return means
 
-    if args.presets and any(c in args.cases for c in PRESET_CASES):
-        names = args.filters or sorted(
-            p.stem for p in (ROOT / "configs" / "filters").glob("*.yaml")
+
+def preset_table(bench: Bench, cases: dict[str, Case], means: dict[str, float]) -> None:
+    """Each filter preset's mean error against `none`'s on the PRESET_CASES asked for, then the
+    exact removal of the --oracles classes by the simulator's labels."""
+    args = bench.args
+    names = args.filters or sorted(p.stem for p in (ROOT / "configs" / "filters").glob("*.yaml"))
+    print(f"\nfilter presets against none (mean error; goal: at most {PRESET_COST:.0%} worse)")
+    preset_cases = [c for c in PRESET_CASES if c in args.cases]
+    print(f"{'preset':16s} " + " ".join(f"{c:>34s}" for c in preset_cases))
+
+    def row(label: str, chain_of: Callable[[str], str | Path]) -> list[float]:
+        """One line: the filter `chain_of(case)` on each case; returns its costs."""
+        costs = [
+            filter_cost(bench, name, cases[name], label, chain_of(name), means[name])
+            for name in preset_cases
+        ]
+        cells = [f"{m:.3f} ({c:+.0%}) {'ok' if c <= PRESET_COST else 'NO'}" for m, c in costs]
+        print(f"{label:16s} " + " ".join(f"{c:>34s}" for c in cells))
+        return [c for _, c in costs]
+
+    filter_presets = [n for n in names if n != "none"]
+    if filter_presets:
+        worst = max(max(row(preset, lambda _, p=preset: p)) for preset in filter_presets)
+        print(
+            f"worst preset cost: {worst:+.0%} (goal <= {PRESET_COST:.0%}: "
+            f"{'met' if worst <= PRESET_COST else 'NOT met'})"
         )
-        print(f"\nfilter presets against none (mean error; goal: at most {PRESET_COST:.0%} worse)")
-        preset_cases = [c for c in PRESET_CASES if c in args.cases]
-        print(f"{'preset':16s} " + " ".join(f"{c:>34s}" for c in preset_cases))
+    if args.oracles:
+        print(
+            "exact removal by the simulator's labels: what a perfect filter for these classes costs"
+        )
+    for classes in args.oracles:
+        row(
+            f"labels -{classes}",
+            lambda name, c=classes: _oracle(bench.out, bench.folder(cases[name].sim), c),
+        )
 
-        def cost(name: str, label: str, chain: str | Path) -> tuple[float, float]:
-            """The filtered run's mean error against none's, on the case `name`."""
-            sim, extra, align = cases[name]
-            run = out / f"{_slug(name)}_{_slug(label)}"
-            slam_run(bag(sim), run, *extra, "--filter", str(chain))
-            mean = accuracy(run, sims[sim] / "reference_tum.txt", align)["global_error"]["mean"]
-            return mean, mean / means[name] - 1
 
-        def row(label: str, chain_of: Callable[[str], str | Path]) -> list[float]:
-            costs = [cost(name, label, chain_of(name)) for name in preset_cases]
-            cells = [f"{m:.3f} ({c:+.0%}) {'ok' if c <= PRESET_COST else 'NO'}" for m, c in costs]
-            print(f"{label:16s} " + " ".join(f"{c:>34s}" for c in cells))
-            return [c for _, c in costs]
+def filter_cost(
+    bench: Bench, name: str, case: Case, label: str, chain: str | Path, unfiltered: float
+) -> tuple[float, float]:
+    """The filtered run's mean error on the case, and its cost against the unfiltered mean."""
+    run = bench.out / f"{_slug(name)}_{_slug(label)}"
+    slam_run(bench.bag(case.sim), run, *case.flags, "--filter", str(chain))
+    mean = accuracy(run, bench.truth(case.sim), case.align)["global_error"]["mean"]
+    return mean, mean / unfiltered - 1
 
-        filter_presets = [n for n in names if n != "none"]
-        if filter_presets:
-            worst = max(max(row(preset, lambda _, p=preset: p)) for preset in filter_presets)
-            print(
-                f"worst preset cost: {worst:+.0%} (goal <= {PRESET_COST:.0%}: "
-                f"{'met' if worst <= PRESET_COST else 'NOT met'})"
-            )
-        if args.oracles:
-            print(
-                "exact removal by the simulator's labels: what a perfect filter for these classes "
-                "costs"
-            )
-        for classes in args.oracles:
-            row(f"labels -{classes}", lambda name, c=classes: _oracle(out, sims[cases[name][0]], c))
 
-    # Throughput on the same bag, in the same run: plain KISS-ICP and `slam run` alternate on the
-    # first 600 scans, `slam run` measured by its own report (reading included in both).
-    limit = 600
+def throughput_pairs(bench: Bench) -> None:
+    """Plain KISS-ICP and `slam run` alternate on the first THROUGHPUT_SCANS scans of the same
+    bag, in the same run; `slam run` is measured by its own report, and both include reading."""
     ratios = []
-    for k in range(args.repeats):  # the park is simulated only when it is timed
-        park = bag("row high")
-        plain, _ = plain_kiss(park, limit)
-        report = slam_run(
-            park, out / "throughput", "--no-gnss", "--config", str(_limit_config(out, limit))
-        )
+    for k in range(bench.args.repeats):  # the park is simulated only when it is timed
+        park = bench.bag("row high")
+        plain, _ = plain_kiss(park, THROUGHPUT_SCANS)
+        limit = _limit_config(bench.out, THROUGHPUT_SCANS)
+        report = slam_run(park, bench.out / "throughput", "--no-gnss", "--config", str(limit))
         ours = report["counts"]["nodes"] / report["seconds"]["wall_before_outputs"]
         ratios.append(ours / plain)
         print(
@@ -294,24 +342,39 @@ def main() -> None:
             f"slam run / plain KISS-ICP throughput: {ratio:.2f}x (goal >= 0.8: {'met' if ratio >= 0.8 else 'NOT met'})"
         )
 
-    if KITTI.is_dir():
-        drive = out / "kitti" / "2011_09_26" / "2011_09_26_drive_0005_sync"
-        if not drive.is_dir():
-            sh(["bash", str(KITTI / "expand.sh"), str(out / "kitti")])
-        report = slam_run(drive, out / "kitti_run")
-        ours = read_trajectory(out / "kitti_run" / "trajectory_tum.txt").positions
-        _, plain_positions = plain_kiss(drive)
-        rtf = report["real_time_factor"]
-        la, lb = path_length(ours), path_length(plain_positions)
-        diff = abs(la - lb) / lb
-        print(
-            f"KITTI 2011_09_26_drive_0005 ({report['counts']['nodes']} scans): real-time factor "
-            f"{rtf:.2f} ({'faster' if rtf < 1 else 'SLOWER'} than real time); path {la:.2f} m vs "
-            f"plain KISS-ICP {lb:.2f} m ({diff:.2%}, goal <= 2%: {'met' if diff <= 0.02 else 'NOT met'})"
-        )
-        print(f"KITTI top-down map: {out / 'kitti_run' / 'map_topdown.png'}")
-    else:
+
+def kitti_check(out: Path) -> None:
+    """The real KITTI drive: its real-time factor, and its path length against plain KISS-ICP's."""
+    if not KITTI.is_dir():
         print(f"KITTI drive not found at {KITTI}: skipped")
+        return
+    drive = out / "kitti" / "2011_09_26" / "2011_09_26_drive_0005_sync"
+    if not drive.is_dir():
+        sh(["bash", str(KITTI / "expand.sh"), str(out / "kitti")])
+    report = slam_run(drive, out / "kitti_run")
+    ours = read_trajectory(out / "kitti_run" / "trajectory_tum.txt").positions
+    _, plain_positions = plain_kiss(drive)
+    rtf = report["real_time_factor"]
+    la, lb = path_length(ours), path_length(plain_positions)
+    diff = abs(la - lb) / lb
+    print(
+        f"KITTI 2011_09_26_drive_0005 ({report['counts']['nodes']} scans): real-time factor "
+        f"{rtf:.2f} ({'faster' if rtf < 1 else 'SLOWER'} than real time); path {la:.2f} m vs "
+        f"plain KISS-ICP {lb:.2f} m ({diff:.2%}, goal <= 2%: {'met' if diff <= 0.02 else 'NOT met'})"
+    )
+    print(f"KITTI top-down map: {out / 'kitti_run' / 'map_topdown.png'}")
+
+
+def main() -> None:
+    args = parse_args()
+    args.out.mkdir(parents=True, exist_ok=True)  # the IMU case's config is written first
+    bench = Bench(args)
+    cases = accuracy_cases(bench)
+    means = accuracy_table(bench, cases)
+    if args.presets and any(c in args.cases for c in PRESET_CASES):
+        preset_table(bench, cases, means)
+    throughput_pairs(bench)
+    kitti_check(args.out)
 
 
 def _slug(name: str) -> str:
