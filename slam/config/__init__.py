@@ -15,11 +15,13 @@ from slam.config.input import InputConfig, TimeFieldConfig
 from slam.config.loops import LoopConfig
 from slam.config.odometry import OdometryConfig
 from slam.config.output import OutputConfig
+from slam.config.section import ConfigDeprecation
 from slam.errors import SlamError
 
 M = TypeVar("M", bound=BaseModel)
 
 __all__ = [
+    "ConfigDeprecation",
     "GnssConfig",
     "GraphConfig",
     "ImuConfig",
@@ -88,17 +90,26 @@ def load_model(model: type[M], path: Path | None = None, **overrides: Any) -> M:
         data = read_yaml(path, "no such config file") or {}
         if not isinstance(data, dict):
             raise SlamError(f"{path}: a config file must be a mapping of keys (or sections)")
-    for key, value in overrides.items():
-        if isinstance(value, dict):
-            given = {k: v for k, v in value.items() if v is not None}
-            if given:
-                data[key] = {**(data.get(key) or {}), **given}
-        elif value is not None:
-            data[key] = value
+    data = with_overrides(data, overrides)
     try:
         return model.model_validate(data)
     except ValidationError as exc:
         raise SlamError(describe_error(exc, path)) from exc
+
+
+def with_overrides(data: dict, overrides: dict[str, Any]) -> dict:
+    """`data` with the overrides that are set (not None); a dict sets the keys it names, down to
+    any depth (`odometry={"advanced": {"threads": 2}}` keeps the file's other advanced keys)."""
+    merged = dict(data)
+    for key, value in overrides.items():
+        if isinstance(value, dict):
+            below = merged.get(key)
+            given = with_overrides(below if isinstance(below, dict) else {}, value)
+            if given:
+                merged[key] = given
+        elif value is not None:
+            merged[key] = value
+    return merged
 
 
 def write_config(config: BaseModel, path: Path) -> None:

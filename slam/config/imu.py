@@ -8,32 +8,23 @@ vehicle on rough ground and for the error of holding each sample over its interv
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, ClassVar
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from slam.config.section import ADVANCED, Section
 
-class ImuConfig(BaseModel):
-    """Preintegrated IMU factors between keyframe poses, with a bias that drifts slowly."""
+
+class ImuAdvanced(BaseModel):
+    """The IMU's noise model, its keyframes and the priors on its first bias and velocity."""
 
     model_config = ConfigDict(extra="forbid")
 
-    enabled: bool = Field(
-        default=False,
-        description="IMU factors in the graph (opt-in: where the odometry's rotation errs for a "
-        "moment in a fast turn, its positions already compensate, and the IMU's correct rotation "
-        "then bends them; measured in scripts/bench_run.py)",
-    )
     keyframe_interval: float = Field(
         default=1.0,
         gt=0,
         description="s between the nodes that carry velocity and bias (an IMU factor spans one "
         "interval: long enough that the odometry's jitter is small against the motion)",
-    )
-    translation: tuple[float, float, float] | None = Field(
-        default=None,
-        description="m: IMU origin in the LiDAR frame; null = a simulator's meta.json imu_offset, "
-        "else 0 (the rotation is input.imu_rotation)",
     )
     gyro_noise: float = Field(
         default=5e-4,
@@ -82,14 +73,33 @@ class ImuConfig(BaseModel):
         "which also absorbs its vertical bias and scale error",
     )
 
+
+class ImuConfig(Section):
+    """Preintegrated IMU factors between keyframe poses, with a bias that drifts slowly."""
+
+    key: ClassVar[str] = "imu"
+
+    enabled: bool = Field(
+        default=False,
+        description="IMU factors in the graph (opt-in: where the odometry's rotation errs for a "
+        "moment in a fast turn, its positions already compensate, and the IMU's correct rotation "
+        "then bends them; measured in scripts/bench_run.py)",
+    )
+    translation: tuple[float, float, float] | None = Field(
+        default=None,
+        description="m: IMU origin in the LiDAR frame; null = a simulator's meta.json imu_offset, "
+        "else 0 (the rotation is input.imu_rotation)",
+    )
+    advanced: ImuAdvanced = Field(default_factory=ImuAdvanced, description=ADVANCED)
+
     @model_validator(mode="before")
     @classmethod
     def _no_gravity_window(cls, data: Any) -> Any:
-        """imu.gravity_window measured what input.gravity_window does, over another span: an old
-        config that sets it is told where the one window lives now."""
+        """imu.gravity_window measured what input.advanced.gravity_window does, over another
+        span: an old config that sets it is told where the one window lives."""
         if isinstance(data, dict) and "gravity_window" in data:
             raise ValueError(
-                "gravity_window was removed: input.gravity_window is the one window (s) of "
-                "accelerometer readings averaged to measure gravity"
+                "gravity_window was removed: input.advanced.gravity_window is the one window (s) "
+                "of accelerometer readings averaged to measure gravity"
             )
         return data

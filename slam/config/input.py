@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import ClassVar, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
+
+from slam.config.section import ADVANCED, Section
 
 
 class TimeFieldConfig(BaseModel):
@@ -19,30 +21,15 @@ class TimeFieldConfig(BaseModel):
     )
 
 
-class InputConfig(BaseModel):
-    """Where the scans, IMU and GNSS come from. Topics left empty are found by message type."""
+class InputAdvanced(BaseModel):
+    """How messages are read and ordered: the fields and timing a driver may leave ambiguous."""
 
     model_config = ConfigDict(extra="forbid")
 
-    scan_topic: str | None = Field(default=None, description="PointCloud2 or LaserScan topic")
-    imu_topic: str | None = Field(default=None, description="sensor_msgs/Imu topic")
-    gnss_topic: str | None = Field(default=None, description="sensor_msgs/NavSatFix topic")
-    time_field: TimeFieldConfig | None = Field(
-        default=None, description="override the detected per-point time field"
-    )
     intensity_field: str | None = Field(
         default=None,
         description="PointCloud2 field used as intensity; null = reflectivity, intensity, "
         "reflectance or i, the first present",
-    )
-    stamp_marks: Literal["start", "end"] = Field(
-        default="start", description="which instant of the sweep header.stamp marks"
-    )
-    stamp_source: Literal["header", "record"] = Field(
-        default="header",
-        description="what stamps each message of a bag: its header.stamp, or the bag's record "
-        "time (for a driver whose header stamps go backwards or repeat; a sweep then ends at "
-        "its record time, and each topic is as late as it was recorded)",
     )
     sweep_period: float = Field(
         default=0.1,
@@ -60,19 +47,42 @@ class InputConfig(BaseModel):
         ge=0,
         description="s: how far out of stamp order one topic's own messages may be recorded",
     )
-    imu_rotation: tuple[float, float, float, float] = Field(
-        default=(0.0, 0.0, 0.0, 1.0),
-        description="IMU frame to LiDAR frame rotation, quaternion x, y, z, w",
-    )
     gravity_window: float = Field(
         default=0.5,
         gt=0,
         description="s of accelerometer readings averaged to measure gravity: its direction for "
-        "each scan, its magnitude before the first (unless imu.gravity)",
-    )
-    max_scans: int | None = Field(
-        default=None, ge=2, description="stop after this many scans (a quick look at a long bag)"
+        "each scan, its magnitude before the first (unless imu.advanced.gravity)",
     )
     kitti_azimuth_time: bool = Field(
         default=True, description="KITTI: derive per-point time from the azimuth of the sweep"
     )
+
+
+class InputConfig(Section):
+    """Where the scans, IMU and GNSS come from. Topics left empty are found by message type."""
+
+    key: ClassVar[str] = "input"
+
+    scan_topic: str | None = Field(default=None, description="PointCloud2 or LaserScan topic")
+    imu_topic: str | None = Field(default=None, description="sensor_msgs/Imu topic")
+    gnss_topic: str | None = Field(default=None, description="sensor_msgs/NavSatFix topic")
+    time_field: TimeFieldConfig | None = Field(
+        default=None, description="override the detected per-point time field"
+    )
+    stamp_marks: Literal["start", "end"] = Field(
+        default="start", description="which instant of the sweep header.stamp marks"
+    )
+    stamp_source: Literal["header", "record"] = Field(
+        default="header",
+        description="what stamps each message of a bag: its header.stamp, or the bag's record "
+        "time (for a driver whose header stamps go backwards or repeat; a sweep then ends at "
+        "its record time, and each topic is as late as it was recorded)",
+    )
+    imu_rotation: tuple[float, float, float, float] = Field(
+        default=(0.0, 0.0, 0.0, 1.0),
+        description="IMU frame to LiDAR frame rotation, quaternion x, y, z, w",
+    )
+    max_scans: int | None = Field(
+        default=None, ge=2, description="stop after this many scans (a quick look at a long bag)"
+    )
+    advanced: InputAdvanced = Field(default_factory=InputAdvanced, description=ADVANCED)

@@ -3,18 +3,18 @@ the noise of the factor it becomes."""
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import ClassVar, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from slam.config.section import ADVANCED, Section
 
-class LoopConfig(BaseModel):
-    """Candidates from the estimate and its uncertainty; verification that rejects a closure that
-    lands one row over (every row of a solar park looks the same)."""
+
+class LoopAdvanced(BaseModel):
+    """Which submap pairs are tried, how a closure is verified, and its factor's noise."""
 
     model_config = ConfigDict(extra="forbid")
 
-    enabled: bool = Field(default=True, description="search for loop closures between submaps")
     min_time_gap: float = Field(
         default=30.0, ge=0, description="s between the two anchors (not the same pass)"
     )
@@ -35,11 +35,6 @@ class LoopConfig(BaseModel):
         gt=0,
         description="sigmas of the relative uncertainty searched and accepted (the verification "
         "gate is chi-square on yaw and translation, at the probability of +-gate sigmas in 1-D)",
-    )
-    place_recognition: bool = Field(
-        default=False,
-        description="also take candidates from MapClosures' density-map features, wherever the "
-        "estimate puts them (needs pip install 'solarslam[map_closures]'; verified like the rest)",
     )
     place_density_resolution: float = Field(
         default=0.5, gt=0, description="m: cell of MapClosures' bird's-eye density image"
@@ -133,3 +128,18 @@ class LoopConfig(BaseModel):
     kernel_width: float = Field(
         default=2.0, gt=0, description="robust kernel width in standard deviations"
     )
+
+
+class LoopConfig(Section):
+    """Candidates from the estimate and its uncertainty; verification that rejects a closure that
+    lands one row over (every row of a solar park looks the same)."""
+
+    key: ClassVar[str] = "loops"
+
+    enabled: bool = Field(default=True, description="search for loop closures between submaps")
+    place_recognition: bool = Field(
+        default=False,
+        description="also take candidates from MapClosures' density-map features, wherever the "
+        "estimate puts them (needs pip install 'solarslam[map_closures]'; verified like the rest)",
+    )
+    advanced: LoopAdvanced = Field(default_factory=LoopAdvanced, description=ADVANCED)

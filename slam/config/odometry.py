@@ -2,18 +2,18 @@
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator
 
+from slam.config.section import ADVANCED, Section
 
-class OdometryConfig(BaseModel):
-    """KISS-ICP's parameters, and the odometry factor's noise (per step, grown with motion)."""
+
+class OdometryAdvanced(BaseModel):
+    """KISS-ICP, the Gaussian refinement, the predicted motion and the odometry factor's noise."""
 
     model_config = ConfigDict(extra="forbid")
 
-    min_range: float = Field(
-        default=1.5, ge=0, description="m: closer returns are dropped (the mower itself)"
-    )
-    max_range: float = Field(default=80.0, gt=0, description="m: farther returns are dropped")
     min_points: int = Field(
         default=100,
         ge=1,
@@ -35,7 +35,6 @@ class OdometryConfig(BaseModel):
         ge=0,
         description="m per scan below which the threshold is not adapted (a mower is slow)",
     )
-    deskew: bool = Field(default=True, description="motion-compensate with per-point times")
     threads: int = Field(default=0, ge=0, description="registration threads; 0 = all cores")
     refine: bool = Field(
         default=True, description="refine each KISS-ICP pose against a map of voxel Gaussians"
@@ -126,6 +125,19 @@ class OdometryConfig(BaseModel):
         default=0.01, gt=0, le=1, description="the least weight a degenerate direction keeps"
     )
 
+
+class OdometryConfig(Section):
+    """KISS-ICP's parameters, and the odometry factor's noise (per step, grown with motion)."""
+
+    key: ClassVar[str] = "odometry"
+
+    min_range: float = Field(
+        default=1.5, ge=0, description="m: closer returns are dropped (the mower itself)"
+    )
+    max_range: float = Field(default=80.0, gt=0, description="m: farther returns are dropped")
+    deskew: bool = Field(default=True, description="motion-compensate with per-point times")
+    advanced: OdometryAdvanced = Field(default_factory=OdometryAdvanced, description=ADVANCED)
+
     @field_validator("max_range")
     @classmethod
     def _beyond_min_range(cls, max_range: float, info: ValidationInfo) -> float:
@@ -136,4 +148,5 @@ class OdometryConfig(BaseModel):
         return max_range
 
     def effective_voxel_size(self) -> float:
-        return self.voxel_size if self.voxel_size is not None else self.max_range / 100.0
+        voxel = self.advanced.voxel_size
+        return voxel if voxel is not None else self.max_range / 100.0
