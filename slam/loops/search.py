@@ -1,0 +1,137 @@
+"""The loop search: every candidate pair verified against its target submap and neighbours, the
+accepted closures and the rejections kept for run.json."""
+
+from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from slam.config.loops import LoopConfig
+from slam.config.odometry import OdometryConfig
+from slam.graph.submaps import Submap
+from slam.loops.candidates import candidate_pairs
+from slam.loops.closure import LoopClosure, LoopRejection
+from slam.loops.place_recognition import PlaceMatch
+from slam.loops.verification import verify
+
+
+@dataclass
+class LoopSearch:
+    candidates: int
+    accepted: list[LoopClosure] = field(default_factory=list)
+    rejected: list[LoopRejection] = field(default_factory=list)
+    place_pairs: set[tuple[int, int]] | None = None  # pairs MapClosures proposed; None: not asked
+
+    def summary(self) -> dict:
+        """JSON-ready counts and the accepted closures, for run reports."""
+        place = None
+        if self.place_pairs is not None:
+            place = {
+                "proposed": len(self.place_pairs),
+                "accepted": sum((c.i, c.j) in self.place_pairs for c in self.accepted),
+            }
+        return {
+            "candidates": self.candidates,
+            "place_recognition": place,
+            "accepted": len(self.accepted),
+            "rejected": len(self.rejected),
+            "rejected_by_reason": dict(Counter(r.reason for r in self.rejected)),
+            "closures": [
+                {
+                    "i": c.i,
+                    "j": c.j,
+                    "fitness": round(c.fitness, 4),
+                    "shift": round(c.shift, 4),
+                    "mahalanobis": round(c.mahalanobis, 3),
+                    "relative_tum": _tum(c.relative),
+                }
+                for c in self.accepted
+            ],
+            "rejections": [
+                {
+                    "i": r.i,
+                    "j": r.j,
+                    "reason": r.reason,
+                    **{
+                        k: _number(getattr(r, k))
+                        for k in ("fitness", "shift", "mahalanobis", "residual")
+                    },
+                }
+                for r in self.rejected
+            ],
+        }
+
+
+def _tum(pose: np.ndarray) -> list[float]:
+    """x y z qx qy qz qw, the order of a TUM line."""
+    quat = Rotation.from_matrix(pose[:3, :3]).as_quat()
+    return [round(float(v), 6) for v in (*pose[:3, 3], *quat)]
+
+
+def _number(value: float) -> float | None:
+    """Rounded for a report; None where it was not computed (NaN is not JSON)."""
+    return None if np.isnan(value) else round(float(value), 4)
+
+
+def _in_frame(submap: Submap, frame: np.ndarray, poses: np.ndarray) -> np.ndarray:
+    """The submap's points in the frame of the node whose pose is `frame`."""
+    return submap.in_frame(np.linalg.solve(frame, poses[submap.anchor]))
+
+
+def search_loops(
+    submaps: list[Submap],
+    poses: np.ndarray,
+    travelled: np.ndarray,
+    stamps: np.ndarray,
+    relative_covariance: Callable[[int, int], np.ndarray],
+    config: LoopConfig,
+    odometry: OdometryConfig,
+    progress: Callable[[int, int], None] | None = None,
+    place: Sequence[PlaceMatch] | None = None,
+) -> LoopSearch:
+    """Candidates, then each verified against submap i and its neighbours, placed in i's frame
+    through `poses` (the target then spans the query's extent even where i's does not); a
+    neighbour too close to j in time or travel is left out, lest j match its own pass.
+    `place` (MapClosures' matches) adds its pairs wherever the estimate puts them, and its
+    relative poses as starts."""
+    pairs = candidate_pairs(submaps, poses, travelled, stamps, relative_covariance, config)
+    index = {s.anchor: k for k, s in enumerate(submaps)}
+
+    def apart(a: int, b: int) -> bool:
+        """Anchors a and b far enough apart in time and travel to be different passes."""
+        return (
+            abs(stamps[a] - stamps[b]) >= config.min_time_gap
+            and abs(travelled[a] - travelled[b]) >= config.min_distance_gap
+        )
+
+    starts: dict[tuple[int, int], list[np.ndarray]] = {}
+    for match in place or ():
+        if apart(match.i, match.j):
+            starts.setdefault((match.i, match.j), []).append(match.relative)
+    known = {(i, j) for i, j, _ in pairs}
+    for i, j in sorted(starts.keys() - known):
+        covariance = config.uncertainty_scale**2 * np.asarray(relative_covariance(i, j))
+        pairs.append((i, j, covariance))
+    search = LoopSearch(candidates=len(pairs), place_pairs=None if place is None else set(starts))
+
+    for done, (i, j, covariance) in enumerate(pairs, start=1):
+        k = index[i]
+        frame = poses[i]
+        near = [s for s in submaps[max(k - 1, 0) : k + 2] if s.anchor == i or apart(s.anchor, j)]
+        target = np.concatenate([_in_frame(s, frame, poses) for s in near])
+        estimate = np.linalg.solve(frame, poses[j])
+        result = verify(
+            target, submaps[index[j]].points, estimate, covariance, config, odometry, i, j,
+            starts.get((i, j), ()),
+        )  # fmt: skip
+        if isinstance(result, LoopClosure):
+            search.accepted.append(result)
+        else:
+            search.rejected.append(result)
+        if progress is not None:
+            progress(done, len(pairs))
+    return search
