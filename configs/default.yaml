@@ -39,6 +39,7 @@ odometry:
     motion_prior_translation: 0.005  # m: the refinement is held to the predicted pose with this sigma per step (a mower's speed changes by millimetres in 0.1 s), so a direction the scan does not constrain (an open field with the ground filtered out) keeps the motion instead of sliding by decimetres; null = no prior
     motion_prior_rotation: 0.0025  # rad: idem, for the rotation
     motion_prior_lateral: null  # m: idem, sideways and up, where the vehicle is held to its wheels (nonholonomic); never looser than motion_prior_translation; null = that. Opt-in: 0.001 halves the per-second error in swaying high vegetation, but the position then follows the heading's errors and several filter presets drift further (scripts/bench_run.py)
+    jump_sigmas: 40.0  # motion-prior sigmas KISS-ICP's step may leave the prediction by before the prediction replaces it (0.2 m and 0.1 rad by default: a mower's speed changes by a centimetre a scan, its turn rate by milliradians)
     refine_radius: 60.0  # m: Gaussian map voxels kept around the sensor
     sigma_translation: 0.002  # m: odometry step noise floor, per axis
     sigma_translation_per_m: 0.005  # added translation noise per metre of the step

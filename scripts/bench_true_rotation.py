@@ -45,7 +45,8 @@ def map_with_true_rotations(truth: Path, slam_args: list[str]) -> None:
         """Every predicted step's rotation is the truth's between the two pose instants."""
 
         def __init__(self, config, sweep_period: float = 0.1) -> None:
-            held = config.model_copy(update={"motion_prior_rotation": HELD})
+            knobs = config.advanced.model_copy(update={"motion_prior_rotation": HELD})
+            held = config.model_copy(update={"advanced": knobs})
             super().__init__(held, sweep_period)
 
         def register(self, scan, prediction=None, rotation_only=False):

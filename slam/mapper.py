@@ -118,7 +118,7 @@ class Mapper:
                 self.chain is not None,
             )
         require_imu(counts, self.config, source.path, front.stamps, front.imu)
-        counts.update(scan_gaps(front.stamps, self.config.input.sweep_period))
+        counts.update(scan_gaps(front.stamps, self.config.input.advanced.sweep_period))
         counts["nodes"] = len(front.stamps)
         counts["late_records"] = source.stats.late
         counts["bad_time_scans"] = source.stats.bad_time_scans
@@ -135,7 +135,7 @@ class Mapper:
             scan = subset_scan(scan, self.chain(scan))
             self.seconds["filter"] += time.perf_counter() - t0
         counts["points_kept"] += len(scan)
-        if len(scan) < self.config.odometry.min_points:
+        if len(scan) < self.config.odometry.advanced.min_points:
             counts["empty_scans"] += 1
             return None
         return scan
@@ -148,8 +148,8 @@ class _FrontEndPass:
     def __init__(self, config: SlamConfig, seconds: dict[str, float]) -> None:
         self.config = config
         self.seconds = seconds
-        self.odometry = Odometry(config.odometry, config.input.sweep_period)
-        self.submaps = SubmapBuilder(config.submaps)
+        self.odometry = Odometry(config.odometry, config.input.advanced.sweep_period)
+        self.submaps = SubmapBuilder(config.submaps.advanced)
         self.imu = ImuTrack()
         self.prediction = ImuMotionPrediction(self.imu, config)
         self.stamps: list[float] = []
@@ -185,7 +185,7 @@ class _FrontEndPass:
     def _predicted(self, stamp: float) -> np.ndarray | None:
         """The IMU's motion since the last scan; for the first step only its rotation (no
         velocity is known yet: the odometry leaves the translation to the scan)."""
-        if not self.config.odometry.imu_prediction or not self.stamps or not len(self.imu):
+        if not self.config.odometry.advanced.imu_prediction or not self.stamps or not len(self.imu):
             return None
         last_step, last_dt = None, 0.0
         if len(self.stamps) >= 2:

@@ -4,14 +4,17 @@ from __future__ import annotations
 
 import functools
 import signal
-from collections.abc import Callable
-from contextlib import AbstractContextManager
+import warnings
+from collections.abc import Callable, Iterator
+from contextlib import AbstractContextManager, contextmanager
 from pathlib import Path
 from typing import Annotated, Any, TypeVar
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 
+from slam.config import ConfigDeprecation
 from slam.errors import SlamError, is_interrupt, signal_handlers
 from slam.io.output_folder import interrupt_message, reset_events
 
@@ -43,6 +46,25 @@ def _sigterm_as_ctrl_c() -> AbstractContextManager[None]:
     return signal_handlers(STOPS if state.depth == 1 else (), _raise_interrupt)
 
 
+@contextmanager
+def _config_warnings_as_lines() -> Iterator[None]:
+    """An old config key name is one `warning:` line on stderr, like the run's other warnings;
+    any other Python warning is shown as Python shows it."""
+    shown_by_python = warnings.showwarning
+
+    def show(message: Warning | str, category: type[Warning], *args: Any, **kwargs: Any) -> None:
+        if issubclass(category, ConfigDeprecation):
+            err_console.print(
+                f"[yellow]warning:[/] {escape(str(message))}", highlight=False, soft_wrap=True
+            )
+        else:
+            shown_by_python(message, category, *args, **kwargs)
+
+    with warnings.catch_warnings():
+        warnings.showwarning = show
+        yield
+
+
 def reports_errors(func: F) -> F:
     """Turn a `SlamError` into one line on stderr and exit code 2 (a traceback with --debug), and
     a Ctrl-C into one line saying what the outputs hold, exit code 130."""
@@ -53,7 +75,7 @@ def reports_errors(func: F) -> F:
             reset_events()
         state.depth += 1
         try:
-            with _sigterm_as_ctrl_c():
+            with _sigterm_as_ctrl_c(), _config_warnings_as_lines():
                 return func(*args, **kwargs)
         except SlamError as exc:
             if state.debug or state.depth > 1:

@@ -72,6 +72,13 @@ class OdometryAdvanced(BaseModel):
         "halves the per-second error in swaying high vegetation, but the position then follows "
         "the heading's errors and several filter presets drift further (scripts/bench_run.py)",
     )
+    jump_sigmas: float = Field(
+        default=40.0,
+        gt=0,
+        description="motion-prior sigmas KISS-ICP's step may leave the prediction by before the "
+        "prediction replaces it (0.2 m and 0.1 rad by default: a mower's speed changes by a "
+        "centimetre a scan, its turn rate by milliradians)",
+    )
     refine_radius: float = Field(
         default=60.0, gt=0, description="m: Gaussian map voxels kept around the sensor"
     )

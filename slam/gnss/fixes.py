@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pymap3d
 
-from slam.config.gnss import GnssConfig
+from slam.config.gnss import GnssAdvanced, GnssConfig
 from slam.gnss.dropout import GnssDropout
 from slam.gnss.gate import FixGate, gate_fixes
 from slam.io.records import COVARIANCE_TYPE_UNKNOWN, GnssFix
@@ -56,10 +56,10 @@ def fix_covariance(fix: GnssFix, config: GnssConfig) -> np.ndarray:
         or not np.all(np.isfinite(reported))
         or np.any(np.diag(reported) < 0)
     ):
-        cov = np.eye(3) * config.default_std**2
+        cov = np.eye(3) * config.advanced.default_std**2
     else:
         cov = 0.5 * (reported + reported.T)
-    floor = config.min_std**2
+    floor = config.advanced.min_std**2
     w, v = np.linalg.eigh(cov)
     return (v * np.maximum(w, floor)) @ v.T
 
@@ -75,7 +75,9 @@ def judge_fixes(
     3D std it is weighed with (the root of its covariance's trace) as the speed gate's slack:
     the mapper and the evaluation judge fixes alike."""
     std = np.array([np.sqrt(np.trace(fix_covariance(fixes[i], config))) for i in chosen])
-    return gate_fixes(stamps[chosen], lla[chosen], std, config.max_speed, config.speed_sigmas)
+    return gate_fixes(
+        stamps[chosen], lla[chosen], std, config.max_speed, config.advanced.speed_sigmas
+    )
 
 
 def _gate(fix: GnssFix, config: GnssConfig) -> str | None:
@@ -88,7 +90,7 @@ def _gate(fix: GnssFix, config: GnssConfig) -> str | None:
     if not np.isfinite(std):  # no covariance reported: judged by the configured default
         return (
             f"no covariance, default_std above {config.max_std:g} m"
-            if config.default_std > config.max_std
+            if config.advanced.default_std > config.max_std
             else None
         )
     if std > config.max_std:
@@ -130,14 +132,14 @@ def select_fixes(
         if drop is not None:  # an outage hides every fix, good or bad
             why = f"dropout {drop}"
         if why is None:
-            why, index, alpha = _place(fix.stamp, scan_stamps, config)
+            why, index, alpha = _place(fix.stamp, scan_stamps, config.advanced)
         if why is not None:
             reasons[why] += 1
             continue
         enu = np.array(pymap3d.geodetic2enu(fix.latitude, fix.longitude, fix.altitude, *origin))
         out.append(GnssMeasurement(fix.stamp, enu, fix_covariance(fix, config), index, alpha))
         reasons["used"] += 1
-    _inflate_for_correlation(out, config.correlation_time)
+    _inflate_for_correlation(out, config.advanced.correlation_time)
     return GnssSelection(out, origin, reasons)
 
 
@@ -153,7 +155,7 @@ def _inflate_for_correlation(measurements: list[GnssMeasurement], correlation_ti
 
 
 def _place(
-    stamp: float, scan_stamps: np.ndarray, config: GnssConfig
+    stamp: float, scan_stamps: np.ndarray, config: GnssAdvanced
 ) -> tuple[str | None, int, float]:
     """The scan interval holding `stamp`: (None, i, alpha) with stamp = t_i + alpha (t_i+1 - t_i);
     alpha is exactly 0 or 1 within `snap_time` of a node."""

@@ -58,7 +58,7 @@ class PoseGraph:
     def add_gnss(self, m: GnssMeasurement, lever: np.ndarray, config: GnssConfig) -> None:
         last = self.nodes - 1
         j = min(m.index + 1, last)
-        noise = gnss_noise(m.covariance, config.kernel, config.kernel_width)
+        noise = gnss_noise(m.covariance, config.advanced.kernel, config.advanced.kernel_width)
         self._add(j, gnss_factor(X(m.index), X(j), m.alpha, m.enu, lever, noise))
 
     def add_variable(self, key: int, value: object) -> None:
@@ -123,7 +123,7 @@ class PoseGraph:
             values, iterations = self._isam2(), self.nodes
         else:
             params = gtsam.LevenbergMarquardtParams()
-            params.setMaxIterations(self.config.max_iterations)
+            params.setMaxIterations(self.config.advanced.max_iterations)
             optimizer = gtsam.LevenbergMarquardtOptimizer(graph, self.initial, params)
             values = optimizer.optimize()
             iterations = optimizer.iterations()
@@ -154,7 +154,7 @@ class PoseGraph:
                 isam.update(batch_graph, batch_values)
                 batch_graph, batch_values = gtsam.NonlinearFactorGraph(), gtsam.Values()
         graph, error = self.graph(), np.inf
-        for _ in range(self.config.max_iterations):  # relinearise until the error settles
+        for _ in range(self.config.advanced.max_iterations):  # relinearise until the error settles
             isam.update()
             now = graph.error(isam.calculateEstimate())
             if now > error * (1 - 1e-5):

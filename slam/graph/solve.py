@@ -84,7 +84,9 @@ def solve(
         selection = select_fixes(front.fixes, front.stamps, config.gnss, dropout)
     to_enu = None
     if selection is not None and selection.measurements:
-        to_enu = enu_alignment(placed, lever, selection.measurements, config.gnss.heading_distance)
+        to_enu = enu_alignment(
+            placed, lever, selection.measurements, config.gnss.advanced.heading_distance
+        )
     frame = "odom"
     if to_enu is not None:
         placed = to_enu @ placed
@@ -105,7 +107,9 @@ def solve(
     if config.loops.enabled and len(front.submaps) >= 3:
         t0 = time.perf_counter()
         place = (
-            place_matches(front.submaps, config.loops) if config.loops.place_recognition else None
+            place_matches(front.submaps, config.loops.advanced)
+            if config.loops.place_recognition
+            else None
         )
         loops = search_loops(
             front.submaps,
@@ -113,13 +117,13 @@ def solve(
             travelled(solution.poses),
             front.stamps,
             graph.relative_covariance(solution),
-            config.loops,
-            config.odometry,
+            config.loops.advanced,
+            config.odometry.advanced,
             loop_progress,
             place,
         )
         if loops.accepted:
-            solution = solve_with_closures(graph, solution, loops, config.loops)
+            solution = solve_with_closures(graph, solution, loops, config.loops.advanced)
         seconds["loops"] = time.perf_counter() - t0
     if selection is not None and frame != "enu" and selection.measurements:
         selection.reasons["unused: no heading from the fixes"] = selection.reasons.pop("used")
@@ -151,7 +155,7 @@ def _prior_sigmas(config: SlamConfig, frame: str, with_imu: bool) -> np.ndarray:
     """The first pose's prior. Its tilt comes from the mean specific force at the start, which
     carries the accelerometer's bias (0.1 m/s^2 tilts it by 0.6 deg); IMU factors tell bias from
     tilt once the vehicle turns, so with them the tilt is held only as firmly as that bias."""
-    g = config.graph
+    g = config.graph.advanced
     if frame == "enu":  # heading and position from the fixes
         return np.array(
             [g.gnss_prior_sigma_tilt] * 2
@@ -160,14 +164,14 @@ def _prior_sigmas(config: SlamConfig, frame: str, with_imu: bool) -> np.ndarray:
         )
     tilt = g.prior_sigma_rotation
     if with_imu:
-        tilt = max(tilt, config.imu.accel_bias_sigma / STANDARD_GRAVITY)
+        tilt = max(tilt, config.imu.advanced.accel_bias_sigma / STANDARD_GRAVITY)
     return np.array([tilt] * 2 + [g.prior_sigma_rotation] + [g.prior_sigma_translation] * 3)
 
 
 def _add_odometry(graph: PoseGraph, front: FrontEnd, config: SlamConfig) -> list[Degeneracy | None]:
     """Between-factors for the odometry steps; each step's information shaped by its scan's
     Hessian where the refinement gave one."""
-    c = config.odometry
+    c = config.odometry.advanced
     degeneracy: list[Degeneracy | None] = [None]
     for i in range(1, len(front.stamps)):
         relative = np.linalg.inv(front.odometry[i - 1]) @ front.odometry[i]

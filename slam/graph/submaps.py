@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from slam.config.graph import SubmapConfig
+from slam.config.graph import SubmapAdvanced
 from slam.geometry.voxel_hash import VoxelSet, first_in_voxel
 
 
@@ -25,7 +25,7 @@ class Submap:
 class SubmapBuilder:
     """Feed every registered scan with its odometry pose; closed submaps accumulate in `submaps`."""
 
-    def __init__(self, config: SubmapConfig) -> None:
+    def __init__(self, config: SubmapAdvanced) -> None:
         self.config = config
         self.submaps: list[Submap] = []
         self._anchor: int | None = None

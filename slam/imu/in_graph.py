@@ -1,6 +1,6 @@
 """The IMU in the pose graph: velocity and bias states at keyframe nodes (one per
-`imu.keyframe_interval` seconds), a preintegrated CombinedImuFactor between consecutive keyframes,
-priors on the first velocity and bias.
+`imu.advanced.keyframe_interval` seconds), a preintegrated CombinedImuFactor between consecutive
+keyframes, priors on the first velocity and bias.
 
 Keyframes, not every scan: scan-to-map odometry jitters by more than it drifts (its errors do not
 accumulate), while its between-factors are calibrated on the drift. Between consecutive scans the
@@ -79,7 +79,7 @@ def add_imu(
     """V(k), B(k) at every keyframe k and the IMU factors between consecutive ones; `poses` are
     the nodes' initial poses in the graph's frame (their differences give the initial
     velocities)."""
-    c = config.imu
+    c = config.imu.advanced
     gravity = local_gravity(track, float(stamps[0]), config)
     extrinsic = configured_extrinsic(config)
     params = imu_params(c, extrinsic, gravity)

@@ -14,7 +14,7 @@ from gtsam.symbol_shorthand import B, V, X
 from scipy.spatial.transform import Rotation
 
 from slam.config import SlamConfig
-from slam.config.imu import ImuConfig
+from slam.config.imu import ImuAdvanced
 from slam.io.records import ImuSample
 
 STANDARD_GRAVITY = 9.80665
@@ -109,12 +109,12 @@ def measured_gravity(track: ImuTrack, t0: float, window: float) -> float:
 
 
 def local_gravity(track: ImuTrack, t0: float, config: SlamConfig) -> float:
-    """imu.gravity where it is set, else measured over input.gravity_window from t0: one magnitude
-    for the factors and the prediction, which otherwise disagree by the accelerometer's scale
-    error on every second of the drive."""
-    if config.imu.gravity is not None:
-        return config.imu.gravity
-    return measured_gravity(track, t0, config.input.gravity_window)
+    """imu.advanced.gravity where it is set, else measured over input.advanced.gravity_window
+    from t0: one magnitude for the factors and the prediction, which otherwise disagree by the
+    accelerometer's scale error on every second of the drive."""
+    if config.imu.advanced.gravity is not None:
+        return config.imu.advanced.gravity
+    return measured_gravity(track, t0, config.input.advanced.gravity_window)
 
 
 def imu_extrinsic(
@@ -134,7 +134,7 @@ def configured_extrinsic(config: SlamConfig) -> np.ndarray:
 
 
 def imu_params(
-    config: ImuConfig, imu_to_lidar: np.ndarray, gravity: float
+    config: ImuAdvanced, imu_to_lidar: np.ndarray, gravity: float
 ) -> gtsam.PreintegrationCombinedParams:
     """Preintegration parameters with the LiDAR as the body and gravity along -z of the map.
 
@@ -202,14 +202,14 @@ def initial_velocities(poses: np.ndarray, stamps: np.ndarray) -> np.ndarray:
     return np.gradient(np.asarray(poses)[:, :3, 3], np.asarray(stamps, dtype=np.float64), axis=0)
 
 
-def bias_prior(index: int, config: ImuConfig) -> gtsam.NonlinearFactor:
+def bias_prior(index: int, config: ImuAdvanced) -> gtsam.NonlinearFactor:
     """Zero-mean prior on B(index): the bias is otherwise only known up to what motion reveals."""
     sigmas = np.r_[np.full(3, config.accel_bias_sigma), np.full(3, config.gyro_bias_sigma)]
     noise = gtsam.noiseModel.Diagonal.Sigmas(sigmas)
     return gtsam.PriorFactorConstantBias(B(index), gtsam.imuBias.ConstantBias(), noise)
 
 
-def velocity_prior(index: int, velocity: np.ndarray, config: ImuConfig) -> gtsam.NonlinearFactor:
+def velocity_prior(index: int, velocity: np.ndarray, config: ImuAdvanced) -> gtsam.NonlinearFactor:
     """Prior on V(index), to anchor the first velocity that the IMU factors then carry on."""
     noise = gtsam.noiseModel.Isotropic.Sigma(3, config.velocity_sigma)
     return gtsam.PriorFactorVector(V(index), np.asarray(velocity, dtype=np.float64), noise)

@@ -243,7 +243,7 @@ class BagSource:
             raise SlamError(f"{where}: {connection.msgtype} is not a scan, IMU or GNSS type")
         record.topic = connection.topic
         if self.config.stamp_source == "record" and record_time is not None:
-            restamp(record, record_time, self.config.sweep_period)
+            restamp(record, record_time, self.config.advanced.sweep_period)
         return record
 
     def raw_messages(
@@ -288,10 +288,10 @@ class BagSource:
             streams = {c.topic for c in conns if c.msgcount > 0}
             reordered = reorder_by_stamp(
                 by_stamp(),
-                self.config.reorder_window,
+                self.config.advanced.reorder_window,
                 self.stats,
                 streams,
-                self.config.reorder_jitter,
+                self.config.advanced.reorder_jitter,
             )
             # a little slack, so that decoding never waits on reading
             ahead: deque[Future] = deque()

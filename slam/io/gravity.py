@@ -18,7 +18,7 @@ class GravityTracker:
     vehicle's gentle accelerations."""
 
     def __init__(self, config: InputConfig) -> None:
-        self.window = config.gravity_window
+        self.window = config.advanced.gravity_window
         self.to_lidar = Rotation.from_quat(config.imu_rotation)
         self.recent: deque[tuple[float, np.ndarray]] = deque()
 

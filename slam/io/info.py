@@ -82,7 +82,7 @@ def _time_field_info(source: BagSource, topic: str, msg: Any, spec: TimeField) -
     arr = cloud_array(msg, where)
     *_, values = compact_valid(arr["x"], arr["y"], arr["z"], None, None, arr[spec.name])
     stamp = stamp_to_sec(msg.header.stamp)
-    unit = time_unit(values, spec, stamp, source.config.sweep_period, where)
+    unit = time_unit(values, spec, stamp, source.config.advanced.sweep_period, where)
     return {"name": spec.name, "driver": spec.driver, "unit": unit.label, "absolute": unit.absolute}
 
 
@@ -117,7 +117,7 @@ def describe(source: Source, samples: int = 20) -> dict[str, Any]:
                 "unit": "s",
                 "absolute": False,
             }
-            if source.config.kitti_azimuth_time
+            if source.config.advanced.kitti_azimuth_time
             else None,
         }
     return {

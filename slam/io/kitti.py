@@ -191,7 +191,7 @@ class KittiSource:
             points=points,
             frame_id="velodyne",
             intensity=data[:, 3].copy(),
-            time=azimuth_time(points, period) if self.config.kitti_azimuth_time else None,
+            time=azimuth_time(points, period) if self.config.advanced.kitti_azimuth_time else None,
             sweep_start=start,
             topic="velodyne_points",
         )

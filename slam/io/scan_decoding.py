@@ -43,12 +43,13 @@ def decode_pointcloud2(msg: Any, config: InputConfig, where: str) -> Scan:
         raise SlamError(
             f"{where}: configured time field '{config.time_field.name}' is not in the cloud"
         )
-    if config.intensity_field is not None and config.intensity_field not in names:
+    configured = config.advanced.intensity_field
+    if configured is not None and configured not in names:
         raise SlamError(
-            f"{where}: configured intensity field '{config.intensity_field}' is not in the cloud "
+            f"{where}: configured intensity field '{configured}' is not in the cloud "
             f"(fields: {', '.join(names)})"
         )
-    intensity_name = config.intensity_field or _first_present(INTENSITY_FIELDS, names)
+    intensity_name = configured or _first_present(INTENSITY_FIELDS, names)
     ring_name = _first_present(RING_FIELDS, names)
     used = ["x", "y", "z", intensity_name, ring_name, None if spec is None else spec.name]
     _check_used_fields(arr.dtype, [name for name in used if name is not None], where)
@@ -62,10 +63,12 @@ def decode_pointcloud2(msg: Any, config: InputConfig, where: str) -> Scan:
     )
     stamp = stamp_to_sec(msg.header.stamp)
     if spec is not None:
-        unit = time_unit(time, spec, stamp, config.sweep_period, where)
+        unit = time_unit(time, spec, stamp, config.advanced.sweep_period, where)
         time, sweep_start = sweep_times(time, unit, stamp, config.stamp_marks)
     else:
-        sweep_start = stamp if config.stamp_marks == "start" else stamp - config.sweep_period
+        sweep_start = (
+            stamp if config.stamp_marks == "start" else stamp - config.advanced.sweep_period
+        )
     return Scan(
         stamp=stamp,
         points=xyz,

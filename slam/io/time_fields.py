@@ -3,8 +3,8 @@
 A field's name says which driver wrote it and whether it usually holds an offset from the sweep
 start or an absolute time (`timestamp`: Hesai, Robosense); its unit and origin are decided from
 its values, since drivers disagree (nanoseconds in uint32 or float64, microseconds, seconds):
-one sweep's times span about one sweep period (`input.sweep_period`), offsets start near zero
-and absolute times lie near `header.stamp`. Exactly one unit fits, the units being a thousand
+one sweep's times span about one sweep period (`input.advanced.sweep_period`), offsets start near
+zero and absolute times lie near `header.stamp`. Exactly one unit fits, the units being a thousand
 apart; a wrong guess stamped a trajectory at 1.7e18 s or shrank a sweep to 0.1 ms.
 """
 
@@ -110,7 +110,7 @@ def time_unit(
                 f"{where}: input.time_field '{spec.name}' read with scale {spec.scale:g}"
                 f"{' as absolute time' if spec.absolute else ' as offsets'} gives "
                 f"{_described(low, high, unit, stamp)}, not one sweep of about "
-                f"input.sweep_period {period:g} s"
+                f"input.advanced.sweep_period {period:g} s"
             )
         return unit
     default = 1e-9 if spec.is_integer else 1.0
@@ -128,8 +128,8 @@ def time_unit(
     if not candidates:
         raise TimeFieldError(
             f"{where}: per-point time field '{spec.name}' fits no unit (s, ms, us, ns) as one "
-            f"sweep of about input.sweep_period {period:g} s: its values run from {low:.6g} to "
-            f"{high:.6g} (span {high - low:.6g}) with header.stamp at {stamp:.3f} s; say what "
+            f"sweep of about input.advanced.sweep_period {period:g} s: its values run from "
+            f"{low:.6g} to {high:.6g} (span {high - low:.6g}) with header.stamp at {stamp:.3f} s; say what "
             f"they are with input.time_field (name, scale, absolute)"
         )
     return max(candidates, key=preference)

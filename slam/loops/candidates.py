@@ -7,7 +7,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from slam.config.loops import LoopConfig
+from slam.config.loops import LoopAdvanced
 from slam.graph.submaps import Submap
 
 
@@ -22,7 +22,7 @@ def candidate_pairs(
     travelled: np.ndarray,
     stamps: np.ndarray,
     relative_covariance: Callable[[int, int], np.ndarray],
-    config: LoopConfig,
+    config: LoopAdvanced,
 ) -> list[tuple[int, int, np.ndarray]]:
     """Candidate (i, j, covariance); the covariance is asked only for pairs past both gaps."""
     out = []
@@ -52,7 +52,7 @@ def find_candidates(
     travelled: np.ndarray,
     stamps: np.ndarray,
     relative_covariance: Callable[[int, int], np.ndarray],
-    config: LoopConfig,
+    config: LoopAdvanced,
 ) -> list[tuple[int, int]]:
     """Anchor pairs (i earlier, j later) apart in time and in distance travelled, whose estimated
     horizontal distance is within search_radius + gate sigmas (the largest translation sigma of

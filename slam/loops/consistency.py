@@ -14,14 +14,14 @@ import gtsam
 import numpy as np
 from scipy.stats import chi2
 
-from slam.config.loops import LoopConfig
+from slam.config.loops import LoopAdvanced
 from slam.graph.pose_graph import PoseGraph, Solution
 from slam.loops.closure import INCONSISTENT, LoopClosure, LoopRejection
 from slam.loops.factor import closure_factor, closure_information
 from slam.loops.search import LoopSearch
 
 
-def closure_residual(closure: LoopClosure, poses: np.ndarray, config: LoopConfig) -> float:
+def closure_residual(closure: LoopClosure, poses: np.ndarray, config: LoopAdvanced) -> float:
     """Whitened residual (sigmas, all six axes) of the closure at `poses`, under the closure's
     own information: what its factor's Gaussian part would cost without the robust kernel."""
     measured = gtsam.Pose3(closure.relative)
@@ -31,7 +31,7 @@ def closure_residual(closure: LoopClosure, poses: np.ndarray, config: LoopConfig
 
 
 def solve_with_closures(
-    graph: PoseGraph, solution: Solution, search: LoopSearch, config: LoopConfig
+    graph: PoseGraph, solution: Solution, search: LoopSearch, config: LoopAdvanced
 ) -> Solution:
     """Add the accepted closures and solve; while the worst closure's residual fails the test
     at `config.consistency_probability`, move it to the rejections and solve without it."""

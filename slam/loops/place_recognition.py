@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from slam.config.loops import LoopConfig
+from slam.config.loops import LoopAdvanced
 from slam.errors import SlamError
 from slam.graph.submaps import Submap
 
@@ -30,7 +30,7 @@ class PlaceMatch:
     inliers: int  # RANSAC inliers among the matched features
 
 
-def place_matches(submaps: list[Submap], config: LoopConfig) -> list[PlaceMatch]:
+def place_matches(submaps: list[Submap], config: LoopAdvanced) -> list[PlaceMatch]:
     """Every submap, in order, matched against the earlier ones; matches with at least
     `place_min_inliers` inliers (MapClosures itself skips the three previous submaps)."""
     try:

@@ -10,8 +10,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from slam.config.loops import LoopConfig
-from slam.config.odometry import OdometryConfig
+from slam.config.loops import LoopAdvanced
+from slam.config.odometry import OdometryAdvanced
 from slam.graph.submaps import Submap
 from slam.loops.candidates import candidate_pairs
 from slam.loops.closure import LoopClosure, LoopRejection
@@ -88,8 +88,8 @@ def search_loops(
     travelled: np.ndarray,
     stamps: np.ndarray,
     relative_covariance: Callable[[int, int], np.ndarray],
-    config: LoopConfig,
-    odometry: OdometryConfig,
+    config: LoopAdvanced,
+    odometry: OdometryAdvanced,
     progress: Callable[[int, int], None] | None = None,
     place: Sequence[PlaceMatch] | None = None,
 ) -> LoopSearch:

@@ -20,8 +20,8 @@ import open3d as o3d
 from scipy.spatial import cKDTree
 from scipy.stats import chi2
 
-from slam.config.loops import LoopConfig
-from slam.config.odometry import OdometryConfig
+from slam.config.loops import LoopAdvanced
+from slam.config.odometry import OdometryAdvanced
 from slam.geometry.voxel_hash import first_in_voxel
 from slam.loops.closure import LoopClosure, LoopRejection
 from slam.loops.factor import closure_sigmas
@@ -42,7 +42,7 @@ class _Solution:
     d2: float  # squared Mahalanobis distance of the correction
 
 
-def _gate_chi2(config: LoopConfig, dof: int) -> float:
+def _gate_chi2(config: LoopAdvanced, dof: int) -> float:
     """The chi-square bound holding as much probability as +-gate sigmas in one dimension."""
     return float(chi2.ppf(erf(config.gate / sqrt(2.0)), dof))
 
@@ -65,7 +65,7 @@ def _above_ground(points: np.ndarray, height: float) -> np.ndarray:
     return points[:, 2] > lowest[inverse] + height
 
 
-def _hypotheses(covariance: np.ndarray, config: LoopConfig) -> list[np.ndarray]:
+def _hypotheses(covariance: np.ndarray, config: LoopAdvanced) -> list[np.ndarray]:
     """Horizontal offsets (in j's frame) on a grid inside the gate ellipse, the likeliest first;
     with a tight covariance just the estimate itself."""
     horizontal = covariance[3:5, 3:5] + np.eye(2) * config.sigma_translation**2
@@ -80,7 +80,7 @@ def _hypotheses(covariance: np.ndarray, config: LoopConfig) -> list[np.ndarray]:
     return [offsets[k] for k in order]
 
 
-def _grid_starts(estimate: np.ndarray, covariance: np.ndarray, config: LoopConfig) -> list:
+def _grid_starts(estimate: np.ndarray, covariance: np.ndarray, config: LoopAdvanced) -> list:
     """The estimate moved by each hypothesis offset, in j's frame."""
     starts = []
     for offset in _hypotheses(covariance, config):
@@ -108,7 +108,7 @@ class _Registration:
         query: np.ndarray,
         estimate: np.ndarray,
         covariance: np.ndarray,
-        config: LoopConfig,
+        config: LoopAdvanced,
     ) -> None:
         self.target, self.query, self.estimate, self.config = target, query, estimate, config
         self.cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(target))
@@ -175,7 +175,7 @@ class _Registration:
 
 
 def _rejection(
-    solutions: list[_Solution], estimate: np.ndarray, bound: float, config: LoopConfig, i, j
+    solutions: list[_Solution], estimate: np.ndarray, bound: float, config: LoopAdvanced, i, j
 ) -> LoopRejection | None:
     """Why the best solution is not a closure (fit, overlap, gate, a rival), or None."""
     best = solutions[0]
@@ -218,8 +218,8 @@ def verify(
     query_points: np.ndarray,
     estimate: np.ndarray,
     covariance: np.ndarray,
-    config: LoopConfig,
-    odometry: OdometryConfig,
+    config: LoopAdvanced,
+    odometry: OdometryAdvanced,
     i: int = -1,
     j: int = -1,
     starts: Sequence[np.ndarray] = (),
@@ -260,8 +260,8 @@ def _refined(
     target_points: np.ndarray,
     query_points: np.ndarray,
     pose: np.ndarray,
-    config: LoopConfig,
-    odometry: OdometryConfig,
+    config: LoopAdvanced,
+    odometry: OdometryAdvanced,
 ) -> np.ndarray:
     """The accepted solution aligned once more, against voxel Gaussians of the target (as the
     odometry aligns scans): point-to-plane ICP on foliage seen from the other side of a row
@@ -276,7 +276,7 @@ def _refined(
 
 
 def _registration_information(
-    query: np.ndarray, pose: np.ndarray, tree: cKDTree, normals: np.ndarray, config: LoopConfig
+    query: np.ndarray, pose: np.ndarray, tree: cKDTree, normals: np.ndarray, config: LoopAdvanced
 ) -> np.ndarray:
     """The closure's information: the configured sigmas, loosened along the directions the
     registration's point-to-plane Hessian leaves weak (along a row, where one submap slides

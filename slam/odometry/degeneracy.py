@@ -28,9 +28,9 @@ def adjoint(pose: np.ndarray) -> np.ndarray:
 
 
 def per_point(information: np.ndarray, used: int) -> np.ndarray:
-    """An alignment's information per point it used: the sum grows with odometry.refine_points,
-    and a fixed threshold on it would call a direction degenerate at one sample count and firm
-    at another."""
+    """An alignment's information per point it used: the sum grows with
+    odometry.advanced.refine_points, and a fixed threshold on it would call a direction degenerate
+    at one sample count and firm at another."""
     return information / max(used, 1)
 
 
@@ -45,7 +45,8 @@ def local_hessian(map_hessian: np.ndarray, pose: np.ndarray) -> np.ndarray:
 class Degeneracy:
     """The whitened Hessian's weakest direction: `smallest` < threshold means degenerate."""
 
-    smallest: float  # whitened eigenvalue per refined point (see `odometry.degeneracy_threshold`)
+    # whitened eigenvalue per refined point (see `odometry.advanced.degeneracy_threshold`)
+    smallest: float
     direction: np.ndarray  # (6,) unit eigenvector, rotation then translation, sensor frame
     weakest_weight: float  # the weight its direction got in the odometry factor (1 = full)
 

@@ -28,7 +28,7 @@ class ForwardAxis:
         if self.fixed is not None:
             norm = float(np.linalg.norm(self.fixed))
             if norm == 0:
-                raise ValueError("odometry.forward_axis: must not be zero")
+                raise ValueError("odometry.advanced.forward_axis: must not be zero")
             self.fixed = self.fixed / norm
         self.scatter = np.zeros((3, 3))
         self.travelled = 0.0

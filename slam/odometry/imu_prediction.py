@@ -34,9 +34,17 @@ from slam.imu.preintegration import (
     preintegrate,
 )
 
-BIAS_TIME = 10.0  # s: registered rotations averaged into the gyro bias (registration jitters)
-VELOCITY_TIME = 1.0  # s: the velocity follows the registered motion with this lag
-OFFSET_TIME = 4.0 * VELOCITY_TIME  # s: the acceleration offset's (critical damping)
+# Time constants of the predictor's tracking, not tuning per vehicle: each is set by what it
+# averages out against what it must follow.
+# s: registered rotations averaged into the gyro bias; a hundred scans average out the
+# registration's rotation jitter (about 0.7 mrad a scan), and a MEMS bias drifts over minutes
+BIAS_TIME = 10.0
+# s: the lag with which the velocity follows the registered motion; ten scans, so one scan's slip
+# moves it by a tenth, while a mower takes seconds to change its speed
+VELOCITY_TIME = 1.0
+# s: the acceleration offset's; the velocity and the offset form a second-order loop, critically
+# damped (no overshoot) at four times the velocity's time constant
+OFFSET_TIME = 4.0 * VELOCITY_TIME
 
 
 class ImuMotionPrediction:
@@ -46,7 +54,7 @@ class ImuMotionPrediction:
         extrinsic = configured_extrinsic(config)
         self.to_imu = extrinsic[:3, :3].T  # LiDAR-frame rates into the IMU frame
         # the preintegrated deltas leave gravity out; it is added in the odometry frame
-        self.params = imu_params(config.imu, extrinsic, STANDARD_GRAVITY)
+        self.params = imu_params(config.imu.advanced, extrinsic, STANDARD_GRAVITY)
         self.gyro_bias = np.zeros(3)  # IMU frame, rad/s
         self.accel_bias = np.zeros(3)  # IMU frame, m/s^2
         self.bias = gtsam.imuBias.ConstantBias()
@@ -58,10 +66,12 @@ class ImuMotionPrediction:
 
     def level(self, down: np.ndarray | None, stamp: float) -> None:
         """Gravity from the first scan (unit vector in its frame, which is the odometry frame),
-        its magnitude imu.gravity or the accelerometer's readings just before."""
+        its magnitude imu.advanced.gravity or the accelerometer's readings just before."""
         if down is None:
             return
-        g = local_gravity(self.track, stamp - self.config.input.gravity_window, self.config)
+        g = local_gravity(
+            self.track, stamp - self.config.input.advanced.gravity_window, self.config
+        )
         self.gravity = g * np.asarray(down, dtype=np.float64)
 
     def update(self, t0: float, t1: float, pose0: np.ndarray, pose1: np.ndarray) -> None:

@@ -20,7 +20,7 @@ import numba
 import numpy as np
 from kiss_icp.config import KISSConfig
 
-from slam.config.odometry import OdometryConfig
+from slam.config.odometry import OdometryAdvanced, OdometryConfig
 from slam.geometry.so3 import so3_log
 from slam.geometry.voxel_hash import first_in_voxel
 from slam.io.records import Scan
@@ -31,8 +31,6 @@ from slam.odometry.forward_axis import ForwardAxis
 from slam.odometry.gaussian_map import GaussianMap, MotionPrior
 
 _RANGE_MARGIN = 2.0  # m: more than deskewing moves a point
-JUMP_SIGMAS = 40.0  # motion-prior sigmas (0.2 m, 0.1 rad by default) KISS-ICP's step may leave
-# the prediction by: a mower's speed changes by a centimetre a scan, its turn rate by milliradians
 
 
 @dataclass
@@ -56,10 +54,10 @@ def kiss_config(config: OdometryConfig) -> KISSConfig:
     kiss.data.min_range = 0.0
     kiss.data.deskew = config.deskew
     kiss.mapping.voxel_size = config.effective_voxel_size()
-    kiss.mapping.max_points_per_voxel = config.max_points_per_voxel
-    kiss.adaptive_threshold.initial_threshold = config.initial_threshold
-    kiss.adaptive_threshold.min_motion_th = config.min_motion
-    kiss.registration.max_num_threads = config.threads
+    kiss.mapping.max_points_per_voxel = config.advanced.max_points_per_voxel
+    kiss.adaptive_threshold.initial_threshold = config.advanced.initial_threshold
+    kiss.adaptive_threshold.min_motion_th = config.advanced.min_motion
+    kiss.registration.max_num_threads = config.advanced.threads
     return kiss
 
 
@@ -70,13 +68,14 @@ class Odometry:
         self.config = config
         self.sweep_period = sweep_period
         self.coarse = CoarseIcp(kiss_config(config))
-        if config.threads > 0:  # the refinement's threads, as KISS-ICP's
-            numba.set_num_threads(min(config.threads, numba.config.NUMBA_NUM_THREADS))
-        self.gaussians = GaussianMap(config.refine_voxel, config.refine_radius)
+        knobs = config.advanced
+        if knobs.threads > 0:  # the refinement's threads, as KISS-ICP's
+            numba.set_num_threads(min(knobs.threads, numba.config.NUMBA_NUM_THREADS))
+        self.gaussians = GaussianMap(knobs.refine_voxel, knobs.refine_radius)
         self.pose = np.eye(4)
         self._step = np.eye(4)
         self.steps = 0
-        self.forward = ForwardAxis(config.forward_axis, config.wheel_origin)
+        self.forward = ForwardAxis(knobs.forward_axis, knobs.wheel_origin)
         self._last_stamp: float | None = None  # the previous pose's instant
         self.jumps = 0  # scans whose KISS-ICP step was replaced by the prediction
 
@@ -95,7 +94,7 @@ class Odometry:
         `rotation_only`: only its rotation is known (the first step: no velocity yet), so the
         refinement is held to the gyro's rotation and its translation is left to the scan."""
         points, intensity, times = self._cropped(scan)
-        if points.shape[0] < self.config.min_points:  # nothing to match (out of range): keep moving
+        if points.shape[0] < self.config.advanced.min_points:  # nothing to match: keep moving
             self.pose = self.pose @ self._step
             self.coarse.carry(self._step)
             self.steps += 1
@@ -126,19 +125,20 @@ class Odometry:
         self.coarse.keep(match, kiss)
         self.pose = previous @ step
         hessian = None
-        if self.config.refine:
+        c = self.config.advanced
+        if c.refine:
             if len(self.gaussians):
-                sample = _at_most(deskewed, self.config.refine_sample, self.config.refine_points)
+                sample = _at_most(deskewed, c.refine_sample, c.refine_points)
                 alignment = self.gaussians.align(
                     sample,
                     self.pose,
-                    self.config.refine_iterations,
-                    self.config.refine_kernel,
+                    c.refine_iterations,
+                    c.refine_kernel,
                     self._motion_prior(previous, guess, rotation_only),
                 )
                 self.pose = alignment.pose
                 hessian = local_hessian(per_point(alignment.information, alignment.used), self.pose)
-            dense = _at_most(deskewed, self.config.refine_map_sample, 4 * self.config.refine_points)
+            dense = _at_most(deskewed, c.refine_map_sample, 4 * c.refine_points)
             self.gaussians.insert(dense @ self.pose[:3, :3].T + self.pose[:3, 3], self.pose[:3, 3])
             self._step = np.linalg.inv(previous) @ self.pose
             self.forward.observe(self._step)
@@ -146,35 +146,35 @@ class Odometry:
         return OdometryStep(stamp, self.pose.copy(), deskewed, intensity, hessian)
 
     def _jumped(self, step: np.ndarray, guess: np.ndarray, rotation_only: bool) -> bool:
-        """Whether KISS-ICP's step left the predicted one by more than JUMP_SIGMAS of the motion
-        prior. Its coarse matching slips along a row now and then; the refinement usually pulls
-        the pose back, but on a thin cloud (panel_pole at a row end) a slip of metres made it
-        match the wrong voxels and run off by tens of metres."""
-        c = self.config
+        """Whether KISS-ICP's step left the predicted one by more than jump_sigmas of the
+        motion prior. Its coarse matching slips along a row now and then; the refinement usually
+        pulls the pose back, but on a thin cloud (panel_pole at a row end) a slip of metres made
+        it match the wrong voxels and run off by tens of metres."""
+        c = self.config.advanced
         if c.motion_prior_translation is None:
             return False
         off = np.linalg.inv(guess) @ step
         angle = float(np.linalg.norm(so3_log(np.ascontiguousarray(off[:3, :3]))))
-        slipped = np.linalg.norm(off[:3, 3]) > JUMP_SIGMAS * c.motion_prior_translation
+        slipped = np.linalg.norm(off[:3, 3]) > c.jump_sigmas * c.motion_prior_translation
         return bool(
-            (slipped and not rotation_only) or angle > JUMP_SIGMAS * c.motion_prior_rotation
+            (slipped and not rotation_only) or angle > c.jump_sigmas * c.motion_prior_rotation
         )
 
     def _guess(self, prediction: np.ndarray | None) -> np.ndarray | None:
         """The motion since the last scan for matching, deskewing and the motion prior: the
         IMU's, else the refined constant velocity once known (None: KISS-ICP's own), moving
         only forward where the vehicle is held to its wheels."""
-        if prediction is None and not (self.config.refine and self.steps >= 2):
+        if prediction is None and not (self.config.advanced.refine and self.steps >= 2):
             return None
         motion = prediction if prediction is not None else self._step
-        return self.forward.along(motion) if self.config.nonholonomic else motion
+        return self.forward.along(motion) if self.config.advanced.nonholonomic else motion
 
     def _motion_prior(
         self, previous: np.ndarray, guess: np.ndarray | None, rotation_only: bool
     ) -> MotionPrior | None:
         """The pose the guessed motion predicts, once it is known (its translation free where
         only the rotation is; firmer sideways and up where the vehicle is held to its wheels)."""
-        c = self.config
+        c = self.config.advanced
         if c.motion_prior_translation is None or guess is None:
             return None
         pose = previous @ guess
@@ -222,7 +222,7 @@ def _at_most(points: np.ndarray, spacing: float, most: int) -> np.ndarray:
     return points[keep]
 
 
-def step_sigmas(relative: np.ndarray, config: OdometryConfig) -> np.ndarray:
+def step_sigmas(relative: np.ndarray, config: OdometryAdvanced) -> np.ndarray:
     """Per-axis standard deviations (rotation rad x3, translation m x3, GTSAM's Pose3 order) of
     one odometry step: a floor plus a part proportional to the motion."""
     distance = float(np.linalg.norm(relative[:3, 3]))

@@ -34,8 +34,8 @@ class RangeSpan:
 
 def out_of_range_reason(config: OdometryConfig) -> str:
     return (
-        f"fewer than {config.min_points} points within odometry.min_range {config.min_range:g} m .. "
-        f"max_range {config.max_range:g} m"
+        f"fewer than {config.advanced.min_points} points within odometry.min_range "
+        f"{config.min_range:g} m .. max_range {config.max_range:g} m"
     )
 
 
@@ -52,7 +52,7 @@ def too_few_scans(
         )
     after = " after the filters" if filtered else ""
     reasons = [
-        (counts["empty_scans"], f"with fewer than {config.min_points} points{after}"),
+        (counts["empty_scans"], f"with fewer than {config.advanced.min_points} points{after}"),
         (counts["out_of_range_scans"], f"with {out_of_range_reason(config)} ({span})"),
         (
             counts["out_of_order_scans"],

@@ -91,7 +91,7 @@ def write_outputs(
             intensity,
             result.poses[:, :2, 3],
             title=f"Map from above ({result.frame} frame, optimized trajectory)",
-            cell=config.output.topdown_cell,
+            cell=config.output.advanced.topdown_cell,
             extra_tracks={"odometry": result.odometry[:, :2, 3]},
             links=closure_links(result),
         )
@@ -102,7 +102,7 @@ def write_outputs(
             result.stamps,
             result.poses[:, :2, 3],
             result.degeneracy,
-            config.odometry.degeneracy_threshold,
+            config.odometry.advanced.degeneracy_threshold,
         )
         seconds["degeneracy"] = time.perf_counter() - t0
     report = dict(report)

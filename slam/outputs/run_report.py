@@ -49,7 +49,9 @@ def run_report(
             "iterations": result.solution.iterations,
         },
         "submaps": len(result.submaps),
-        "degeneracy": degeneracy_summary(result.degeneracy, config.odometry.degeneracy_threshold),
+        "degeneracy": degeneracy_summary(
+            result.degeneracy, config.odometry.advanced.degeneracy_threshold
+        ),
         "loops": result.loops.summary() if result.loops is not None else None,
         "imu": result.imu.summary(result.solution) if result.imu is not None else None,
         "seconds": {**result.seconds, "wall_before_outputs": wall},

@@ -62,7 +62,7 @@ def front_end_key(bag_hash: str, filters: list[dict[str, Any]], config: SlamConf
     """What a front end depends on: the bag, every filter's parameters, and the config sections
     the streaming pass reads (the thread count excepted: it changes speed, not results)."""
     odometry = config.odometry.model_dump(mode="json")
-    odometry.pop("threads", None)
+    odometry["advanced"].pop("threads", None)
     identity = {
         "version": __version__,
         "bag": bag_hash,

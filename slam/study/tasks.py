@@ -84,7 +84,7 @@ def plan_sim_config(plan: BagPlan, spec: StudySpec) -> SimConfig:
 def cell_config(base: dict[str, Any], bag: BagInput) -> SlamConfig:
     config = SlamConfig.model_validate(base)
     apply_meta_defaults(config, bag.paths[0])
-    config.odometry.threads = REGISTRATION_THREADS
+    config.odometry.advanced.threads = REGISTRATION_THREADS
     return config
 
 

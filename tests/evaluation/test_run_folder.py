@@ -186,7 +186,7 @@ def test_the_bag_is_read_with_the_runs_stamps_and_gate(tmp_path: Path) -> None:
     (run / "config.yaml").write_text("input: {stamp_source: record}\n")
     _, metrics, _ = evaluate([str(run), "--reference", str(bag), "--out", str(tmp_path / "a")])
     assert metrics["global_error"]["max"] < 0.01
-    config = "input: {stamp_source: record}\ngnss: {max_speed: 0.1, speed_sigmas: 0}\n"
+    config = "input: {stamp_source: record}\ngnss: {max_speed: 0.1, advanced: {speed_sigmas: 0}}\n"
     (run / "config.yaml").write_text(config)
     args = [str(run), "--reference", str(bag), "--align", "none", "--no-plots"]
     refused = CliRunner().invoke(app, ["evaluate", *args, "--out", str(tmp_path / "b")])

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from slam.config import GnssConfig
+from slam.config.gnss import GnssAdvanced
 from slam.config.input import InputConfig, TimeFieldConfig
 from slam.errors import SlamError
 from slam.gnss.fixes import fix_covariance
@@ -44,7 +45,7 @@ def test_a_negative_covariance_is_weighed_as_unknown(variance: float) -> None:
     already treats it as unknown), not the min_std floor, the highest weight there is."""
     bad = fix(0.0, 0.0)
     bad.covariance = np.diag([variance, variance, variance])
-    config = GnssConfig(default_std=0.08)
+    config = GnssConfig(advanced=GnssAdvanced(default_std=0.08))
     assert fix_covariance(bad, config) == pytest.approx(np.eye(3) * 0.08**2)
 
 

@@ -100,9 +100,9 @@ def test_bad_config_names_the_key(tmp_path: Path) -> None:
     assert_one_line_error(
         run("info", str(path), "--config", str(config)), "c.yaml", "input.scan_topik", "unknown key"
     )
-    config.write_text("input:\n  sweep_period: -1\n")
+    config.write_text("input:\n  advanced: {sweep_period: -1}\n")
     assert_one_line_error(
-        run("info", str(path), "-c", str(config)), "input.sweep_period", "greater than 0"
+        run("info", str(path), "-c", str(config)), "input.advanced.sweep_period", "greater than 0"
     )
 
 
@@ -130,3 +130,17 @@ def test_compare_bad_spec_writes_nothing(tmp_path: Path) -> None:
     (tmp_path / "sim.yaml").write_text("drive: {speed: -1}\n")
     assert_one_line_error(run("compare", str(spec), "--out", str(out)), "sim.yaml", "drive.speed")
     assert not out.exists()
+
+
+@pytest.mark.filterwarnings("default::slam.config.section.ConfigDeprecation")
+def test_an_old_config_key_name_is_one_warning_line(tmp_path: Path) -> None:
+    path = tmp_path / "run.bag"
+    write_sensor_bag(path, "ros1", scans=1)
+    config = tmp_path / "c.yaml"
+    config.write_text("input:\n  reorder_window: 2.0\n")
+    result = runner.invoke(app, ["info", str(path), "-c", str(config)])
+    assert result.exit_code == 0, result.output
+    assert result.stderr.splitlines() == [
+        "warning: config: input.reorder_window is input.advanced.reorder_window; "
+        "the old name still works"
+    ]

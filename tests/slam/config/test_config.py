@@ -10,7 +10,7 @@ import yaml
 from slam.config import ConfigDeprecation, SlamConfig, load_config, write_config
 from slam.errors import SlamError
 
-DEFAULT_YAML = Path(__file__).resolve().parents[1] / "configs" / "default.yaml"
+DEFAULT_YAML = Path(__file__).resolve().parents[3] / "configs" / "default.yaml"
 MOST_USER_KEYS = 25  # what a newcomer reads in configs/default.yaml before the advanced blocks
 
 

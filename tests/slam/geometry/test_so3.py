@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from slam.config.odometry import OdometryConfig
+from slam.config.odometry import OdometryAdvanced, OdometryConfig
 from slam.geometry.so3 import so3_exp, so3_log
 from slam.odometry.registration import Odometry
 
@@ -35,6 +35,6 @@ def test_so3_log_of_a_half_turn_is_a_half_turn() -> None:
 
 
 def test_a_half_turn_off_the_prediction_is_a_jump() -> None:
-    odometry = Odometry(OdometryConfig(refine=False))
+    odometry = Odometry(OdometryConfig(advanced=OdometryAdvanced(refine=False)))
     turned = np.diag([-1.0, -1.0, 1.0, 1.0])  # half a turn about z, exactly
     assert odometry._jumped(turned, np.eye(4), rotation_only=False)

@@ -76,7 +76,9 @@ def test_garbage_fixes_are_counted_and_the_map_stays_in_place(
     }
     bag = with_fixes_replaced(open_sky, tmp_path / "bag", garbage)
     config = tmp_path / "gnss.yaml"
-    config.write_text(f"gnss: {{lever_arm: {meta['lever_arm']}, heading_distance: 2.0}}\n")
+    config.write_text(
+        f"gnss: {{lever_arm: {meta['lever_arm']}, advanced: {{heading_distance: 2.0}}}}\n"
+    )
     out = tmp_path / "run"
     report = run_slam([str(bag), "--out", str(out), "--config", str(config)])
     gnss = report["gnss"]

@@ -7,6 +7,7 @@ import pymap3d
 import pytest
 
 from slam.config import GnssConfig
+from slam.config.gnss import GnssAdvanced
 from slam.gnss.dropout import GnssDropout
 from slam.gnss.fixes import fix_covariance, select_fixes
 from slam.io.records import (
@@ -66,7 +67,7 @@ def test_a_fix_on_a_scan_snaps_to_its_node() -> None:
 
 
 def test_weight_is_the_variance_with_a_floor_and_inflated_for_correlation() -> None:
-    config = GnssConfig(origin=ORIGIN, min_std=0.01, correlation_time=0.0)
+    config = GnssConfig(origin=ORIGIN, advanced=GnssAdvanced(min_std=0.01, correlation_time=0.0))
     np.testing.assert_allclose(
         np.diag(fix_covariance(fix(0, 0, std=0.04), config)), [0.0016, 0.0016, 0.0036]
     )
@@ -75,7 +76,9 @@ def test_weight_is_the_variance_with_a_floor_and_inflated_for_correlation() -> N
     )
     fixes = [fix(t, t, std=0.02) for t in np.arange(0.1, 9.0, 0.1)]
     alone = select_fixes(fixes, SCANS, config).measurements[0].covariance
-    together = select_fixes(fixes, SCANS, GnssConfig(origin=ORIGIN, correlation_time=1.0))
+    together = select_fixes(
+        fixes, SCANS, GnssConfig(origin=ORIGIN, advanced=GnssAdvanced(correlation_time=1.0))
+    )
     np.testing.assert_allclose(together.measurements[0].covariance, 10 * alone, rtol=1e-6)
 
 

@@ -10,6 +10,7 @@ from gtsam.symbol_shorthand import X
 from scipy.spatial.transform import Rotation
 
 from slam.config import GnssConfig, GraphConfig
+from slam.config.gnss import GnssAdvanced
 from slam.gnss.factor import gnss_factor, gnss_noise
 from slam.gnss.fixes import GnssMeasurement
 from slam.graph.pose_graph import PoseGraph
@@ -81,7 +82,7 @@ def test_square_loop_with_gnss_beats_drifting_odometry(optimizer: str) -> None:
 def test_one_wrong_fix_cannot_bend_the_trajectory(kernel: str, survives: bool) -> None:
     truth = np.stack([pose(float(i), 0.0) for i in range(30)])
     graph = build(truth)
-    config = GnssConfig(kernel=kernel)
+    config = GnssConfig(advanced=GnssAdvanced(kernel=kernel))
     for i in range(0, 30, 3):
         graph.add_gnss(fix(i, truth[i, :3, 3]), np.zeros(3), config)
     graph.add_gnss(fix(15, truth[15, :3, 3] + [0.0, 5.0, 0.0]), np.zeros(3), config)

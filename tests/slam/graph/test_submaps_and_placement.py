@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from slam.config import SubmapConfig
+from slam.config.graph import SubmapAdvanced
 from slam.geometry.voxel_hash import first_in_voxel
 from slam.gnss.fixes import GnssMeasurement
 from slam.graph.placement import enu_alignment, level_transform
@@ -24,7 +24,7 @@ def pose(x: float, yaw: float = 0.0) -> np.ndarray:
 def test_submaps_split_by_distance_and_keep_world_geometry() -> None:
     rng = np.random.default_rng(1)
     world = rng.uniform(-20, 40, (3000, 3))  # a static scene
-    builder = SubmapBuilder(SubmapConfig(distance=5.0, voxel_size=0.01))
+    builder = SubmapBuilder(SubmapAdvanced(distance=5.0, voxel_size=0.01))
     poses = [pose(0.5 * i, 0.01 * i) for i in range(40)]  # 0.56 m per scan, 22 m in all
     for i, p in enumerate(poses):
         local = (world - p[:3, 3]) @ p[:3, :3]  # the scene seen from pose i
@@ -45,7 +45,7 @@ def test_a_submap_holds_the_first_point_of_each_of_its_voxels_with_its_own_inten
     rng = np.random.default_rng(4)
     world = rng.uniform(-10, 10, (4000, 3))
     voxel = 0.5
-    builder = SubmapBuilder(SubmapConfig(distance=100.0, voxel_size=voxel))
+    builder = SubmapBuilder(SubmapAdvanced(distance=100.0, voxel_size=voxel))
     poses = [pose(0.3 * i, 0.02 * i) for i in range(6)]
     moved, ids = [], []
     for i, p in enumerate(poses):

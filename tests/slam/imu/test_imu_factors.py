@@ -12,7 +12,7 @@ from gtsam.symbol_shorthand import B, V, X
 from scipy.spatial.transform import Rotation
 
 from slam.config import SlamConfig
-from slam.config.imu import ImuConfig
+from slam.config.imu import ImuAdvanced
 from slam.graph.placement import level_transform
 from slam.graph.solve import FrontEnd, solve
 from slam.imu.preintegration import (
@@ -92,7 +92,7 @@ def track_of(samples: list[ImuSample]) -> ImuTrack:
 def params_for(drive: Drive, imu_to_lidar: np.ndarray | None = None):
     if imu_to_lidar is None:
         imu_to_lidar = imu_extrinsic((0.0, 0.0, 0.0, 1.0), drive.config.imu.offset)
-    return imu_params(ImuConfig(), imu_to_lidar, STANDARD_GRAVITY)
+    return imu_params(ImuAdvanced(), imu_to_lidar, STANDARD_GRAVITY)
 
 
 def prediction_error(
@@ -197,8 +197,8 @@ def test_imu_factors_recover_positions_along_a_degenerate_row(drive: Drive) -> N
         .compose(gtsam.Pose3.Expmap(rng.normal(0.0, 1.0, 6) * true_noise))
         for k in range(n - 1)
     ]
-    config = ImuConfig()
-    gravity = measured_gravity(drive.track, EPOCH, SlamConfig().input.gravity_window)
+    config = ImuAdvanced()
+    gravity = measured_gravity(drive.track, EPOCH, SlamConfig().input.advanced.gravity_window)
     params = imu_params(config, imu_extrinsic((0, 0, 0, 1), drive.config.imu.offset), gravity)
 
     def solve(with_imu: bool) -> np.ndarray:
@@ -311,23 +311,23 @@ def test_initial_velocities_by_central_differences(drive: Drive) -> None:
 
 def test_params_carry_the_extrinsic_and_gravity() -> None:
     extrinsic = imu_extrinsic((0.0, 0.0, np.sin(0.3), np.cos(0.3)), (0.1, -0.2, 0.3))
-    params = imu_params(ImuConfig(), extrinsic, 9.79)
+    params = imu_params(ImuAdvanced(), extrinsic, 9.79)
     np.testing.assert_allclose(params.getBodyPSensor().matrix(), extrinsic, atol=1e-12)
     np.testing.assert_allclose(params.n_gravity, [0.0, 0.0, -9.79])
     np.testing.assert_allclose(
-        np.diag(params.getGyroscopeCovariance()), ImuConfig().gyro_noise ** 2
+        np.diag(params.getGyroscopeCovariance()), ImuAdvanced().gyro_noise ** 2
     )
 
 
 def test_config_defaults_cover_the_ouster_imu() -> None:
-    config = ImuConfig()
+    config = ImuAdvanced()
     assert config.gyro_noise >= 2.6e-4 and config.accel_noise >= 2.3e-3  # ICM-20948 datasheet
     with pytest.raises(ValueError):
-        ImuConfig.model_validate({"gyro_nosie": 1e-3})
+        ImuAdvanced.model_validate({"gyro_nosie": 1e-3})
 
 
 def test_priors_weigh_by_the_configured_sigmas() -> None:
-    config = ImuConfig()
+    config = ImuAdvanced()
     values = gtsam.Values()
     values.insert(V(4), np.array([1.0, 2.0, 3.0 + config.velocity_sigma]))
     assert 2.0 * velocity_prior(4, np.array([1.0, 2.0, 3.0]), config).error(values) == (

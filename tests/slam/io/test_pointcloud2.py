@@ -3,7 +3,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from slam.config.input import InputConfig, TimeFieldConfig
+from slam.config.input import InputAdvanced, InputConfig, TimeFieldConfig
 from slam.errors import SlamError
 from slam.io.pointcloud2 import cloud_array, make_pointcloud2, subset_cloud
 from slam.io.scan_decoding import decode_laserscan, decode_pointcloud2
@@ -48,7 +48,9 @@ def test_cloud_without_time_field_has_no_time() -> None:
     scan = decode_pointcloud2(msg, InputConfig(), "test")
     assert scan.time is None and scan.intensity is None and scan.ring is None
     np.testing.assert_array_equal(scan.points[:, 0], [1, 2, 3, 4])
-    end = decode_pointcloud2(msg, InputConfig(stamp_marks="end", sweep_period=0.05), "test")
+    end = decode_pointcloud2(
+        msg, InputConfig(stamp_marks="end", advanced=InputAdvanced(sweep_period=0.05)), "test"
+    )
     assert end.sweep_start == pytest.approx(4.95)
 
 
@@ -148,7 +150,9 @@ def test_intensity_field_can_be_chosen() -> None:
     rng = np.random.default_rng(5)
     msg, truth = make_cloud(TS, "ouster", 1_700_000_000.5, rng, width=16, height=4)
     v = truth.valid
-    scan = decode_pointcloud2(msg, InputConfig(intensity_field="intensity"), "test")
+    scan = decode_pointcloud2(
+        msg, InputConfig(advanced=InputAdvanced(intensity_field="intensity")), "test"
+    )
     np.testing.assert_array_equal(scan.intensity, truth.intensity[v] * 0.5 + 1)
     with pytest.raises(SlamError, match="configured intensity field 'gain' is not in the cloud"):
-        decode_pointcloud2(msg, InputConfig(intensity_field="gain"), "test")
+        decode_pointcloud2(msg, InputConfig(advanced=InputAdvanced(intensity_field="gain")), "test")

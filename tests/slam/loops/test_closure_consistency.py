@@ -9,7 +9,7 @@ import pytest
 from gtsam.symbol_shorthand import X
 
 from slam.config.graph import GraphConfig
-from slam.config.loops import LoopConfig
+from slam.config.loops import LoopAdvanced
 from slam.graph.pose_graph import PoseGraph
 from slam.loops.closure import INCONSISTENT, LoopClosure
 from slam.loops.consistency import closure_residual, solve_with_closures
@@ -77,7 +77,7 @@ def test_a_closure_slid_along_the_row_is_dropped_and_the_rest_kept(optimizer: st
     pairs = [(i, _opposite(truth, i)) for i in (5, 15, 25, 35)]
     graph, _ = _drifted_graph(truth, optimizer)
     start = graph.optimize()
-    config = LoopConfig()
+    config = LoopAdvanced()
     clean = solve_with_closures(graph, start, _searched(truth, pairs, {}), config)
     assert _position_error(start.poses, clean.poses) > 0.5  # the drift the closures remove
 
@@ -98,7 +98,7 @@ def test_a_closure_slid_along_the_row_is_dropped_and_the_rest_kept(optimizer: st
     # without the test (probability 1) the slid closure stays and bends the graph
     graph, _ = _drifted_graph(truth, optimizer)
     kept = _searched(truth, pairs, {20: 0.6})
-    off = LoopConfig(consistency_probability=1.0)
+    off = LoopAdvanced(consistency_probability=1.0)
     assert _position_error(solve_with_closures(graph, start, kept, off).poses, clean.poses) > 0.01
     assert len(kept.accepted) == 5
 
@@ -110,7 +110,7 @@ def test_two_slid_closures_are_dropped_worst_first() -> None:
     start = graph.optimize()
     search = _searched(truth, pairs, {20: 0.6, 30: -1.2})
 
-    solve_with_closures(graph, start, search, LoopConfig())
+    solve_with_closures(graph, start, search, LoopAdvanced())
 
     assert [(c.i, c.j) for c in search.accepted] == pairs
     assert [r.i for r in search.rejected] == [30, 20]
@@ -124,7 +124,7 @@ def test_a_single_closure_that_corrects_the_drift_is_kept() -> None:
     search = LoopSearch(candidates=1)
     search.accepted = [_closure(truth, 0, len(truth) - 1)]
 
-    solution = solve_with_closures(graph, start, search, LoopConfig())
+    solution = solve_with_closures(graph, start, search, LoopAdvanced())
 
     assert len(search.accepted) == 1 and not search.rejected
     end = solution.poses[-1, :3, 3] - truth[-1, :3, 3]
@@ -145,14 +145,14 @@ def test_the_residual_is_what_the_closure_factor_costs_without_its_kernel() -> N
     values = gtsam.Values()
     values.insert(X(0), gtsam.Pose3(a))
     values.insert(X(1), gtsam.Pose3(b))
-    residual = closure_residual(closure, np.stack([a, b]), LoopConfig())
+    residual = closure_residual(closure, np.stack([a, b]), LoopAdvanced())
     assert residual**2 == pytest.approx(2 * factor.error(values), rel=1e-9)
 
 
 def test_the_residual_is_zero_at_the_measurement_and_counts_sigmas() -> None:
     truth = _serpentine()
     closure = _closure(truth, 5, _opposite(truth, 5))
-    config = LoopConfig(sigma_translation=0.1)
+    config = LoopAdvanced(sigma_translation=0.1)
     assert closure_residual(closure, truth, config) == pytest.approx(0.0, abs=1e-9)
     slid = _closure(truth, 5, _opposite(truth, 5), slide=0.3)
     assert closure_residual(slid, truth, config) == pytest.approx(3.0, rel=1e-6)

@@ -13,8 +13,8 @@ import pytest
 from gtsam.symbol_shorthand import X
 from scipy.spatial.transform import Rotation
 
-from slam.config.loops import LoopConfig
-from slam.config.odometry import OdometryConfig
+from slam.config.loops import LoopAdvanced
+from slam.config.odometry import OdometryAdvanced
 from slam.graph.submaps import Submap
 from slam.loops import verification
 from slam.loops.candidates import find_candidates
@@ -128,7 +128,7 @@ def test_true_revisit_is_accepted_precisely(middle) -> None:
     target, query, truth = middle
     estimate = truth @ pose(0.3, 0.2, 2.0, z=0.0)  # 0.36 m and 2 degrees off
     result = verify(
-        target, query, estimate, covariance(0.3), LoopConfig(), OdometryConfig(), i=3, j=40
+        target, query, estimate, covariance(0.3), LoopAdvanced(), OdometryAdvanced(), i=3, j=40
     )
     assert isinstance(result, LoopClosure), result
     assert (result.i, result.j) == (3, 40)
@@ -143,7 +143,7 @@ def test_snapping_one_row_over_is_beyond_a_tight_uncertainty(middle) -> None:
     # 2.7 m across the rows (j's y axis is the world's x): ICP snaps to the row 4.5 m from the
     # truth, 1.8 m from the estimate, which is 6 sigmas of a 0.3 m uncertainty.
     estimate = truth @ pose(0.0, 2.7, 0.0, z=0.0)
-    result = verify(target, query, estimate, covariance(0.3), LoopConfig(), OdometryConfig())
+    result = verify(target, query, estimate, covariance(0.3), LoopAdvanced(), OdometryAdvanced())
     assert isinstance(result, LoopRejection), result
     assert result.reason == "beyond uncertainty"
     assert result.fitness > 0.8  # an excellent fit: only the gate can tell
@@ -155,7 +155,7 @@ def test_snapping_one_row_over_is_beyond_a_tight_uncertainty(middle) -> None:
 def test_loose_uncertainty_among_identical_rows_is_ambiguous(middle) -> None:
     target, query, truth = middle
     estimate = truth @ pose(0.3, 0.2, 2.0, z=0.0)
-    result = verify(target, query, estimate, covariance(3.0), LoopConfig(), OdometryConfig())
+    result = verify(target, query, estimate, covariance(3.0), LoopAdvanced(), OdometryAdvanced())
     assert isinstance(result, LoopRejection), result
     assert result.reason == "ambiguous (aliasing)"
     assert result.rival_fitness >= 0.9 * result.fitness
@@ -167,7 +167,7 @@ def test_loose_uncertainty_with_a_unique_feature_is_accepted_at_the_right_row() 
     target, query = scan(SIDE_A, rng, feature=True), scan(SIDE_B, rng, feature=True)
     truth = np.linalg.solve(SIDE_A, SIDE_B)
     estimate = truth @ pose(0.3, 0.2, 2.0, z=0.0)
-    result = verify(target, query, estimate, covariance(3.0), LoopConfig(), OdometryConfig())
+    result = verify(target, query, estimate, covariance(3.0), LoopAdvanced(), OdometryAdvanced())
     assert isinstance(result, LoopClosure), result
     translation, rotation = errors(truth, result.relative)
     assert translation < 0.1 and rotation < 0.5
@@ -180,13 +180,13 @@ def test_no_overlap_and_a_different_place_are_rejected(middle) -> None:
         query,
         truth @ pose(0.0, 60.0, 0.0, z=0.0),
         covariance(0.3),
-        LoopConfig(),
-        OdometryConfig(),
+        LoopAdvanced(),
+        OdometryAdvanced(),
     )
     assert isinstance(far, LoopRejection) and far.reason == "no overlap"
     # Sheds on open ground, placed where the park is: the ground fits, nothing else does.
     elsewhere = scan(MIDDLE_B, np.random.default_rng(3), panels=False)
-    wrong = verify(target, elsewhere, truth, covariance(0.3), LoopConfig(), OdometryConfig())
+    wrong = verify(target, elsewhere, truth, covariance(0.3), LoopAdvanced(), OdometryAdvanced())
     assert isinstance(wrong, LoopRejection) and wrong.reason == "low fitness"
     assert wrong.overlap > 0.3 and wrong.fitness < 0.6
 
@@ -205,19 +205,19 @@ def test_candidates_respect_gaps_gate_and_cap() -> None:
         asked.append((i, j))
         return covariance(sigma.get((i, j), 0.5))
 
-    def of_5(config: LoopConfig, travelled=travelled, stamps=stamps) -> list[tuple[int, int]]:
+    def of_5(config: LoopAdvanced, travelled=travelled, stamps=stamps) -> list[tuple[int, int]]:
         pairs = find_candidates(submaps, poses, travelled, stamps, relative, config)
         return [p for p in pairs if p[1] == 5]
 
     # 12 m > 8 m + 3 x 0.5 m and 38 m are out of the gate; node 4 is 20 m / 20 s back only.
-    assert of_5(LoopConfig()) == [(0, 5), (1, 5)]
+    assert of_5(LoopAdvanced()) == [(0, 5), (1, 5)]
     assert (4, 5) not in asked  # the covariance is asked for pairs past both gaps only
     sigma[(2, 5)] = 2.0  # 12 m < 8 m + 3 x 2 m: in the gate, after the nearer two
-    assert of_5(LoopConfig(max_candidates=2)) == [(0, 5), (1, 5)]
-    assert of_5(LoopConfig(max_candidates=3)) == [(0, 5), (1, 5), (2, 5)]
-    assert of_5(LoopConfig(max_candidates=1)) == [(0, 5)]
+    assert of_5(LoopAdvanced(max_candidates=2)) == [(0, 5), (1, 5)]
+    assert of_5(LoopAdvanced(max_candidates=3)) == [(0, 5), (1, 5), (2, 5)]
+    assert of_5(LoopAdvanced(max_candidates=1)) == [(0, 5)]
 
-    wide = LoopConfig(max_candidates=6)
+    wide = LoopAdvanced(max_candidates=6)
     later, farther = stamps.copy(), travelled.copy()
     later[5] += 100.0  # a long pause: the time gap alone is met
     assert (4, 5) not in of_5(wide, stamps=later)
@@ -238,7 +238,8 @@ def test_search_loops_closes_a_return_pass_against_its_own_truth() -> None:
     calls = []
     search = search_loops(
         submaps, poses, travelled, travelled.copy(), lambda i, j: covariance(0.3),
-        LoopConfig(), OdometryConfig(), progress=lambda done, total: calls.append((done, total)),
+        LoopAdvanced(), OdometryAdvanced(),
+        progress=lambda done, total: calls.append((done, total)),
     )  # fmt: skip
     assert search.candidates == 3
     assert calls == [(1, 3), (2, 3), (3, 3)]
@@ -286,7 +287,7 @@ def test_summary_counts_rejections_by_reason() -> None:
 
 @pytest.mark.parametrize("kernel", ["cauchy", "huber"])
 def test_closure_factor_is_exact_at_the_measurement_and_robust_far_from_it(kernel: str) -> None:
-    config = LoopConfig(kernel=kernel)
+    config = LoopAdvanced(kernel=kernel)
     relative = pose(1.0, 4.5, 30.0, z=0.1)
     closure = LoopClosure(2, 9, relative, 0.9, 0.9, 0.03, 0.2, 0.5)
     factor = closure_factor(closure, config)
@@ -318,10 +319,10 @@ def test_closure_factor_is_exact_at_the_measurement_and_robust_far_from_it(kerne
 def test_the_final_gaussian_alignment_sharpens_a_solution_and_keeps_its_guard(middle) -> None:
     target, query, truth = middle
     off = truth @ pose(0.08, 0.1, 0.5, z=0.05)  # where ICP might stop: 14 cm, half a degree
-    refined = _refined(target, query, off, LoopConfig(), OdometryConfig())
+    refined = _refined(target, query, off, LoopAdvanced(), OdometryAdvanced())
     assert errors(truth, refined)[0] < 0.02
-    tight = LoopConfig(inlier_distance=0.01)  # it would move farther than this: ICP's pose kept
-    np.testing.assert_array_equal(_refined(target, query, off, tight, OdometryConfig()), off)
+    tight = LoopAdvanced(inlier_distance=0.01)  # it would move farther than this: ICP's pose kept
+    np.testing.assert_array_equal(_refined(target, query, off, tight, OdometryAdvanced()), off)
 
 
 def test_the_final_alignment_uses_the_odometry_gaussians(middle, monkeypatch) -> None:
@@ -335,7 +336,9 @@ def test_the_final_alignment_uses_the_odometry_gaussians(middle, monkeypatch) ->
             super().__init__(voxel, radius)
 
     monkeypatch.setattr(verification, "GaussianMap", Recorded)
-    odometry = OdometryConfig(refine_voxel=0.7, refine_sample=0.3, refine_map_sample=0.2)
-    refined = _refined(target, query, truth @ pose(0.08, 0.1, 0.5, z=0.05), LoopConfig(), odometry)
+    odometry = OdometryAdvanced(refine_voxel=0.7, refine_sample=0.3, refine_map_sample=0.2)
+    refined = _refined(
+        target, query, truth @ pose(0.08, 0.1, 0.5, z=0.05), LoopAdvanced(), odometry
+    )
     assert built == [0.7]
     assert errors(truth, refined)[0] < 0.03

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from slam.config.loops import LoopConfig
-from slam.config.odometry import OdometryConfig
+from slam.config.loops import LoopAdvanced
+from slam.config.odometry import OdometryAdvanced
 from slam.graph.submaps import Submap
 from slam.loops.place_recognition import PlaceMatch, place_matches
 from slam.loops.search import LoopSearch, search_loops
@@ -47,7 +47,7 @@ def revisit() -> tuple[list[Submap], np.ndarray, list[PlaceMatch]]:
     clouds = [place, *(_place(rng) for _ in range(4))]
     clouds.append((place - truth[:3, 3]) @ truth[:3, :3])  # the place seen from `truth`
     submaps = [Submap(a, a + 9, c, None) for a, c in zip(ANCHORS, clouds, strict=True)]
-    return submaps, truth, place_matches(submaps, LoopConfig())
+    return submaps, truth, place_matches(submaps, LoopAdvanced())
 
 
 def _apart(relative: np.ndarray, truth: np.ndarray) -> tuple[float, float]:
@@ -61,7 +61,7 @@ def test_matches_give_the_later_submap_in_the_earlier_ones_frame(revisit) -> Non
     assert [(m.i, m.j) for m in matches] == [(0, 50)]
     distance, angle = _apart(matches[0].relative, truth)
     assert distance < 0.6 and angle < 3.0  # a 0.5 m density grid, a fitted ground
-    assert matches[0].inliers >= LoopConfig().place_min_inliers
+    assert matches[0].inliers >= LoopAdvanced().place_min_inliers
 
 
 def _search(submaps: list[Submap], sigma: float, place: list[PlaceMatch] | None) -> LoopSearch:
@@ -74,7 +74,7 @@ def _search(submaps: list[Submap], sigma: float, place: list[PlaceMatch] | None)
     anchors = np.arange(51, dtype=np.float64)
     return search_loops(
         submaps, poses, 10 * anchors, 10 * anchors, lambda i, j: covariance,
-        LoopConfig(uncertainty_scale=1.0, max_hypotheses=4), OdometryConfig(), place=place,
+        LoopAdvanced(uncertainty_scale=1.0, max_hypotheses=4), OdometryAdvanced(), place=place,
     )  # fmt: skip
 
 

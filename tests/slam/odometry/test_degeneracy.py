@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from slam.config.odometry import OdometryConfig
+from slam.config.odometry import OdometryAdvanced, OdometryConfig
 from slam.io.records import Scan
 from slam.odometry.degeneracy import (
     adjoint,
@@ -105,14 +105,16 @@ def test_a_corridor_is_flagged_along_its_axis_and_a_box_is_not() -> None:
 def _odometry_degeneracy(scene: np.ndarray, refine_points: int) -> tuple[float, int]:
     """The odometry's second scan of `scene` (standing still) through the backend's weighting:
     its smallest whitened eigenvalue and how many directions fall below the threshold."""
-    config = OdometryConfig(refine_points=refine_points, refine_sample=0.05, deskew=False)
+    config = OdometryConfig(
+        deskew=False, advanced=OdometryAdvanced(refine_points=refine_points, refine_sample=0.05)
+    )
     odometry = Odometry(config)
     odometry.register(Scan(0.0, scene))
     hessian = odometry.register(Scan(0.1, scene)).hessian
     assert hessian is not None
     sigmas = np.array([1e-3] * 3 + [2e-3] * 3)
     whitened = np.linalg.eigvalsh(sigmas[:, None] * hessian * sigmas[None, :])
-    return float(whitened[0]), int((whitened < config.degeneracy_threshold).sum())
+    return float(whitened[0]), int((whitened < config.advanced.degeneracy_threshold).sum())
 
 
 def test_the_sample_count_does_not_change_what_is_degenerate() -> None:

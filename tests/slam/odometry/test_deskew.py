@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from kiss_icp.preprocess import Preprocessor
 
-from slam.config.odometry import OdometryConfig
+from slam.config.odometry import OdometryAdvanced, OdometryConfig
 from slam.io.records import Scan
 from slam.odometry.deskew import deskew
 from slam.odometry.registration import Odometry
@@ -59,7 +59,9 @@ def test_a_sector_is_deskewed_on_its_own_times(world: np.ndarray) -> None:
 def test_the_odometry_deskews_a_sector_with_the_predicted_motion(world: np.ndarray) -> None:
     """The second scan keeps only its last 40 ms; with the motion predicted over the 0.1 s since
     the first pose, its registered points are the world as seen at its pose's instant."""
-    odometry = Odometry(OdometryConfig(refine=False, min_range=0.0, max_range=100.0))
+    odometry = Odometry(
+        OdometryConfig(min_range=0.0, max_range=100.0, advanced=OdometryAdvanced(refine=False))
+    )
     full = np.linspace(0.0, STEP, len(world))
     odometry.register(Scan(0.0, measured(world, full, STEP), time=full))
     sector = np.linspace(0.06, STEP, len(world))

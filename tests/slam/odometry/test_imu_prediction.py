@@ -129,10 +129,10 @@ def test_no_prediction_where_the_imu_is_silent(drive: Drive) -> None:  # noqa: F
 
 
 def test_a_configured_gravity_is_the_one_the_prediction_levels_with(drive: Drive) -> None:  # noqa: F811
-    """imu.gravity sets the magnitude for the factors; the prediction must add the same one,
-    or the two disagree by the accelerometer's scale error, every second of the drive."""
+    """imu.advanced.gravity sets the magnitude for the factors; the prediction must add the same
+    one, or the two disagree by the accelerometer's scale error, every second of the drive."""
     config = _config(drive)
-    config.imu.gravity = 9.7
+    config.imu.advanced.gravity = 9.7
     prediction = ImuMotionPrediction(drive.track, config)
     down = np.array([0.0, 0.0, -1.0])
     prediction.level(down, EPOCH + 10.0)

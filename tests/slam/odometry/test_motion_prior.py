@@ -8,7 +8,7 @@ import gtsam
 import numpy as np
 import pytest
 
-from slam.config.odometry import OdometryConfig
+from slam.config.odometry import OdometryAdvanced, OdometryConfig
 from slam.odometry.registration import Odometry
 
 
@@ -24,14 +24,18 @@ def prior(config: OdometryConfig, guess: np.ndarray):
 
 
 def test_across_the_chord_the_prior_is_the_lateral_sigma() -> None:
-    config = OdometryConfig(forward_axis=(1.0, 0.0, 0.0), motion_prior_lateral=0.001)
+    config = OdometryConfig(
+        advanced=OdometryAdvanced(forward_axis=(1.0, 0.0, 0.0), motion_prior_lateral=0.001)
+    )
     held = prior(config, step(0.004))
-    assert held.sigma_translation == config.motion_prior_translation
-    assert held.sigma_lateral == config.motion_prior_lateral
+    assert held.sigma_translation == config.advanced.motion_prior_translation
+    assert held.sigma_lateral == config.advanced.motion_prior_lateral
     # the chord of a yaw of 0.004 from a heading of 1 rad, in the map frame
     np.testing.assert_allclose(held.forward, [np.cos(1.002), np.sin(1.002), 0.0], atol=1e-12)
-    loose = OdometryConfig(forward_axis=(1.0, 0.0, 0.0), motion_prior_lateral=0.01)
-    assert prior(loose, step(0.004)).sigma_lateral == loose.motion_prior_translation
+    loose = OdometryConfig(
+        advanced=OdometryAdvanced(forward_axis=(1.0, 0.0, 0.0), motion_prior_lateral=0.01)
+    )
+    assert prior(loose, step(0.004)).sigma_lateral == loose.advanced.motion_prior_translation
 
 
 def test_a_sensor_ahead_of_the_axle_swings_sideways_in_a_turn() -> None:
@@ -41,10 +45,14 @@ def test_a_sensor_ahead_of_the_axle_swings_sideways_in_a_turn() -> None:
     turn = gtsam.Pose3(gtsam.Rot3.Yaw(0.1), gtsam.Point3(0.0, 0.0, 0.0))
     axle = gtsam.Pose3(gtsam.Rot3(), gtsam.Point3(-1.0, 0.0, 0.0))
     sensor_step = (axle * turn * axle.inverse()).matrix()
-    swung = OdometryConfig(forward_axis=(1.0, 0.0, 0.0), wheel_origin=(-1.0, 0.0, 0.0))
+    swung = OdometryConfig(
+        advanced=OdometryAdvanced(forward_axis=(1.0, 0.0, 0.0), wheel_origin=(-1.0, 0.0, 0.0))
+    )
     np.testing.assert_allclose(Odometry(swung)._guess(sensor_step), sensor_step, atol=1e-12)
     assert sensor_step[1, 3] == pytest.approx(np.sin(0.1))
-    at_sensor = Odometry(OdometryConfig(forward_axis=(1.0, 0.0, 0.0)))._guess(sensor_step)
+    at_sensor = Odometry(
+        OdometryConfig(advanced=OdometryAdvanced(forward_axis=(1.0, 0.0, 0.0)))
+    )._guess(sensor_step)
     assert abs(at_sensor[1, 3]) < 0.006  # only the chord's share of the 5 mm back
 
 
@@ -52,10 +60,16 @@ def test_a_sensor_ahead_of_the_axle_swings_sideways_in_a_turn() -> None:
     "config",
     [
         OdometryConfig(
-            forward_axis=(1.0, 0.0, 0.0), nonholonomic=False, motion_prior_lateral=0.001
+            advanced=OdometryAdvanced(
+                forward_axis=(1.0, 0.0, 0.0), nonholonomic=False, motion_prior_lateral=0.001
+            )
         ),
-        OdometryConfig(forward_axis=(1.0, 0.0, 0.0)),  # the default: isotropic
-        OdometryConfig(motion_prior_lateral=0.001),  # the forward axis is not learnt yet
+        OdometryConfig(
+            advanced=OdometryAdvanced(forward_axis=(1.0, 0.0, 0.0))
+        ),  # the default: isotropic
+        OdometryConfig(
+            advanced=OdometryAdvanced(motion_prior_lateral=0.001)
+        ),  # the forward axis is not learnt yet
     ],
 )
 def test_without_wheels_or_an_axis_the_prior_is_isotropic(config: OdometryConfig) -> None:

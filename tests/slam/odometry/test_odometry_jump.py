@@ -8,10 +8,10 @@ import gtsam
 import numpy as np
 import pytest
 
-from slam.config.odometry import OdometryConfig
+from slam.config.odometry import OdometryAdvanced, OdometryConfig
 from slam.io.records import Scan
 from slam.odometry.coarse_icp import CoarseMatch
-from slam.odometry.registration import JUMP_SIGMAS, Odometry
+from slam.odometry.registration import Odometry
 from tests.slam.odometry.test_gaussian_map import box_scene
 
 MOTION = gtsam.Pose3.Expmap(np.array([0.0, 0.0, 0.02, 0.09, 0.0, 0.0])).matrix()
@@ -42,22 +42,24 @@ def second_step(
 
 @pytest.mark.parametrize("off", [offset(2.0), offset(0.0, yaw=0.3), offset(-0.5)])
 def test_a_jump_is_replaced_by_the_prediction(off: np.ndarray) -> None:
-    pose, odometry = second_step(MOTION @ off, OdometryConfig(refine=False))
+    pose, odometry = second_step(
+        MOTION @ off, OdometryConfig(advanced=OdometryAdvanced(refine=False))
+    )
     np.testing.assert_allclose(pose, MOTION, atol=1e-12)
     assert odometry.jumps == 1
     np.testing.assert_allclose(odometry.coarse.pose, MOTION, atol=1e-12)  # KISS-ICP follows
 
 
 def test_a_correction_within_the_bound_is_kept() -> None:
-    config = OdometryConfig(refine=False)
-    small = offset(0.5 * JUMP_SIGMAS * config.motion_prior_translation)
+    config = OdometryConfig(advanced=OdometryAdvanced(refine=False))
+    small = offset(0.5 * config.advanced.jump_sigmas * config.advanced.motion_prior_translation)
     pose, odometry = second_step(MOTION @ small, config)
     np.testing.assert_allclose(pose, MOTION @ small, atol=1e-12)
     assert odometry.jumps == 0
 
 
 def test_without_a_motion_prior_nothing_is_replaced() -> None:
-    config = OdometryConfig(refine=False, motion_prior_translation=None)
+    config = OdometryConfig(advanced=OdometryAdvanced(refine=False, motion_prior_translation=None))
     pose, odometry = second_step(MOTION @ offset(2.0), config)
     np.testing.assert_allclose(pose, MOTION @ offset(2.0), atol=1e-12)
     assert odometry.jumps == 0
@@ -67,7 +69,7 @@ def test_the_first_step_leaves_the_translation_to_the_scan() -> None:
     """Before any velocity is known only the gyro's rotation is predicted: a step that moved
     2 m is the scan's to say (kept, and the refinement's prior holds only the rotation), a
     0.3 rad turn the gyro did not see is still a jump."""
-    config = OdometryConfig(refine=False)
+    config = OdometryConfig(advanced=OdometryAdvanced(refine=False))
     pose, odometry = second_step(MOTION @ offset(2.0), config, rotation_only=True)
     np.testing.assert_allclose(pose, MOTION @ offset(2.0), atol=1e-12)
     assert odometry.jumps == 0
@@ -76,7 +78,7 @@ def test_the_first_step_leaves_the_translation_to_the_scan() -> None:
     assert odometry.jumps == 1
     prior = odometry._motion_prior(np.eye(4), MOTION, rotation_only=True)
     assert prior is not None and prior.sigma_translation == np.inf
-    assert prior.sigma_rotation == config.motion_prior_rotation
+    assert prior.sigma_rotation == config.advanced.motion_prior_rotation
 
 
 def test_a_replaced_step_leaves_kiss_icp_as_it_would_have_found_the_prediction() -> None:
@@ -87,7 +89,10 @@ def test_a_replaced_step_leaves_kiss_icp_as_it_would_have_found_the_prediction()
     world = box_scene()
     slip = 4
     scans = [world - [0.1 * i + (0.5 if i == slip else 0.0), 0.0, 0.0] for i in range(slip + 2)]
-    jumped, found = Odometry(OdometryConfig(refine=False)), Odometry(OdometryConfig(refine=False))
+    jumped, found = (
+        Odometry(OdometryConfig(advanced=OdometryAdvanced(refine=False))),
+        Odometry(OdometryConfig(advanced=OdometryAdvanced(refine=False))),
+    )
     registration = found.coarse.kiss.registration
     align = registration.align_points_to_map
     for i, points in enumerate(scans):

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from slam.config.odometry import OdometryConfig
+from slam.config.odometry import OdometryAdvanced, OdometryConfig
 from slam.io.records import Scan
 from slam.odometry.gaussian_map import Alignment
 from slam.odometry.registration import Odometry
@@ -22,7 +22,7 @@ def test_registered_points_are_those_in_range_with_their_intensity() -> None:
     ranges[:4] = [1.5001, 79.9999, 1.4999, 80.0001]  # just inside and just outside
     points = direction * ranges[:, None]
     scan = Scan(0.0, points, intensity=ranges.astype(np.float32))
-    config = OdometryConfig(min_range=1.5, max_range=80.0, refine=False)
+    config = OdometryConfig(min_range=1.5, max_range=80.0, advanced=OdometryAdvanced(refine=False))
 
     step = Odometry(config).register(scan)
 
@@ -39,7 +39,7 @@ def test_after_scans_with_nothing_in_range_the_motion_is_counted_once(empty: lis
     empty scan (two steps ahead went to the jump guard, which then replaced good steps).
     KISS-ICP's voxels are made fine, so that its step is good to a millimetre here."""
     world = box_scene()
-    odometry = Odometry(OdometryConfig(voxel_size=0.5))
+    odometry = Odometry(OdometryConfig(advanced=OdometryAdvanced(voxel_size=0.5)))
     starts = []
     align = odometry.gaussians.align
 

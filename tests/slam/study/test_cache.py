@@ -42,10 +42,10 @@ def test_front_end_key_changes_with_what_the_front_end_depends_on() -> None:
     assert key != front_end_key("other", [{"name": "min_height", "min_z": 0.2}], config)
     assert key != front_end_key("bag", [{"name": "min_height", "min_z": 0.3}], config)
     changed = SlamConfig()
-    changed.odometry.voxel_size = 1.0
+    changed.odometry.advanced.voxel_size = 1.0
     assert key != front_end_key("bag", [{"name": "min_height", "min_z": 0.2}], changed)
     threads = SlamConfig()
-    threads.odometry.threads = 1  # speed only
+    threads.odometry.advanced.threads = 1  # speed only
     gnss = SlamConfig()
     gnss.gnss.enabled = False  # the back end's business
     assert key == front_end_key("bag", [{"name": "min_height", "min_z": 0.2}], threads)

@@ -55,7 +55,8 @@ def write_spec(
     of fixes set the heading (the drive is short) and takes extra odometry settings."""
     folder.mkdir(parents=True, exist_ok=True)
     (folder / "slam.yaml").write_text(
-        "gnss: {heading_distance: 3.0}\n" + (f"odometry: {odometry}\n" if odometry else "")
+        "gnss: {advanced: {heading_distance: 3.0}}\n"
+        + (f"odometry: {odometry}\n" if odometry else "")
     )
     spec = folder / "spec.yaml"
     spec.write_text(
@@ -142,7 +143,11 @@ def test_rerun_skips_new_scenario_reuses_the_cache_config_change_invalidates(
     assert len(list((out / "cache" / "front_end").glob("*.pkl"))) == 2
 
     changed = write_spec(
-        tmp_path / "changed", tiny_bag, "[none]", "gnss: [none]\n", odometry="{voxel_size: 1.5}"
+        tmp_path / "changed",
+        tiny_bag,
+        "[none]",
+        "gnss: [none]\n",
+        odometry="{advanced: {voxel_size: 1.5}}",
     )
     code, output = compare(changed, out)
     assert code == 0 and "1 cells: 1 done (0 from an earlier run)" in output, output
