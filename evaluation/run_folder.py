@@ -6,12 +6,13 @@ effective config (config.yaml), so that a bag's GNSS is read as the run read it.
 from __future__ import annotations
 
 import json
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from slam.config import SlamConfig, load_config
+from slam.config import ConfigDeprecation, SlamConfig, load_config
 from slam.errors import SlamError
 from slam.outputs.gnss_used import read_gnss_used
 
@@ -84,5 +85,13 @@ def run_folder(estimate: Path) -> RunFolder | None:
         folder,
         _origin(map_json, content),
         _gnss(folder) if own else None,
-        load_config(config) if config.is_file() else None,
+        _run_config(config) if config.is_file() else None,
     )
+
+
+def _run_config(path: Path) -> SlamConfig:
+    """The run's effective config; one written by an earlier version in the old key layout is
+    read without a warning per moved key (the user did not write it)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConfigDeprecation)
+        return load_config(path)

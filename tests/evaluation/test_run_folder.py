@@ -194,3 +194,15 @@ def test_the_bag_is_read_with_the_runs_stamps_and_gate(tmp_path: Path) -> None:
     out = ["--max-speed", "40", "--out", str(tmp_path / "c")]
     _, metrics, _ = evaluate([str(run), "--reference", str(bag), *out])
     assert metrics["global_error"]["max"] < 0.01
+
+
+def test_a_run_written_in_the_old_config_layout_is_read_without_warnings(
+    bag: Path, tmp_path: Path
+) -> None:
+    """Its config.yaml names tuning knobs at their sections' top level: read as the run read it,
+    with no warning about keys the user never wrote."""
+    run = run_folder(tmp_path, bag, T0 + np.arange(0.0, 20.0, 0.2), [])
+    (run / "config.yaml").write_text("input:\n  sweep_period: 0.1\ngnss:\n  speed_sigmas: 2.0\n")
+    out = tmp_path / "eval"
+    output, metrics, _ = evaluate([str(run), "--reference", str(bag), "--out", str(out)])
+    assert "warning" not in output and metrics["global_error"]["max"] < 0.01
