@@ -1,6 +1,6 @@
-"""GNSS fixes as graph measurements: gated (their quality, then `gnss_gate`), placed in a local ENU
-frame, weighted by their own covariance, and attached at their exact time between the two scan
-nodes around them."""
+"""GNSS fixes as graph measurements: gated (their quality, then `slam.gnss.gate`), placed in a
+local ENU frame, weighted by their own covariance, and attached at their exact time between the
+two scan nodes around them."""
 
 from __future__ import annotations
 
@@ -71,7 +71,7 @@ def judge_fixes(
     chosen: np.ndarray,
     config: GnssConfig,
 ) -> FixGate:
-    """`gnss_gate` on the fixes `chosen` (indices into `fixes`, `stamps`, `lla`), each given the
+    """`gate_fixes` on the fixes `chosen` (indices into `fixes`, `stamps`, `lla`), each given the
     3D std it is weighed with (the root of its covariance's trace) as the speed gate's slack:
     the mapper and the evaluation judge fixes alike."""
     std = np.array([np.sqrt(np.trace(fix_covariance(fixes[i], config))) for i in chosen])
@@ -89,7 +89,7 @@ def _gate(fix: GnssFix, config: GnssConfig) -> str | None:
     std = fix.horizontal_std
     if not np.isfinite(std):  # no covariance reported: judged by the configured default
         return (
-            f"no covariance, default_std above {config.max_std:g} m"
+            f"no covariance, gnss.advanced.default_std above {config.max_std:g} m"
             if config.advanced.default_std > config.max_std
             else None
         )
@@ -107,7 +107,7 @@ def select_fixes(
     """Gate every fix, convert the accepted ones to ENU and find their place between scan nodes.
 
     The origin is the first fix that passes the quality gates and agrees with the other fixes
-    (see `gnss_gate`), whatever the dropout, so that the variants of a study share one frame.
+    (see `slam.gnss.gate`), whatever the dropout, so that the variants of a study share one frame.
     """
     reasons: Counter = Counter()
     if not fixes or scan_stamps.size == 0:

@@ -51,7 +51,7 @@ def test_a_scan_with_nothing_in_range_keeps_the_motion() -> None:
     counted. The final pose alone cannot show this (the next scans' matching mends it), so
     every node is checked, to 5 mm (the refinement is good to a millimetre on this box).
     The double step after an empty scan (KISS-ICP's reference not carried on) is absorbed
-    by the refinement here; tests/mapper/test_odometry_range.py checks that exactly."""
+    by the refinement here; tests/slam/odometry/test_odometry_range.py checks that exactly."""
     world = box_scene()
     scans = [Scan(100.0 + 0.1 * i, world - [0.1 * i, 0.0, 0.0]) for i in range(10)]
     scans[5] = Scan(100.5, np.array([[500.0, 0.0, 0.0]] * 200))  # all beyond max_range

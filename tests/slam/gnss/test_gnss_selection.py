@@ -48,7 +48,7 @@ def test_every_fix_is_counted_with_its_reason() -> None:
     sel = select_fixes(fixes, SCANS, config)
     assert sel.reasons["std above 0.1 m"] == 1
     assert sel.reasons["no position"] == 3  # NO_FIX, status -1, NaN
-    assert sel.reasons["no covariance, default_std above 0.1 m"] == 1
+    assert sel.reasons["no covariance, gnss.advanced.default_std above 0.1 m"] == 1
     assert sel.reasons["outside the scans' time"] == 1  # t = 0.0 comes before the first scan
     assert sel.reasons["used"] == len(sel.measurements) == 100 - 6
     assert sum(sel.reasons.values()) == len(fixes)

@@ -103,7 +103,7 @@ def test_a_corridor_is_flagged_along_its_axis_and_a_box_is_not() -> None:
 
 
 def _odometry_degeneracy(scene: np.ndarray, refine_points: int) -> tuple[float, int]:
-    """The odometry's second scan of `scene` (standing still) through the backend's weighting:
+    """The odometry's second scan of `scene` (standing still) through the back end's weighting:
     its smallest whitened eigenvalue and how many directions fall below the threshold."""
     config = OdometryConfig(
         deskew=False, advanced=OdometryAdvanced(refine_points=refine_points, refine_sample=0.05)
