@@ -1,5 +1,5 @@
-"""Voxel-grid downsampling to centroids: one point per occupied voxel, so that a map's density no
-longer depends on how long the vehicle stood still or how often it passed."""
+"""Voxel-grid downsampling to centroids: one point per occupied voxel, so that a map's density does
+not depend on how long the vehicle stood still or how often it passed."""
 
 from __future__ import annotations
 

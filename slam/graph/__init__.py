@@ -1,1 +1,2 @@
-"""The pose graph, its solve, the submaps on its nodes and the placement of the map in ENU."""
+"""The pose graph, its solve, its robust kernels, the submaps on its nodes and the placement of
+the map in ENU."""

@@ -1,4 +1,6 @@
-"""Reading and writing recorded data: bags (ROS1, ROS2 sqlite3 and MCAP) and KITTI folders."""
+"""Reading and writing recorded data: bags (ROS1, ROS2 sqlite3 and MCAP), KITTI folders and
+trajectory files; the checks on what a recording holds (stamps, per-point times, gaps, IMU
+readings); and output folders written atomically."""
 
 from slam.io.bag_source import BagSource
 from slam.io.kitti import KittiSource

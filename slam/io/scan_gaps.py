@@ -1,5 +1,6 @@
 """Gaps in the scan stream much longer than a sweep: a paused recording, or a header stamp that
-is wrong (a first scan stamped 0, in 1970, once stretched a drive to 1.7e9 s without a word)."""
+is wrong (a first scan stamped 0, in 1970, stretches a drive to 1.7e9 s and must not pass
+without a word)."""
 
 from __future__ import annotations
 

@@ -2,10 +2,10 @@
 which pose KISS-ICP goes on from before its local map and adaptive threshold take the scan in.
 
 `register_frame` inserts the scan at its own pose and learns its threshold from it before it
-returns: when the odometry then replaced a slipped step by the prediction, the slipped copy of
-the scan stayed in the map that registers the next scans, and the slip in the threshold. Here a
-replaced step leaves both as if KISS-ICP had found the predicted pose, at no cost to the others
-(no copy of the ~100k-point map).
+returns: were the odometry to replace a slipped step by the prediction afterwards, the slipped
+copy of the scan would stay in the map that registers the next scans, and the slip in the
+threshold. Here a replaced step leaves both as if KISS-ICP had found the predicted pose, at no
+cost to the others (no copy of the ~100k-point map).
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """Why scans go unused in the streaming pass, so that a run left with fewer than two usable scans
-says which were dropped and for what (an input whose every point lay under `min_range` once
-"mapped" 40 scans into an empty map and a trajectory that did not move)."""
+says which were dropped and for what (an input whose every point lies under `min_range` would
+otherwise "map" its scans into an empty map and a trajectory that does not move)."""
 
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """What a run went on without, one line each: printed on stderr by `slam run` and kept in
-run.json, so that nothing in the input is dropped silently (a driver's repeated stamps once
-cost 29 of 40 scans without a word)."""
+run.json, so that nothing in the input is dropped silently (a driver's repeated stamps can
+cost most of a recording's scans)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""Solar-park simulator: bags with a known truth (trajectory, per-point classes, GNSS quality)."""
+"""Simulators with a known truth: the solar park (bags with their trajectory, per-point classes
+and GNSS quality) and, in `slam.sim.planar`, 2D floor plans."""
 
 from slam.sim.config import SimConfig
 from slam.sim.simulation import SimulationResult, simulate

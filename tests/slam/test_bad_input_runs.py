@@ -1,4 +1,4 @@
-"""`slam run` on inputs that once mapped garbage: each is refused in one line that names the
+"""`slam run` on inputs that would map garbage unchecked: each is refused in one line that names the
 setting and what the input holds (and writes nothing), or runs with one warning line per kind
 of loss and its count in run.json."""
 

@@ -1,5 +1,6 @@
-"""Variants of issue 24's garbage beyond its examples: each is named in one line, or skipped,
-counted and warned about, and never mapped."""
+"""Rarer bad input (GNSS fixes that disagree or have negative variances, repeated stamps,
+malformed point fields and times, unreadable trajectory lines): each is named in one line, or
+skipped, counted and warned about, and never mapped."""
 
 from __future__ import annotations
 

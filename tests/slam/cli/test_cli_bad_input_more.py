@@ -1,4 +1,4 @@
-"""More bad input (issue 24): each named in one line with exit code 2, or skipped and counted;
+"""More bad input: each named in one line with exit code 2, or skipped and counted;
 no file the user had is touched and nothing half-written is left behind."""
 
 from __future__ import annotations
