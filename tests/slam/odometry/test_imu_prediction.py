@@ -11,7 +11,7 @@ from scipy.spatial.transform import Rotation
 
 from slam.config import SlamConfig
 from slam.odometry.imu_prediction import ImuMotionPrediction
-from tests.slam.imu.test_imu_factors import EPOCH, Drive, drive  # noqa: F401 (fixture)
+from tests.slam.imu.test_preintegration import EPOCH, Drive, drive  # noqa: F401 (fixture)
 
 DT = 0.1
 
