@@ -82,10 +82,9 @@ def run(
     stage, real-time factor). Evaluate with `slam evaluate OUT`.
     """
     started = time.perf_counter()
-    cfg = load_config(config)
-    for kind, topic in (("scan", scan_topic), ("imu", imu_topic), ("gnss", gnss_topic)):
-        if topic is not None:
-            setattr(cfg.input, f"{kind}_topic", topic)
+    cfg = load_config(
+        config, input={"scan_topic": scan_topic, "imu_topic": imu_topic, "gnss_topic": gnss_topic}
+    )
     if gnss is not None:
         cfg.gnss.enabled = gnss
     if gnss_dropout:
