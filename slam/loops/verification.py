@@ -175,15 +175,16 @@ class _Registration:
 
 
 def _rejection(
-    solutions: list[_Solution], estimate: np.ndarray, bound: float, config: LoopAdvanced, i, j
+    solutions: list[_Solution], shift: float, bound: float, config: LoopAdvanced, i, j
 ) -> LoopRejection | None:
-    """Why the best solution is not a closure (fit, overlap, gate, a rival), or None."""
+    """Why the best solution (`shift` m from the estimate) is not a closure (fit, overlap, gate,
+    a rival), or None."""
     best = solutions[0]
     numbers = {
         "fitness": best.fitness,
         "overlap": best.overlap,
         "rmse": best.rmse,
-        "shift": float(np.linalg.norm(best.pose[:3, 3] - estimate[:3, 3])),
+        "shift": shift,
         "mahalanobis": sqrt(best.d2),
         "relative": best.pose,
     }
@@ -242,15 +243,15 @@ def verify(
     solutions = registration.solutions([*starts, *_grid_starts(estimate, covariance, config)])
     if not solutions:
         return LoopRejection(i, j, "registration failed")
-    rejection = _rejection(solutions, estimate, registration.bound, config, i, j)
+    best = solutions[0]
+    shift = float(np.linalg.norm(best.pose[:3, 3] - estimate[:3, 3]))
+    rejection = _rejection(solutions, shift, registration.bound, config, i, j)
     if rejection is not None:
         return rejection
-    best = solutions[0]
     refined = _refined(target_points, query_points, best.pose, config, odometry)
     information = _registration_information(
         query, refined, registration.tree, registration.normals, config
     )
-    shift = float(np.linalg.norm(best.pose[:3, 3] - estimate[:3, 3]))
     return LoopClosure(
         i, j, refined, best.fitness, best.overlap, best.rmse, shift, sqrt(best.d2), information
     )
