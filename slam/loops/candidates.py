@@ -44,18 +44,3 @@ def candidate_pairs(
         near.sort(key=lambda item: item[0])
         out.extend((i, j, cov) for _, i, cov in near[: config.max_candidates])
     return out
-
-
-def find_candidates(
-    submaps: list[Submap],
-    poses: np.ndarray,
-    travelled: np.ndarray,
-    stamps: np.ndarray,
-    relative_covariance: Callable[[int, int], np.ndarray],
-    config: LoopAdvanced,
-) -> list[tuple[int, int]]:
-    """Anchor pairs (i earlier, j later) apart in time and in distance travelled, whose estimated
-    horizontal distance is within search_radius + gate sigmas (the largest translation sigma of
-    j relative to i); per query j the nearest first, at most max_candidates."""
-    pairs = candidate_pairs(submaps, poses, travelled, stamps, relative_covariance, config)
-    return [(i, j) for i, j, _ in pairs]

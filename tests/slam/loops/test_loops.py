@@ -17,7 +17,7 @@ from slam.config.loops import LoopAdvanced
 from slam.config.odometry import OdometryAdvanced
 from slam.graph.submaps import Submap
 from slam.loops import verification
-from slam.loops.candidates import find_candidates
+from slam.loops.candidates import candidate_pairs
 from slam.loops.closure import LoopClosure, LoopRejection
 from slam.loops.factor import closure_factor, closure_information, closure_noise
 from slam.loops.search import LoopSearch, search_loops
@@ -206,8 +206,8 @@ def test_candidates_respect_gaps_gate_and_cap() -> None:
         return covariance(sigma.get((i, j), 0.5))
 
     def of_5(config: LoopAdvanced, travelled=travelled, stamps=stamps) -> list[tuple[int, int]]:
-        pairs = find_candidates(submaps, poses, travelled, stamps, relative, config)
-        return [p for p in pairs if p[1] == 5]
+        pairs = candidate_pairs(submaps, poses, travelled, stamps, relative, config)
+        return [(i, j) for i, j, _ in pairs if j == 5]
 
     # 12 m > 8 m + 3 x 0.5 m and 38 m are out of the gate; node 4 is 20 m / 20 s back only.
     assert of_5(LoopAdvanced()) == [(0, 5), (1, 5)]
