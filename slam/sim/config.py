@@ -35,7 +35,16 @@ class ParkConfig(_Section):
     fence_height: float = Field(2.0, gt=0.5)
 
 
+# What `terrain: hillside` sets, unless the config gives the key itself.
+HILLSIDE = {"slope_x": 0.06, "slope_y": 0.04, "undulation": 0.3, "wavelength": 18.0}
+
+
 class GroundConfig(_Section):
+    terrain: Literal["flat", "hillside"] = Field(
+        "flat",
+        description="flat: the slopes and undulation below; hillside: a 6% grade along the rows, "
+        "4% across, 0.3 m undulations over 15-25 m",
+    )
     slope_x: float = Field(0.01, description="mean gradient along x")
     slope_y: float = Field(0.02, description="mean gradient along y")
     undulation: float = Field(0.25, ge=0, description="m, amplitude of the gentle undulation")
@@ -44,6 +53,14 @@ class GroundConfig(_Section):
         0.03, ge=0, description="m, std of the small-scale roughness (ruts, clods)"
     )
     roughness_scale: float = Field(0.4, gt=0.05, description="m, the roughness' correlation length")
+
+    @model_validator(mode="after")
+    def _hillside(self) -> GroundConfig:
+        if self.terrain == "hillside":
+            for key, value in HILLSIDE.items():
+                if key not in self.model_fields_set:
+                    setattr(self, key, value)
+        return self
 
 
 class VegetationConfig(_Section):
@@ -56,11 +73,11 @@ class VegetationConfig(_Section):
 class LidarConfig(_Section):
     """Spinning LiDAR after the Ouster OS1-64."""
 
-    beams: int = Field(64, ge=2)
+    beams: int = Field(64, ge=2, description="the OS1 comes with 32, 64 or 128")
     fov_up_deg: float = 16.6
     fov_down_deg: float = -16.6
     columns: Literal[512, 1024, 2048] = 1024
-    rate_hz: float = Field(10.0, gt=0)
+    rate_hz: float = Field(10.0, gt=0, description="sweeps per second (the OS1: 10 or 20)")
     range_noise: float = Field(0.02, ge=0, description="m, 1-sigma range noise")
     dropout: float = Field(0.01, ge=0, lt=1, description="probability of a lost return")
     max_range: float = Field(80.0, gt=1)
@@ -108,24 +125,30 @@ class GnssConfig(_Section):
 class DriveConfig(_Section):
     scenario: Literal["row", "serpentine"] = "row"
     speed: float = Field(0.9, gt=0, le=3, description="m/s cruising")
-    turn_speed: float = Field(0.5, gt=0, description="m/s in turns")
+    turn_speed: float = Field(0.5, gt=0, description="m/s in turns (spot: crossing the headland)")
+    turn: Literal["uturn", "spot"] = Field(
+        "uturn",
+        description="uturn: arcs around the row ends; spot: a zero-turn mower that stops and "
+        "spins in place",
+    )
+    spin_rate: float = Field(60.0, gt=0, le=60, description="deg/s, peak yaw rate of a spin")
+    vibration: float = Field(
+        0.0,
+        ge=0,
+        le=0.02,
+        description="rad, amplitude of the roll and pitch shaking on rough ground (3-7 Hz)",
+    )
     seconds: float | None = Field(None, gt=0, description="duration; default: the whole scenario")
     standstill: float = Field(3.0, ge=0, description="s standing still at the start")
     corridor: int = Field(
         2, ge=0, description="corridor index to start in (between rows i and i+1)"
     )
-    corridors: int = Field(2, ge=2, description="serpentine: corridors driven (even)")
+    corridors: int = Field(
+        2, ge=2, description="serpentine: corridors driven before returning over the start"
+    )
     start_x: float = Field(-4.0, description="m, start position along x (rows start at 0)")
     wobble: float = Field(0.08, ge=0, description="m, amplitude of the steering wobble")
     wobble_period: float = Field(7.0, gt=0, description="m of travel per wobble")
-
-    @model_validator(mode="after")
-    def _even_corridors(self) -> DriveConfig:
-        if self.corridors % 2:
-            raise ValueError(
-                "drive.corridors must be even, so that the drive returns past its start"
-            )
-        return self
 
 
 class SimConfig(_Section):

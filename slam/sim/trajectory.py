@@ -8,15 +8,20 @@ body rates that agree with each other, which is what the IMU and LiDAR models ne
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 from scipy.interpolate import CubicSpline
 from scipy.spatial.transform import Rotation, RotationSpline
 
 from slam.sim.config import SimConfig
-from slam.sim.drives import build_path
+from slam.sim.drives import Path, build_path
 from slam.sim.scene import Scene
+from slam.sim.stop_and_go import StopAndGo
+from slam.sim.vibration import Vibration
 
 SAMPLE_RATE = 100.0  # Hz of the sampling the splines pass through
+SHAKEN_SAMPLE_RATE = 400.0  # Hz when the vehicle vibrates: enough knots for 7 Hz shaking
 GRAVITY = np.array([0.0, 0.0, -9.80665])
 
 
@@ -45,6 +50,36 @@ def _speed_profile(
     return t, s
 
 
+def _smooth_distance(
+    config: SimConfig, path: Path
+) -> tuple[Callable[[np.ndarray], np.ndarray], float]:
+    """Distance along the path as a function of time, and the drive's duration, for a vehicle
+    that slows down in turns and never stops before the end."""
+    drive = config.drive
+    grid = np.arange(0.0, path.length + 2.0, 0.05)
+    grid_curvature = path.at(grid)[2]
+
+    def curvature_of(s: float) -> float:
+        return float(grid_curvature[min(int(s / 0.05), grid.size - 1)])
+
+    nominal = drive.standstill + path.length / drive.turn_speed + 10.0
+    duration = drive.seconds if drive.seconds is not None else nominal
+    t_fine, s_fine = _speed_profile(config, path.length, curvature_of, duration + 1.0)
+    if drive.seconds is None:  # the whole scenario: until the vehicle has stopped at its end
+        done = np.flatnonzero(s_fine >= path.length - 0.06)
+        duration = float(t_fine[done[0]] + 1.0) if done.size else float(t_fine[-1] - 1.0)
+    return CubicSpline(t_fine, s_fine), duration
+
+
+def _stopping_distance(
+    config: SimConfig, path: Path
+) -> tuple[Callable[[np.ndarray], np.ndarray], float]:
+    """The same for a zero-turn mower, which stops before and after every spin."""
+    profile = StopAndGo(config.drive, path)
+    seconds = config.drive.seconds
+    return profile.distance, seconds if seconds is not None else profile.end + 1.0
+
+
 class Trajectory:
     """Pose of the LiDAR in the world (ENU) frame as a function of time."""
 
@@ -53,26 +88,23 @@ class Trajectory:
         path = build_path(config)
         self.path = path
         drive = config.drive
-
-        grid = np.arange(0.0, path.length + 2.0, 0.05)
-        grid_curvature = path.at(grid)[2]
-
-        def curvature_of(s: float) -> float:
-            return float(grid_curvature[min(int(s / 0.05), grid.size - 1)])
-
-        nominal = drive.standstill + path.length / drive.turn_speed + 10.0
-        duration = drive.seconds if drive.seconds is not None else nominal
-        t_fine, s_fine = _speed_profile(config, path.length, curvature_of, duration + 1.0)
-        if drive.seconds is None:  # the whole scenario: until the vehicle has stopped at its end
-            done = np.flatnonzero(s_fine >= path.length - 0.06)
-            duration = float(t_fine[done[0]] + 1.0) if done.size else float(t_fine[-1] - 1.0)
+        distance_at, duration = (
+            _stopping_distance(config, path)
+            if drive.turn == "spot"
+            else _smooth_distance(config, path)
+        )
         self.duration = duration
-        t = np.arange(0.0, duration + 1.0 + 1e-9, 1.0 / SAMPLE_RATE)
-        s = np.interp(t, t_fine, s_fine)
+        rate = SAMPLE_RATE if drive.vibration == 0 else SHAKEN_SAMPLE_RATE
+        t = np.arange(0.0, duration + 1.0 + 1e-9, 1.0 / rate)
+        s = distance_at(t)
         xy, heading, _ = path.at(s)
-        # Steering wobble: a lateral offset that grows in once the vehicle moves.
-        ramp = np.clip(s / 3.0, 0.0, 1.0)
-        dramp = np.where(s < 3.0, 1.0 / 3.0, 0.0)
+        # Steering wobble: a lateral offset that grows in once the vehicle moves (a zero-turn mower
+        # wobbles along the straights only, none while it spins or crosses a headland).
+        if drive.turn == "spot":
+            ramp, dramp = path.corridor_window(s, 3.0)
+        else:
+            ramp = np.clip(s / 3.0, 0.0, 1.0)
+            dramp = np.where(s < 3.0, 1.0 / 3.0, 0.0)
         k = 2 * np.pi / drive.wobble_period
         lateral = drive.wobble * ramp * np.sin(k * s)
         dlat_ds = drive.wobble * (dramp * np.sin(k * s) + ramp * k * np.cos(k * s))
@@ -91,12 +123,17 @@ class Trajectory:
         x_axis = f3 - np.einsum("ij,ij->i", f3, normals)[:, None] * normals
         x_axis /= np.linalg.norm(x_axis, axis=1, keepdims=True)
         y_axis = np.cross(normals, x_axis)
-        rot = np.stack([x_axis, y_axis, normals], axis=-1)  # columns = body axes in the world
+        rot = Rotation.from_matrix(np.stack([x_axis, y_axis, normals], axis=-1))  # body to world
         ground = scene.height(xy, rough=False)
         pos = np.c_[xy, ground] + config.lidar.mount_height * normals
+        if drive.vibration > 0:
+            roll, pitch, bounce = Vibration(drive.vibration, config.seed).at(t, np.gradient(s, t))
+            rot = rot * Rotation.from_rotvec(np.c_[roll, np.zeros(t.size), np.zeros(t.size)])
+            rot = rot * Rotation.from_rotvec(np.c_[np.zeros(t.size), pitch, np.zeros(t.size)])
+            pos = pos + bounce[:, None] * normals
         self.times = t
         self._pos = CubicSpline(t, pos, axis=0)
-        self._rot = RotationSpline(t, Rotation.from_matrix(rot))
+        self._rot = RotationSpline(t, rot)
         self.distance = CubicSpline(t, s)
 
     # positions, velocities and accelerations in the world frame
