@@ -23,6 +23,7 @@ EXAMPLES = """
   slam simulate sim/ --vegetation high --seconds 30 --stats
   slam simulate loop/ --scenario serpentine --format ros2 --columns 2048
   slam simulate sim/ --config my_park.yaml --seed 3
+  slam simulate field/ --scenario serpentine --corridors 3 --turn spot --terrain hillside --rough 0.015
 """
 
 FORMATS = {
@@ -70,6 +71,35 @@ def simulate(
         float | None, typer.Option(min=0.2, help="Duration (default: the whole scenario).")
     ] = None,
     columns: Annotated[int | None, typer.Option(help="LiDAR columns: 512, 1024 or 2048.")] = None,
+    beams: Annotated[
+        Literal[32, 64, 128] | None, typer.Option(help="LiDAR beams (default 64).")
+    ] = None,
+    rate: Annotated[
+        Literal[10, 20] | None, typer.Option(help="LiDAR sweeps per second (default 10).")
+    ] = None,
+    terrain: Annotated[
+        Literal["flat", "hillside"] | None,
+        typer.Option(help="Ground: flat, or a hillside (6% along the rows, 4% across)."),
+    ] = None,
+    rough: Annotated[
+        float | None,
+        typer.Option(
+            min=0.0,
+            max=0.02,
+            help="Mower vibration: roll and pitch amplitude (rad) at 3-7 Hz, and a bounce.",
+        ),
+    ] = None,
+    turn: Annotated[
+        Literal["uturn", "spot"] | None,
+        typer.Option(help="Row ends: U-turn arcs, or a zero-turn mower's spins in place."),
+    ] = None,
+    corridors: Annotated[
+        int | None,
+        typer.Option(min=2, help="Serpentine: corridors driven before returning over the start."),
+    ] = None,
+    speed: Annotated[
+        float | None, typer.Option(min=0.1, max=2.0, help="Cruising speed (m/s, default 0.9).")
+    ] = None,
     seed: Annotated[int | None, typer.Option(help="Random seed (the scene and all noise).")] = None,
     bag_format: Annotated[
         str | None, typer.Option("--format", help="ros1, ros2 (sqlite3) or ros2-mcap.")
@@ -107,6 +137,13 @@ def simulate(
             "vegetation.level": vegetation,
             "drive.seconds": seconds,
             "lidar.columns": columns,
+            "lidar.beams": beams,
+            "lidar.rate_hz": rate,
+            "ground.terrain": terrain,
+            "drive.vibration": rough,
+            "drive.turn": turn,
+            "drive.corridors": corridors,
+            "drive.speed": speed,
             "seed": seed,
             "format": FORMATS.get(bag_format or "", None),
             "gnss.model": gnss,

@@ -1,0 +1,9 @@
+# A field drive: a hillside (6% along the rows, 4% across), a mower shaking on rough ground and
+# spinning in place at the row ends, through three corridors and back over the start, in
+# vegetation up to about 1.2 m. Rows of two tables keep the drive to about four minutes.
+simulator:
+  seed: 0
+  vegetation: {level: high}
+  ground: {terrain: hillside}
+  park: {row_length: 26}
+  drive: {scenario: serpentine, corridors: 3, corridor: 2, turn: spot, vibration: 0.015}
