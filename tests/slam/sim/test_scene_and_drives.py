@@ -92,9 +92,9 @@ def test_serpentine_joins_corridors_and_returns_past_the_start() -> None:
 
 
 def test_config_is_validated() -> None:
-    with pytest.raises(ValidationError, match="even"):
-        SimConfig.model_validate({"drive": {"corridors": 3}})
     with pytest.raises(ValidationError, match="corridor"):
         SimConfig.model_validate({"drive": {"corridor": 9}})
+    with pytest.raises(ValidationError, match="needs drive.corridors"):
+        SimConfig.model_validate({"drive": {"scenario": "serpentine", "corridors": 4}})
     with pytest.raises(ValidationError, match="extra"):
         SimConfig.model_validate({"park": {"rowz": 3}})
