@@ -66,6 +66,12 @@ def simulate(
     vegetation: Annotated[
         Literal["none", "low", "high"] | None, typer.Option(help="Vegetation level.")
     ] = None,
+    walkers: Annotated[
+        int | None, typer.Option(min=0, help="People walking the corridors and headlands.")
+    ] = None,
+    vehicles: Annotated[
+        int | None, typer.Option(min=0, help="Other mowers driving the free corridors.")
+    ] = None,
     seconds: Annotated[
         float | None, typer.Option(min=0.2, help="Duration (default: the whole scenario).")
     ] = None,
@@ -105,6 +111,8 @@ def simulate(
         {
             "drive.scenario": scenario,
             "vegetation.level": vegetation,
+            "movers.walkers": walkers,
+            "movers.vehicles": vehicles,
             "drive.seconds": seconds,
             "lidar.columns": columns,
             "seed": seed,

@@ -53,6 +53,15 @@ class VegetationConfig(_Section):
     )
 
 
+class MoversConfig(_Section):
+    """People and other mowers moving through the park (slam/sim/movers.py)."""
+
+    walkers: int = Field(0, ge=0, description="people walking the corridors and headlands")
+    vehicles: int = Field(0, ge=0, description="other mowers driving the free corridors")
+    walker_speed: float = Field(1.2, gt=0, description="m/s")
+    vehicle_speed: float = Field(1.0, gt=0, description="m/s")
+
+
 class LidarConfig(_Section):
     """Spinning LiDAR after the Ouster OS1-64."""
 
@@ -134,6 +143,7 @@ class SimConfig(_Section):
     park: ParkConfig = Field(default_factory=ParkConfig)
     ground: GroundConfig = Field(default_factory=GroundConfig)
     vegetation: VegetationConfig = Field(default_factory=VegetationConfig)
+    movers: MoversConfig = Field(default_factory=MoversConfig)
     lidar: LidarConfig = Field(default_factory=LidarConfig)
     imu: ImuConfig = Field(default_factory=ImuConfig)
     gnss: GnssConfig = Field(default_factory=GnssConfig)

@@ -6,7 +6,7 @@ import numpy as np
 
 from slam.sim.config import LidarConfig
 from slam.sim.raycast import cast
-from slam.sim.scene import FENCE, GROUND, NONE, PANEL, POLE, RAIL, VEGETATION, Scene
+from slam.sim.scene import DYNAMIC, FENCE, GROUND, NONE, PANEL, POLE, RAIL, VEGETATION, Scene
 from slam.sim.trajectory import Trajectory
 
 # The ouster-ros point layout (48 bytes): what the real driver publishes.
@@ -19,7 +19,8 @@ OUSTER_POINT = np.dtype(
     }
 )
 
-# Reflectivity (0-255) by class: soil, vegetation (bright in the NIR), glass, steel, fence wire.
+# Reflectivity (0-255) by class: soil, vegetation (bright in the NIR), glass, steel, fence wire,
+# clothing and paint.
 REFLECTIVITY = {
     NONE: 0.0,
     GROUND: 28.0,
@@ -28,6 +29,7 @@ REFLECTIVITY = {
     POLE: 150.0,
     RAIL: 130.0,
     FENCE: 90.0,
+    DYNAMIC: 60.0,
 }
 
 
@@ -59,7 +61,9 @@ class Lidar:
         pos = trajectory.position(times)  # (columns, 3)
         world = np.einsum("cij,bcj->bci", rot, self.directions).reshape(-1, 3)
         column = np.tile(np.arange(c.columns), c.beams)
-        hits = cast(scene, pos, column, world, start + self.period / 2, rng, c.max_range)
+        hits = cast(
+            scene, pos, column, world, start + self.period / 2, rng, c.max_range, origin_times=times
+        )
         rng_noise = rng.normal(0.0, c.range_noise, hits.t.size)
         r = hits.t + rng_noise
         reflect = self._lut[hits.cls] * (0.75 + 0.5 * rng.random(hits.t.size))

@@ -10,7 +10,26 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from slam.sim.scene import FENCE, GROUND, NONE, PANEL, POLE, RAIL, VEGETATION, Row, Scene
+from slam.sim.movers import (
+    MAST_BACK,
+    MAST_RADIUS,
+    MAST_TOP,
+    VEHICLE_SIZE,
+    WALKER_HEIGHT,
+    WALKER_RADIUS,
+)
+from slam.sim.scene import (
+    DYNAMIC,
+    FENCE,
+    GROUND,
+    NONE,
+    PANEL,
+    POLE,
+    RAIL,
+    VEGETATION,
+    Row,
+    Scene,
+)
 
 _EPS = 1e-9
 
@@ -43,10 +62,13 @@ def cast(
     time: float,
     rng: np.random.Generator,
     max_range: float,
+    origin_times: np.ndarray | None = None,
 ) -> Hits:
     """Nearest hit of each ray: unit directions D (M, 3) from `origins[origin_of]`.
 
     Rays share few origins (one per LiDAR column), so terrain under the origins is evaluated once.
+    The vegetation sways as at `time`; the movers stand where they are at each origin's time
+    (`origin_times`, default `time`).
     """
     m = D.shape[0]
     O = origins[origin_of]
@@ -90,6 +112,9 @@ def cast(
         hits.put(alive, sub)
     if scene.config.park.fence:
         _fence(scene, O, D, hits, rng)
+    if scene.movers:
+        times = np.full(len(origins), time) if origin_times is None else origin_times
+        _movers(scene, O, D, hits, origin_of, times)
     if scene.veg_height > 0:
         _vegetation(
             scene,
@@ -282,6 +307,98 @@ def _fence(
         ok = (p[:, other] >= lo) & (p[:, other] <= hi) & (z_rel >= 0) & (z_rel <= park.fence_height)
         ok &= rng.random(t.size) < 0.35
         hits.take(idx[ok], t[ok], FENCE, np.abs(dd[idx[ok]]))
+
+
+def _movers(
+    scene: Scene,
+    O: np.ndarray,
+    D: np.ndarray,
+    hits: Hits,
+    origin_of: np.ndarray,
+    times: np.ndarray,
+) -> None:
+    """Walkers (upright cylinders) and vehicles (boxes with a mast), each where it is when the
+    ray's column fires, standing on the smooth ground. Only the rays that pass within a mover's
+    bounding circle before their current hit are tested against its shape."""
+    a = np.maximum(D[:, 0] ** 2 + D[:, 1] ** 2, _EPS)
+    length, width, _ = VEHICLE_SIZE
+    for mover in scene.movers:
+        xy, heading = mover.pose(times)
+        ground = scene.height(xy, rough=False)
+        walker = mover.kind == "walker"
+        bound = WALKER_RADIUS if walker else float(np.hypot(length, width)) / 2
+        centre = xy[origin_of]
+        rel = centre - O[:, :2]
+        b = np.einsum("ij,ij->i", rel, D[:, :2])
+        c = np.einsum("ij,ij->i", rel, rel) - bound**2
+        disc = b * b - a * c
+        root = np.sqrt(np.maximum(disc, 0))
+        near = np.flatnonzero((disc > 0) & (b + root > 0) & (b - root < a * hits.t))
+        if near.size == 0:
+            continue
+        o, d, k = O[near], D[near], origin_of[near]
+        z0 = ground[k]
+        if walker:
+            t, cos_inc = _upright_cylinder(o, d, xy[k], z0, z0 + WALKER_HEIGHT, WALKER_RADIUS)
+        else:
+            t, cos_inc = _box(o, d, xy[k], heading[k], z0, VEHICLE_SIZE)
+            back = np.c_[np.cos(heading[k]), np.sin(heading[k])] * MAST_BACK
+            t_mast, cos_mast = _upright_cylinder(
+                o, d, xy[k] - back, z0 + VEHICLE_SIZE[2], z0 + MAST_TOP, MAST_RADIUS
+            )
+            mast = t_mast < t
+            t, cos_inc = np.where(mast, t_mast, t), np.where(mast, cos_mast, cos_inc)
+        ok = np.isfinite(t)
+        hits.take(near[ok], t[ok], DYNAMIC, cos_inc[ok])
+
+
+def _upright_cylinder(
+    O: np.ndarray, D: np.ndarray, centre: np.ndarray, z0: np.ndarray, z1: np.ndarray, r: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Entry distance (inf: missed) and incidence cosine of each ray into a vertical cylinder
+    between heights z0 and z1: through its side or its top."""
+    a = np.maximum(D[:, 0] ** 2 + D[:, 1] ** 2, _EPS)
+    rel = O[:, :2] - centre
+    b = np.einsum("ij,ij->i", rel, D[:, :2])
+    disc = b * b - a * (np.einsum("ij,ij->i", rel, rel) - r * r)
+    t_side = (-b - np.sqrt(np.maximum(disc, 0))) / a
+    z_side = O[:, 2] + t_side * D[:, 2]
+    side = (disc >= 0) & (t_side > 0) & (z_side >= z0) & (z_side <= z1)
+    radial = (rel + t_side[:, None] * D[:, :2]) / r
+    cos_side = np.abs(np.einsum("ij,ij->i", radial, D[:, :2]))
+    dz = np.where(D[:, 2] < -_EPS, D[:, 2], -_EPS)
+    t_top = (z1 - O[:, 2]) / dz
+    on_top = rel + t_top[:, None] * D[:, :2]
+    top = (D[:, 2] < -_EPS) & (t_top > 0) & (np.einsum("ij,ij->i", on_top, on_top) <= r * r) & ~side
+    t = np.where(side, t_side, np.where(top, t_top, np.inf))
+    return t, np.where(side, cos_side, np.abs(D[:, 2]))
+
+
+def _box(
+    O: np.ndarray,
+    D: np.ndarray,
+    centre: np.ndarray,
+    heading: np.ndarray,
+    z0: np.ndarray,
+    size: tuple[float, float, float],
+) -> tuple[np.ndarray, np.ndarray]:
+    """Entry distance (inf: missed) and incidence cosine of each ray into a box standing at z0,
+    `size` = length along `heading`, width, height (slabs in the box's frame)."""
+    c, s = np.cos(heading), np.sin(heading)
+    rel = O[:, :2] - centre
+    o = np.c_[c * rel[:, 0] + s * rel[:, 1], -s * rel[:, 0] + c * rel[:, 1], O[:, 2] - z0]
+    d = np.c_[c * D[:, 0] + s * D[:, 1], -s * D[:, 0] + c * D[:, 1], D[:, 2]]
+    lo = np.array([-size[0] / 2, -size[1] / 2, 0.0])
+    hi = np.array([size[0] / 2, size[1] / 2, size[2]])
+    dd = np.where(np.abs(d) > _EPS, d, _EPS)
+    t1, t2 = (lo - o) / dd, (hi - o) / dd
+    near_face = np.minimum(t1, t2)
+    t_in = near_face.max(axis=1)
+    t_out = np.maximum(t1, t2).min(axis=1)
+    hit = (t_in > 0) & (t_in <= t_out)
+    face = near_face.argmax(axis=1)
+    cos_inc = np.abs(d[np.arange(len(d)), face])
+    return np.where(hit, t_in, np.inf), cos_inc
 
 
 def _vegetation(

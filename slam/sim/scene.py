@@ -12,9 +12,10 @@ import numpy as np
 from scipy.ndimage import gaussian_filter
 
 from slam.sim.config import SimConfig
+from slam.sim.movers import Mover, place_movers
 
-CLASS_NAMES = ("none", "ground", "vegetation", "panel", "pole", "rail", "fence")
-NONE, GROUND, VEGETATION, PANEL, POLE, RAIL, FENCE = range(len(CLASS_NAMES))
+CLASS_NAMES = ("none", "ground", "vegetation", "panel", "pole", "rail", "fence", "dynamic")
+NONE, GROUND, VEGETATION, PANEL, POLE, RAIL, FENCE, DYNAMIC = range(len(CLASS_NAMES))
 
 # Vegetation per level: canopy height in corridors (m), density at the ground (1/m), shade factor
 VEGETATION_LEVELS = {
@@ -41,7 +42,7 @@ class Row:
 
 
 class Scene:
-    """Ground, tables with poles and rails, fence and vegetation fields of one park."""
+    """Ground, tables with poles and rails, fence, vegetation fields and movers of one park."""
 
     def __init__(self, config: SimConfig) -> None:
         self.config = config
@@ -91,6 +92,7 @@ class Scene:
         level = VEGETATION_LEVELS[config.vegetation.level]
         self.veg_height, self.veg_density, self.veg_shade = level
         self._build_vegetation_grid()
+        self.movers: tuple[Mover, ...] = place_movers(config)
 
     def _build_roughness(self, rng: np.random.Generator, cell: float = 0.1) -> None:
         """Small-scale ground texture over the fenced area: smoothed noise on a grid, looked up

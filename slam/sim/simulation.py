@@ -27,6 +27,8 @@ from slam.sim.trajectory import Trajectory
 EPOCH = 1_700_000_000.0  # bag clock at simulation time 0
 REFERENCE_RATE = 200.0
 RANGE_BINS = (0.0, 3.0, 6.0, 12.0, 25.0, np.inf)
+MOVERS_FILE = "movers.csv"
+MOVERS_RATE = 10.0
 
 
 @dataclass
@@ -258,6 +260,8 @@ def _write_truth(
     _write_labels(out_dir / "labels.npz", truth, config.lidar)
     _write_gnss_truth(out_dir / "gnss_truth.csv", truth.epochs)
     truth.topdown.render(out_dir / "topdown.png", trajectory, clock.duration)
+    if scene.movers:
+        _write_movers(out_dir / MOVERS_FILE, scene, clock.duration)
     quality_counts = {
         q: sum(1 for e in truth.epochs if QUALITIES[e.quality] == q) for q in QUALITIES
     }
@@ -300,6 +304,30 @@ def _write_labels(path: Path, truth: _Truth, lidar: LidarConfig) -> None:
                 beams=lidar.beams,
                 columns=lidar.columns,
             )
+
+
+def _write_movers(path: Path, scene: Scene, duration: float) -> None:
+    """Where each mover stands (on the smooth ground) at 10 Hz on the bag clock: what a map's
+    dynamic leftovers can be checked against."""
+    t = np.arange(0.0, duration + 1e-9, 1.0 / MOVERS_RATE)
+    with atomic_path(path) as tmp, open(tmp, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["stamp", "mover", "kind", "x", "y", "z", "heading"])
+        for i, mover in enumerate(scene.movers):
+            xy, heading = mover.pose(t)
+            z = scene.height(xy, rough=False)
+            for k in range(t.size):
+                w.writerow(
+                    [
+                        f"{t[k] + EPOCH:.3f}",
+                        i,
+                        mover.kind,
+                        f"{xy[k, 0]:.4f}",
+                        f"{xy[k, 1]:.4f}",
+                        f"{z[k]:.4f}",
+                        f"{np.mod(heading[k] + np.pi, 2 * np.pi) - np.pi:.5f}",
+                    ]
+                )
 
 
 def _write_gnss_truth(path: Path, epochs: list[GnssEpoch]) -> None:
@@ -375,6 +403,11 @@ def _write_meta(
             "file": "labels.npz",
             "class_names": list(CLASS_NAMES),
             "layout": "labels[k] holds scan k's points in cloud order (beam-major, beams × columns)",
+        },
+        "movers": {
+            "file": MOVERS_FILE if scene.movers else None,
+            "rate_hz": MOVERS_RATE,
+            "list": [m.as_dict() for m in scene.movers],
         },
         "path_length_m": float(trajectory.distance(result.duration) - trajectory.distance(0.0)),
         "layout": {
