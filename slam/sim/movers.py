@@ -139,8 +139,8 @@ def _walker(config: SimConfig, i: int, rng: np.random.Generator) -> Mover:
         poles = _pole_line_offset(config)
         lane = (EGO_HALF_WIDTH + poles) / 2
         radius = float(np.clip((poles - EGO_HALF_WIDTH) / 2 - WALKER_RADIUS, 0.05, 0.3))
-        side = 1 if i % 2 == 0 else -1
-        y = corridor_y(config, corridor) + side * lane
+        side = 1 if (i - i // 3) % 2 == 0 else -1  # alternating among the corridor walkers
+        y = float(corridor_y(config, corridor) + side * lane)
         length = rng.uniform(0.4, 1.0) * park.row_length
         x0 = rng.uniform(0.0, park.row_length - length)
         route = Route((x0, y), (x0 + length, y), radius)
