@@ -2,7 +2,7 @@
 
 Each mover loops a stadium: out along one side of a centre line, a half circle at the end, back
 along the other side. Walkers keep to the side of the corridors the drive uses (between its path
-and the poles) or walk the headlands; vehicles drive the corridors the drive leaves free, then the
+and the panel edges) or walk the headlands; vehicles drive the corridors the drive leaves free, then the
 headlands. Everything follows from the config and its seed.
 """
 
@@ -112,11 +112,11 @@ def driven_corridors(config: SimConfig) -> list[int]:
     return list(range(drive.corridor, drive.corridor + n))
 
 
-def _pole_line_offset(config: SimConfig) -> float:
-    """m from a corridor's centre line to the pole lines on either side."""
+def _free_half_width(config: SimConfig) -> float:
+    """m from a corridor's centre line to the panel edges on either side: walkers and mast stand
+    taller than the panels, so the corridor ends there for them."""
     park = config.park
-    half = park.panel_width * np.cos(np.deg2rad(park.tilt_deg)) / 2
-    return park.row_spacing / 2 - 0.6 * half
+    return park.row_spacing / 2 - park.panel_width * np.cos(np.deg2rad(park.tilt_deg)) / 2
 
 
 def _headland_route(config: SimConfig, west: bool, lane: float, radius: float) -> Route:
@@ -130,15 +130,15 @@ def _headland_route(config: SimConfig, west: bool, lane: float, radius: float) -
 
 def _walker(config: SimConfig, i: int, rng: np.random.Generator) -> Mover:
     """Every third walker crosses a headland; the others walk a stretch of a driven corridor,
-    between the drive's path and the poles, on alternating sides."""
+    between the drive's path and the panel edges, on alternating sides."""
     park = config.park
     if i % 3 == 2:
         route = _headland_route(config, bool(rng.random() < 0.5), 0.72, 0.2)
     else:
         corridor = int(rng.choice(driven_corridors(config)))
-        poles = _pole_line_offset(config)
-        lane = (EGO_HALF_WIDTH + poles) / 2
-        radius = float(np.clip((poles - EGO_HALF_WIDTH) / 2 - WALKER_RADIUS, 0.05, 0.3))
+        edge = _free_half_width(config)
+        lane = (EGO_HALF_WIDTH + edge) / 2
+        radius = float(np.clip((edge - EGO_HALF_WIDTH) / 2 - WALKER_RADIUS, 0.05, 0.3))
         side = 1 if (i - i // 3) % 2 == 0 else -1  # alternating among the corridor walkers
         y = float(corridor_y(config, corridor) + side * lane)
         length = rng.uniform(0.4, 1.0) * park.row_length
@@ -167,8 +167,8 @@ def _vehicle(config: SimConfig, j: int, rng: np.random.Generator) -> Mover:
         key=lambda c: min(abs(c - d) for d in driven),
     )
     if j < len(free):
-        poles = _pole_line_offset(config)
-        radius = float(np.clip(poles - VEHICLE_SIZE[1] / 2 - 0.3, 0.1, 0.7))
+        edge = _free_half_width(config)
+        radius = float(np.clip(edge - VEHICLE_SIZE[1] / 2 - 0.2, 0.1, 0.7))
         y = corridor_y(config, free[j])
         route = Route((-2.0, y), (park.row_length + 2.0, y), radius)
     else:

@@ -56,9 +56,9 @@ def test_movers_are_placed_from_the_seed_beside_the_drive() -> None:
     assert movers != place_movers(config.model_copy(update={"seed": 1}))
     assert [m.kind for m in movers] == ["walker"] * 3 + ["vehicle"] * 2
     driven = corridor_y(config, config.drive.corridor)
-    for walker in movers[:2]:  # between the drive's path and the poles (1.71 m off its centre)
+    for walker in movers[:2]:  # between the drive's path and the panel edges (1.34 m off it)
         legs = np.abs(walker.route.start[1] + np.array([-1, 1]) * walker.route.radius - driven)
-        assert legs.min() - WALKER_RADIUS > 0.5 and legs.max() + WALKER_RADIUS < 1.71
+        assert legs.min() - WALKER_RADIUS >= 0.5 - 1e-9 and legs.max() + WALKER_RADIUS < 1.345
     assert movers[0].route.start[1] > driven > movers[1].route.start[1]
     assert movers[2].route.start[0] > config.park.row_length  # a headland
     vehicle_corridors = {m.route.start[1] for m in movers[3:]}
