@@ -17,6 +17,7 @@ from scipy.spatial.transform import Rotation, RotationSpline
 from slam.sim.config import SimConfig
 from slam.sim.drives import Path, build_path
 from slam.sim.scene import Scene
+from slam.sim.smoothstep import smoothstep, smoothstep_slope
 from slam.sim.stop_and_go import StopAndGo
 from slam.sim.vibration import Vibration
 
@@ -98,13 +99,14 @@ class Trajectory:
         t = np.arange(0.0, duration + 1.0 + 1e-9, 1.0 / rate)
         s = distance_at(t)
         xy, heading, _ = path.at(s)
-        # Steering wobble: a lateral offset that grows in once the vehicle moves (a zero-turn mower
+        # Steering wobble: a lateral offset that grows in smoothly over the first 3 m, so that the
+        # heading and the yaw rate stay continuous (a zero-turn mower
         # wobbles along the straights only, none while it spins or crosses a headland).
         if drive.turn == "spot":
             ramp, dramp = path.corridor_window(s, 3.0)
         else:
-            ramp = np.clip(s / 3.0, 0.0, 1.0)
-            dramp = np.where(s < 3.0, 1.0 / 3.0, 0.0)
+            ramp = smoothstep(s / 3.0)
+            dramp = smoothstep_slope(s / 3.0) / 3.0
         k = 2 * np.pi / drive.wobble_period
         lateral = drive.wobble * ramp * np.sin(k * s)
         dlat_ds = drive.wobble * (dramp * np.sin(k * s) + ramp * k * np.cos(k * s))

@@ -58,6 +58,17 @@ def test_the_vehicle_pitches_up_the_hillside() -> None:
     assert np.mean(nose[:, 2]) == pytest.approx(0.06, abs=0.02)
 
 
+def test_the_steering_wobble_fades_in_without_a_gyro_spike() -> None:
+    """Driving straight off the start, the true yaw rate stays that of a gentle wobble (about
+    3.3 deg/s once it has grown in, a little more while it grows in over the first 3 m)."""
+    traj = trajectory(drive={"seconds": 12.0})
+    imu = Imu(traj.config.imu, np.random.default_rng(0))
+    t = np.arange(0.0, 10.0, 1 / 400)
+    yaw_rate = np.rad2deg(np.abs(imu.true_measurements(traj, t)[0][:, 2]))
+    assert traj.distance(10.0) > 4.0  # past the fade-in's 3 m
+    assert yaw_rate.max() < 7.0
+
+
 def _vibration_pair() -> tuple[Trajectory, Trajectory]:
     drive = {"seconds": 20.0}
     return trajectory(drive=drive), trajectory(drive={**drive, "vibration": 0.02})
