@@ -409,7 +409,7 @@ def _write_meta(
             "rate_hz": MOVERS_RATE,
             "list": [m.as_dict() for m in scene.movers],
         },
-        "path_length_m": float(trajectory.distance(result.duration) - trajectory.distance(0.0)),
+        "path_length_m": trajectory.travelled(0.0, result.duration),
         "layout": {
             "rows_y": [r.y for r in scene.rows],
             "row_spacing": park.row_spacing,

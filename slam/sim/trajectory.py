@@ -128,6 +128,8 @@ class Trajectory:
         rot = Rotation.from_matrix(np.stack([x_axis, y_axis, normals], axis=-1))  # body to world
         ground = scene.height(xy, rough=False)
         pos = np.c_[xy, ground] + config.lidar.mount_height * normals
+        # The way the sensor covers, its vibration left out: chords at the knots, zero on a spin.
+        self._travelled = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(pos, axis=0), axis=1))]
         if drive.vibration > 0:
             roll, pitch, bounce = Vibration(drive.vibration, config.seed).at(t, np.gradient(s, t))
             rot = rot * Rotation.from_rotvec(np.c_[roll, np.zeros(t.size), np.zeros(t.size)])
@@ -137,6 +139,11 @@ class Trajectory:
         self._pos = CubicSpline(t, pos, axis=0)
         self._rot = RotationSpline(t, rot)
         self.distance = CubicSpline(t, s)
+
+    def travelled(self, t0: float, t1: float) -> float:
+        """Distance (m) the sensor covers between t0 and t1, without the vibration's bounce;
+        unlike the path's distance it stands still while the mower spins in place."""
+        return float(np.diff(np.interp([t0, t1], self.times, self._travelled))[0])
 
     # positions, velocities and accelerations in the world frame
     def position(self, t: np.ndarray | float) -> np.ndarray:

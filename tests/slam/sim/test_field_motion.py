@@ -140,6 +140,19 @@ def test_spot_turns_wobble_only_along_the_corridors() -> None:
     assert apart[across | spinning].max() < 1e-6
 
 
+def test_the_sensor_stands_still_in_its_travel_while_spinning() -> None:
+    """A spot-turn serpentine covers its straights and headland crossings; the wheels' travel on
+    the spins adds to the path's length, not to the sensor's way."""
+    traj = spot_serpentine()
+    ways = sum(seg.length for seg in traj.path.segments if not seg.spin)
+    spins = sum(seg.length for seg in traj.path.segments if seg.spin)
+    assert spins > 4.0
+    assert traj.travelled(0.0, traj.duration) == pytest.approx(ways, rel=0.005)
+    t = np.arange(0.0, traj.duration, 0.01)
+    spinning = np.flatnonzero(np.abs(traj.angular_velocity(t)[:, 2]) > 0.3)
+    assert traj.travelled(t[spinning[0]], t[spinning[0] + 50]) < 0.01
+
+
 @pytest.mark.parametrize("turn", ["uturn", "spot"])
 def test_odd_serpentine_returns_westwards_over_the_start(turn: str) -> None:
     config = SimConfig.model_validate(

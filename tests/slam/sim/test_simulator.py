@@ -66,6 +66,8 @@ def test_outputs_exist_and_agree(row_sim) -> None:
         1 / 200, abs=1e-6
     )
     assert ref[0, 0] <= scans[0].stamp and ref[-1, 0] >= scans[-1].stamp + 0.099  # same clock
+    travelled = np.linalg.norm(np.diff(ref[:, 1:4], axis=0), axis=1).sum()
+    assert meta["path_length_m"] == pytest.approx(travelled, rel=0.01) and travelled > 3.0
     for s in scans[:3]:
         assert s.time is not None and 0 <= s.time.min() and s.time.max() < 0.1
         assert s.ring.max() == 63
