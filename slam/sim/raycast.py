@@ -6,6 +6,7 @@ the rays not already stopped closer), so a 64×1024 sweep costs a few tens of mi
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -191,10 +192,49 @@ def _band(O: np.ndarray, D: np.ndarray, y0: float, y1: float, t_best: np.ndarray
     return np.flatnonzero((t_out > 0) & (t_in < t_best))
 
 
-def _table_of(row: Row, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Index of the table at x and whether x is on it."""
-    k = np.clip(np.searchsorted(row.table_x0, x, side="right") - 1, 0, len(row.table_x0) - 1)
-    return k, (x >= row.table_x0[k]) & (x <= row.table_x1[k])
+def _nearest_table(row: Row, x: np.ndarray) -> np.ndarray:
+    """Index of the table at x or, in a gap, of the nearer one."""
+    middles = (row.table_x1[:-1] + row.table_x0[1:]) / 2
+    return np.searchsorted(middles, x)
+
+
+# A table surface in the frame sheared onto its base line: (rays, lift, climb) -> (t, hit), where
+# lift is each ray's height above the base line at its origin and climb that height's rate along it.
+Surface = Callable[[np.ndarray | slice, np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
+
+
+def _on_tables(
+    row: Row, O: np.ndarray, D: np.ndarray, surface: Surface
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Distance to each ray's hit on a surface that every table of the row carries along its
+    base line, whether it hit, and the table. The row's trend line guesses where a ray meets the
+    tables; the table nearest that guess gives the hit, and where that lands off its table, the
+    table it lands on or the one across the gap."""
+    x0, x1, grade = row.table_x0, row.table_x1, row.table_grade
+    z0 = row.table_base - grade * (x0 + x1) / 2  # each base line's height at x = 0
+
+    def on(
+        rays: np.ndarray | slice, k: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Hits on tables k, where each lands (-1 west of its table, 1 east, 0 on it), its x."""
+        g = grade[k]
+        t, hit = surface(rays, O[rays, 2] - z0[k] - g * O[rays, 0], D[rays, 2] - g * D[rays, 0])
+        x = O[rays, 0] + t * D[rays, 0]
+        return t, hit, (x > x1[k]).astype(np.int8) - (x < x0[k]), x
+
+    rays = slice(None)  # all of them
+    height, trend = row.trend
+    t, _ = surface(rays, O[:, 2] - height - trend * O[:, 0], D[:, 2] - trend * D[:, 0])
+    k = _nearest_table(row, O[:, 0] + t * D[:, 0])
+    t, hit, off, x = on(rays, k)
+    # Landed on another table, or in the gap next to this one: that table, or the one across.
+    near = _nearest_table(row, x)
+    nxt = np.where(near != k, near, k + off)
+    moved = np.flatnonzero((nxt != k) & (nxt >= 0) & (nxt < x0.size))
+    if moved.size:
+        k[moved] = nxt[moved]
+        t[moved], hit[moved], off[moved], _ = on(moved, k[moved])
+    return t, hit & (off == 0), k
 
 
 def _panels(scene: Scene, row: Row, O: np.ndarray, D: np.ndarray, hits: Hits) -> None:
@@ -202,24 +242,22 @@ def _panels(scene: Scene, row: Row, O: np.ndarray, D: np.ndarray, hits: Hits) ->
     if idx.size == 0:
         return
     o, d = O[idx], D[idx]
-    n = scene.panel_normal()
-    nd = d @ n
-    nd = np.where(np.abs(nd) > _EPS, nd, _EPS)
-    offset = scene.config.park.low_edge - row.y_low * np.tan(
-        scene.tilt
-    )  # plane: z = base + offset + y tan
+    tan = np.tan(scene.tilt)
+    low_edge = scene.config.park.low_edge
 
-    def intersect(base: np.ndarray) -> np.ndarray:
-        c = n[2] * (base + offset)  # n . (0, 0, base + offset): the plane through y = 0
-        return (c - o @ n) / nd
+    def panel(
+        rays: np.ndarray | slice, lift: np.ndarray, climb: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        # the panel rises by tan(tilt) per metre north of its low edge
+        closing = climb - d[rays, 1] * tan
+        closing = np.where(np.abs(closing) > _EPS, closing, _EPS)
+        t = (low_edge + (o[rays, 1] - row.y_low) * tan - lift) / closing
+        y = o[rays, 1] + t * d[rays, 1]
+        return t, (t > 0) & (y >= row.y_low) & (y <= row.y_high)
 
-    t = intersect(np.full(idx.size, row.table_base.mean()))
-    k, _ = _table_of(row, o[:, 0] + t * d[:, 0])
-    t = intersect(row.table_base[k])
-    p = o + t[:, None] * d
-    k2, on_table = _table_of(row, p[:, 0])
-    ok = (t > 0) & on_table & (k2 == k) & (p[:, 1] >= row.y_low) & (p[:, 1] <= row.y_high)
-    hits.take(idx[ok], t[ok], PANEL, np.abs(nd[ok]))
+    t, ok, k = _on_tables(row, o, d, panel)
+    cos_inc = np.abs(np.einsum("ij,ij->i", d[ok], scene.panel_normals(row, k[ok])))
+    hits.take(idx[ok], t[ok], PANEL, cos_inc)
 
 
 def _poles(scene: Scene, row: Row, line: int, O: np.ndarray, D: np.ndarray, hits: Hits) -> None:
@@ -250,7 +288,7 @@ def _poles(scene: Scene, row: Row, line: int, O: np.ndarray, D: np.ndarray, hits
         disc = b * b - a * (cx**2 + cy**2 - r**2)
         t = (-b - np.sqrt(np.maximum(disc, 0))) / a
         z = oo[:, 2] + t * dd[:, 2]
-        z_top = scene.panel_z(row, row.pole_table[k], np.full(k.size, yl)) - 0.05
+        z_top = scene.panel_z(row, row.pole_table[k], row.pole_x[k], np.full(k.size, yl)) - 0.05
         valid = (disc >= 0) & (t > 0) & (z >= row.pole_ground[line][k]) & (z <= z_top)
         nx, ny = (cx + t * dd[:, 0]) / r, (cy + t * dd[:, 1]) / r
         cos_inc = np.abs(nx * dd[:, 0] + ny * dd[:, 1])
@@ -259,32 +297,30 @@ def _poles(scene: Scene, row: Row, line: int, O: np.ndarray, D: np.ndarray, hits
 
 
 def _rails(scene: Scene, row: Row, line: int, O: np.ndarray, D: np.ndarray, hits: Hits) -> None:
-    """A rail under the panel above each pole line, along every table."""
+    """A rail under the panel above each pole line, along every table and with its grade (in the
+    sheared frame a horizontal cylinder; its radius across the rail shrinks by grade²/2)."""
     r = scene.config.park.rail_radius
     yl = row.pole_lines[line]
-    idx = np.arange(O.shape[0])
-    o, d = O, D
+    park = scene.config.park
+    above_base = park.low_edge + (yl - row.y_low) * np.tan(scene.tilt) - 0.05 - r
 
-    def intersect(zc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        cy, cz = o[:, 1] - yl, o[:, 2] - zc
-        a = np.maximum(d[:, 1] ** 2 + d[:, 2] ** 2, _EPS)
-        b = cy * d[:, 1] + cz * d[:, 2]
+    def rail(
+        rays: np.ndarray | slice, lift: np.ndarray, climb: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        cy, cz = O[rays, 1] - yl, lift - above_base
+        dy = D[rays, 1]
+        a = np.maximum(dy**2 + climb**2, _EPS)
+        b = cy * dy + cz * climb
         disc = b * b - a * (cy**2 + cz**2 - r**2)
-        return (-b - np.sqrt(np.maximum(disc, 0))) / a, disc >= 0
+        t = (-b - np.sqrt(np.maximum(disc, 0))) / a
+        return t, (disc >= 0) & (t > 0)
 
-    above_base = (
-        scene.panel_z(row, np.zeros(1, int), np.array([yl]))[0] - row.table_base[0] - 0.05 - r
-    )
-    t, _ = intersect(np.full(idx.size, row.table_base.mean() + above_base))
-    k, _ = _table_of(row, o[:, 0] + t * d[:, 0])
-    zc = row.table_base[k] + above_base
-    t, ok = intersect(zc)
-    k2, on_table = _table_of(row, o[:, 0] + t * d[:, 0])
-    ok &= (t > 0) & on_table & (k2 == k)
+    t, ok, k = _on_tables(row, O, D, rail)
+    o, d, t, k = O[ok], D[ok], t[ok], k[ok]
     py = o[:, 1] + t * d[:, 1] - yl
-    pz = o[:, 2] + t * d[:, 2] - zc
-    cos_inc = np.abs(py * d[:, 1] + pz * d[:, 2]) / r
-    hits.take(idx[ok], t[ok], RAIL, cos_inc[ok])
+    pz = o[:, 2] + t * d[:, 2] - scene.base_z(row, k, o[:, 0] + t * d[:, 0]) - above_base
+    cos_inc = np.abs(py * d[:, 1] + pz * (d[:, 2] - row.table_grade[k] * d[:, 0])) / r
+    hits.take(np.flatnonzero(ok), t, RAIL, cos_inc)
 
 
 def _fence(

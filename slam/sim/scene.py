@@ -27,14 +27,18 @@ VEGETATION_LEVELS = {
 
 @dataclass
 class Row:
-    """One row of tables: a shared panel slope, per-table base heights, poles on two lines."""
+    """One row of tables: a shared panel slope, each table's base line along x, poles on two
+    lines. A table's base line is the straight line that fits the ground along its centre line
+    best: its panel, rails and pole tops rise with the terrain along the table."""
 
     y: float  # centre line
     y_low: float  # south (low) edge
     y_high: float  # north (high) edge
     table_x0: np.ndarray  # start of each table along x
     table_x1: np.ndarray
-    table_base: np.ndarray  # ground height under each table's centre
+    table_base: np.ndarray  # height of each table's base line at the table's centre
+    table_grade: np.ndarray  # its slope along x (dz/dx)
+    trend: tuple[float, float]  # the row's base line: height at x = 0 and grade, fitted to all
     pole_lines: tuple[float, float]  # y of the front and back pole lines (and rails)
     pole_x: np.ndarray  # pole positions along x (same for both lines)
     pole_table: np.ndarray  # table index of each pole
@@ -71,7 +75,7 @@ class Scene:
         self.rows: list[Row] = []
         for r in range(park.rows):
             y = r * park.row_spacing
-            base = self.height(np.c_[(x0 + x1) / 2, np.full(n_tables, y)])
+            base, grade = self._base_lines(x0, x1, y)
             lines = (y - 0.6 * half, y + 0.6 * half)
             per_table = max(2, int(np.ceil((park.table_length - 0.6) / park.pole_pitch)) + 1)
             px = np.concatenate(
@@ -79,11 +83,18 @@ class Scene:
             )
             pt = np.repeat(np.arange(n_tables), per_table)
             grounds = tuple(self.height(np.c_[px, np.full(px.size, ly)]) for ly in lines)
-            self.rows.append(Row(y, y - half, y + half, x0, x1, base, lines, px, pt, grounds))
+            rise = grade * park.table_length / 2  # the base lines' ends fix the row's trend
+            trend = _line_fit(np.r_[x0, x1], np.r_[base - rise, base + rise])
+            self.rows.append(
+                Row(y, y - half, y + half, x0, x1, base, grade, trend, lines, px, pt, grounds)
+            )
         self.x_min, self.x_max = 0.0, float(x1[-1])
         # Highest point of any panel: rays above it can meet no table.
+        half_length = park.table_length / 2
         self.panel_top = (
-            max(float(r.table_base.max()) for r in self.rows)
+            max(
+                float((r.table_base + np.abs(r.table_grade) * half_length).max()) for r in self.rows
+            )
             + park.low_edge
             + self.panel_rise
             + 0.1
@@ -93,6 +104,18 @@ class Scene:
         self.veg_height, self.veg_density, self.veg_shade = level
         self._build_vegetation_grid()
         self.movers: tuple[Mover, ...] = place_movers(config)
+
+    def _base_lines(
+        self, x0: np.ndarray, x1: np.ndarray, y: float, step: float = 0.5
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Height at the centre and grade of the line that fits the smooth ground along each
+        table (x0..x1 at y) best, as the piles of a table on a slope are set."""
+        u = np.linspace(-0.5, 0.5, max(3, int(np.ceil((x1[0] - x0[0]) / step)) + 1))
+        x = (x0 + x1)[:, None] / 2 + u[None, :] * (x1 - x0)[:, None]
+        h = self.height(np.stack([x, np.full(x.shape, y)], axis=-1), rough=False)
+        base = h.mean(axis=1)
+        grade = (h - base[:, None]) @ u / ((u @ u) * (x1 - x0))
+        return base, grade
 
     def _build_roughness(self, rng: np.random.Generator, cell: float = 0.1) -> None:
         """Small-scale ground texture over the fenced area: smoothed noise on a grid, looked up
@@ -179,14 +202,22 @@ class Scene:
         return height, grad
 
     # -- panels ----------------------------------------------------------------------------------
-    def panel_z(self, row: Row, table: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """Height of a table's panel surface at `y`."""
-        rel = (y - row.y_low) * np.tan(self.tilt)
-        return row.table_base[table] + self.config.park.low_edge + rel
+    def base_z(self, row: Row, table: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """Height of a table's base line at `x`."""
+        centre = (row.table_x0[table] + row.table_x1[table]) / 2
+        return row.table_base[table] + row.table_grade[table] * (x - centre)
 
-    def panel_normal(self) -> np.ndarray:
-        """Up-facing unit normal of every panel (tilted towards the south)."""
-        return np.array([0.0, -np.sin(self.tilt), np.cos(self.tilt)])
+    def panel_z(self, row: Row, table: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Height of a table's panel surface at (x, y)."""
+        rel = (y - row.y_low) * np.tan(self.tilt)
+        return self.base_z(row, table, x) + self.config.park.low_edge + rel
+
+    def panel_normals(self, row: Row, table: np.ndarray) -> np.ndarray:
+        """Up-facing unit normals (N, 3) of tables' panels: tilted towards the south, and
+        along x with each table's grade."""
+        grade = row.table_grade[table]
+        n = np.c_[-grade, np.full(grade.shape, -np.tan(self.tilt)), np.ones(grade.shape)]
+        return n / np.linalg.norm(n, axis=1, keepdims=True)
 
     def under_panel(self, xy: np.ndarray) -> np.ndarray:
         """1 under a panel, 0 in a corridor, smooth in between (0.3 m)."""
@@ -214,6 +245,12 @@ class Scene:
         """Vegetation density at the ground (1/m of path): denser in corridors than in the shade."""
         i, j = self._grid_index(xy)
         return self._grid_density[i, j]
+
+
+def _line_fit(x: np.ndarray, z: np.ndarray) -> tuple[float, float]:
+    """Least-squares line z = a + b x: (a, b)."""
+    b, a = np.polyfit(x, z, 1)
+    return float(a), float(b)
 
 
 def _unit_vectors(rng: np.random.Generator, n: int) -> np.ndarray:

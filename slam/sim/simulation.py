@@ -420,6 +420,11 @@ def _write_meta(
             "panel_edges_y": [[r.y_low, r.y_high] for r in scene.rows],
             "pole_lines_y": [list(r.pole_lines) for r in scene.rows],
             "tilt_deg": park.tilt_deg,
+            # per row and table: its base line's height at the table's centre and its grade along
+            # x; the panel's low edge runs low_edge_m above that line
+            "table_base_z": [[float(z) for z in r.table_base] for r in scene.rows],
+            "table_grade": [[float(g) for g in r.table_grade] for r in scene.rows],
+            "low_edge_m": park.low_edge,
         },
         "gnss_quality": result.gnss_quality,
         "label_stats": result.stats.as_dict(),

@@ -9,7 +9,8 @@ from scipy.spatial.transform import Rotation
 from slam.sim.config import SimConfig
 from slam.sim.drives import build_path, corridor_y
 from slam.sim.imu import Imu
-from slam.sim.scene import Scene
+from slam.sim.raycast import cast
+from slam.sim.scene import PANEL, RAIL, Scene
 from slam.sim.trajectory import GRAVITY, Trajectory
 from slam.sim.vibration import Vibration
 
@@ -44,6 +45,49 @@ def test_hillside_rises_along_and_across_the_rows_and_the_tables_with_it() -> No
     assert np.polyfit(centres, row.table_base, 1)[0] == pytest.approx(0.06, abs=0.01)
     pole_xy = np.c_[row.pole_x, np.full(row.pole_x.size, row.pole_lines[0])]
     np.testing.assert_allclose(row.pole_ground[0], scene.height(pole_xy))
+
+
+def test_hillside_tables_rise_with_the_ground_along_the_row() -> None:
+    """Each table follows the grade: its low edge stays about 0.8 m above the ground at both
+    ends, and its poles stay long, on a 6% slope as on the gentle default."""
+    for terrain in ("flat", "hillside"):
+        scene = Scene(SimConfig.model_validate({"ground": {"terrain": terrain}}))
+        park = scene.config.park
+        for row in scene.rows:
+            tables = np.arange(row.table_x0.size)
+            for x in (row.table_x0, row.table_x1):
+                edge = scene.panel_z(row, tables, x, np.full(x.size, row.y_low))
+                ground = scene.height(np.c_[x, np.full(x.size, row.y_low)], rough=False)
+                assert np.all(np.abs(edge - ground - park.low_edge) < 0.2), terrain
+            for line, y in enumerate(row.pole_lines):
+                top = scene.panel_z(row, row.pole_table, row.pole_x, np.full(row.pole_x.size, y))
+                assert np.min(top - row.pole_ground[line]) > 0.7, terrain
+    assert np.mean([r.table_grade for r in scene.rows]) == pytest.approx(0.06, abs=0.01)
+
+
+def test_rays_meet_the_graded_tables_where_they_stand() -> None:
+    """Rays straight down onto both ends of every table of a hillside row meet its panel, and rays
+    straight up under a pole line meet the rail's underside."""
+    config = SimConfig.model_validate(
+        {"ground": {"terrain": "hillside"}, "vegetation": {"level": "none"}}
+    )
+    scene = Scene(config)
+    row, park = scene.rows[2], config.park
+    tables = np.repeat(np.arange(row.table_x0.size), 2)
+    x = np.c_[row.table_x0 + 0.5, row.table_x1 - 0.5].ravel()  # beside the end poles
+    y = np.full(x.size, row.y)
+    panel = scene.panel_z(row, tables, x, y)
+    rail_y = np.full(x.size, row.pole_lines[1])
+    rail_bottom = scene.panel_z(row, tables, x, rail_y) - 0.05 - 2 * park.rail_radius
+    above = np.c_[x, y, panel + 5.0]
+    below = np.c_[x, rail_y, scene.height(np.c_[x, rail_y]) + 0.3]
+    origins = np.r_[above, below]
+    down, up = np.tile([0.0, 0.0, -1.0], (x.size, 1)), np.tile([0.0, 0.0, 1.0], (x.size, 1))
+    rng = np.random.default_rng(0)
+    hits = cast(scene, origins, np.arange(2 * x.size), np.r_[down, up], 0.0, rng, 100.0)
+    assert np.all(hits.cls == np.r_[np.full(x.size, PANEL), np.full(x.size, RAIL)])
+    np.testing.assert_allclose(hits.t[: x.size], 5.0, atol=1e-6)
+    np.testing.assert_allclose(hits.t[x.size :], rail_bottom - below[:, 2], atol=1e-3)
 
 
 def test_hillside_keys_given_in_the_config_win() -> None:

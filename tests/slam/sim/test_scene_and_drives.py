@@ -13,9 +13,9 @@ from slam.sim.trajectory import Trajectory
 def test_tables_match_a_real_park() -> None:
     scene = Scene(SimConfig())
     row = scene.rows[1]
-    table = np.array([0])
-    low = scene.panel_z(row, table, np.array([row.y_low]))[0] - row.table_base[0]
-    high = scene.panel_z(row, table, np.array([row.y_high]))[0] - row.table_base[0]
+    table, centre = np.array([0]), np.array([(row.table_x0[0] + row.table_x1[0]) / 2])
+    low = scene.panel_z(row, table, centre, np.array([row.y_low]))[0] - row.table_base[0]
+    high = scene.panel_z(row, table, centre, np.array([row.y_high]))[0] - row.table_base[0]
     assert low == pytest.approx(0.8) and 1.6 < high < 1.75
     assert 1.7 < row.y_high - row.y_low < 1.9  # a 2 m panel tilted 25 degrees
     assert np.diff(row.pole_x).max() <= 4.0 + 1.0 and len(row.table_x0) >= 10

@@ -125,7 +125,6 @@ def test_scans_reprojected_with_the_reference_land_on_the_scene(row_sim) -> None
             assert np.median(np.abs(residual)) < 0.03 and np.percentile(np.abs(residual), 95) < 0.08
             checked[GROUND] += g.sum()
         pnl = cls == PANEL
-        n = scene.panel_normal()
         for row in scene.rows:
             sel = pnl & (world[:, 1] >= row.y_low - 0.1) & (world[:, 1] <= row.y_high + 0.1)
             if sel.sum() < 10:
@@ -133,8 +132,8 @@ def test_scans_reprojected_with_the_reference_land_on_the_scene(row_sim) -> None
             table = np.clip(
                 np.searchsorted(row.table_x0, world[sel, 0]) - 1, 0, len(row.table_x0) - 1
             )
-            on_plane = scene.panel_z(row, table, world[sel, 1])
-            dist = (world[sel, 2] - on_plane) * n[2]
+            on_plane = scene.panel_z(row, table, world[sel, 0], world[sel, 1])
+            dist = (world[sel, 2] - on_plane) * scene.panel_normals(row, table)[:, 2]
             assert np.median(np.abs(dist)) < 0.03
             checked[PANEL] += sel.sum()
         pole = cls == POLE
