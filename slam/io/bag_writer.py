@@ -10,10 +10,18 @@ from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
+from rosbags.interfaces import (
+    Qos,
+    QosDurability,
+    QosHistory,
+    QosLiveliness,
+    QosReliability,
+    QosTime,
+)
 from rosbags.rosbag1 import Writer as Ros1Writer
 from rosbags.rosbag2 import StoragePlugin
 from rosbags.rosbag2 import Writer as Ros2Writer
-from rosbags.typesys import Stores, get_typestore
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from slam.io.atomic import atomic_path
 from slam.io.messages import (
@@ -22,17 +30,40 @@ from slam.io.messages import (
     make_header,
     navsatfix_message,
     odometry_message,
+    tf_message,
 )
 from slam.io.pointcloud2 import make_pointcloud2
 from slam.io.records import GnssFix, ImuSample
 from slam.io.stamps import sec_to_ns
+from slam.io.tf_tree import FrameTransform
 
 BagFormat = Literal["ros1", "ros2-sqlite3", "ros2-mcap"]
 BAG_FORMATS: tuple[str, ...] = ("ros1", "ros2-sqlite3", "ros2-mcap")
 
 
+TFMESSAGE = "tf2_msgs/msg/TFMessage"
+_NEVER = QosTime(sec=2147483647, nsec=4294967295)
+# what a tf2 static broadcaster offers: latched, so a late subscriber still gets the mounting
+TF_STATIC_QOS = Qos(
+    QosHistory.KEEP_LAST,
+    1,
+    QosReliability.RELIABLE,
+    QosDurability.TRANSIENT_LOCAL,
+    _NEVER,
+    _NEVER,
+    QosLiveliness.AUTOMATIC,
+    _NEVER,
+    False,
+)
+
+
 def typestore_for(fmt: str) -> Any:
-    return get_typestore(Stores.ROS1_NOETIC if fmt == "ros1" else Stores.ROS2_HUMBLE)
+    """The typestore of a format; ROS1's gains tf2_msgs/TFMessage, which rosbags leaves out."""
+    if fmt != "ros1":
+        return get_typestore(Stores.ROS2_HUMBLE)
+    store = get_typestore(Stores.ROS1_NOETIC)
+    store.register(get_types_from_msg("geometry_msgs/TransformStamped[] transforms", TFMESSAGE))
+    return store
 
 
 def open_rosbags_writer(path: Path, fmt: str, ros2_version: int = 9) -> Any:
@@ -79,11 +110,21 @@ class BagWriter:
         self._seq[topic] = self._seq.get(topic, -1) + 1
         return self._seq[topic]
 
-    def write(self, topic: str, msgtype: str, msg: Any, stamp: float) -> None:
-        """Write one message, recorded at `stamp` (float seconds)."""
+    def write(
+        self, topic: str, msgtype: str, msg: Any, stamp: float, latched: bool = False
+    ) -> None:
+        """Write one message, recorded at `stamp` (float seconds); a `latched` topic is offered
+        as tf2 offers /tf_static (ROS1 latching, ROS2 transient-local durability)."""
         if topic not in self._connections:
+            qos: dict[str, Any] = {}
+            if latched:
+                qos = (
+                    {"latching": 1}
+                    if self.format == "ros1"
+                    else {"offered_qos_profiles": [TF_STATIC_QOS]}
+                )
             self._connections[topic] = self._writer.add_connection(
-                topic, msgtype, typestore=self.typestore
+                topic, msgtype, typestore=self.typestore, **qos
             )
         self._writer.write(
             self._connections[topic], sec_to_ns(stamp), self._serialize(msg, msgtype)
@@ -111,6 +152,11 @@ class BagWriter:
     def write_gnss(self, topic: str, fix: GnssFix) -> None:
         msg = navsatfix_message(self.typestore, fix, self._next_seq(topic))
         self.write(topic, "sensor_msgs/msg/NavSatFix", msg, fix.stamp)
+
+    def write_tf_static(self, stamp: float, transforms: list[FrameTransform]) -> None:
+        """The fixed transforms between the sensors' frames, once, on /tf_static."""
+        msg = tf_message(self.typestore, stamp, transforms)
+        self.write("/tf_static", TFMESSAGE, msg, stamp, latched=True)
 
     def write_laserscan(self, topic: str, stamp: float, frame_id: str, **fields: Any) -> None:
         """A LaserScan; `fields` are `laserscan_message`'s (angle_min, ranges, ...)."""

@@ -1,4 +1,4 @@
-"""Build standard ROS messages (Header, Imu, NavSatFix) for a ROS1 or ROS2 typestore."""
+"""Build standard ROS messages (Header, Imu, NavSatFix, TFMessage) for a ROS1 or ROS2 typestore."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ import numpy as np
 
 from slam.io.records import GnssFix, ImuSample
 from slam.io.stamps import make_time
+from slam.io.tf_tree import FrameTransform
 
 
 def make_header(typestore: Any, stamp: float, frame_id: str, seq: int = 0) -> Any:
@@ -116,3 +117,21 @@ def odometry_message(
             twist=t["geometry_msgs/msg/Twist"](linear=zero, angular=zero), covariance=np.zeros(36)
         ),
     )
+
+
+def tf_message(typestore: Any, stamp: float, transforms: list[FrameTransform]) -> Any:
+    """A `tf2_msgs/TFMessage` holding one `geometry_msgs/TransformStamped` per transform."""
+    t = typestore.types
+
+    def stamped(f: FrameTransform) -> Any:
+        x, y, z, w = (float(v) for v in f.rotation)
+        return t["geometry_msgs/msg/TransformStamped"](
+            header=make_header(typestore, stamp, f.parent),
+            child_frame_id=f.child,
+            transform=t["geometry_msgs/msg/Transform"](
+                translation=_vector3(typestore, np.asarray(f.translation)),
+                rotation=t["geometry_msgs/msg/Quaternion"](x=x, y=y, z=z, w=w),
+            ),
+        )
+
+    return t["tf2_msgs/msg/TFMessage"](transforms=[stamped(f) for f in transforms])

@@ -5,8 +5,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Literal
 
+import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from scipy.spatial.transform import Rotation
 
 from slam.errors import SlamError
 from slam.io.bag_writer import BagFormat
@@ -82,8 +84,32 @@ class ImuConfig(_Section):
     offset: tuple[float, float, float] = Field(
         (0.006, -0.012, 0.008), description="m, in the LiDAR frame"
     )
+    rotation: tuple[float, float, float, float] | tuple[float, float, float] = Field(
+        (0.0, 0.0, 0.0, 1.0),
+        description="IMU frame to LiDAR frame: quaternion x, y, z, w, or roll, pitch, yaw in "
+        "degrees (an Ouster's IMU: [0, 0, 180]); the readings are in the IMU frame",
+    )
+    time_offset: float = Field(
+        0.0,
+        ge=-0.5,
+        le=0.5,
+        description="s added to each IMU stamp: positive, the stamps are late (a sample taken "
+        "at t is stamped t + time_offset)",
+    )
     topic: str = "/ouster/imu"
     frame_id: str = "os_imu"
+
+    @model_validator(mode="after")
+    def _rotation_is_one(self) -> ImuConfig:
+        if len(self.rotation) == 4 and not np.linalg.norm(self.rotation) > 1e-6:
+            raise ValueError("imu.rotation: a quaternion x, y, z, w of nonzero length")
+        return self
+
+    def mounting(self) -> Rotation:
+        """The IMU frame's rotation into the LiDAR frame."""
+        if len(self.rotation) == 3:
+            return Rotation.from_euler("xyz", self.rotation, degrees=True)
+        return Rotation.from_quat(self.rotation)
 
 
 class GnssConfig(_Section):
@@ -138,6 +164,11 @@ class SimConfig(_Section):
     imu: ImuConfig = Field(default_factory=ImuConfig)
     gnss: GnssConfig = Field(default_factory=GnssConfig)
     drive: DriveConfig = Field(default_factory=DriveConfig)
+    tf_static: bool = Field(
+        False,
+        description="publish the mounting (LiDAR, IMU, GNSS antenna frames) on /tf_static, as "
+        "the Ouster and GNSS drivers do",
+    )
 
     @model_validator(mode="after")
     def _corridor_exists(self) -> SimConfig:

@@ -12,7 +12,8 @@ from slam.sim.trajectory import GRAVITY, Trajectory
 class Imu:
     """Samples at `rate_hz`; the true specific force and body rate plus noise and bias.
 
-    The IMU frame has the LiDAR's orientation and sits at `offset` in the LiDAR frame.
+    The IMU sits at `offset` in the LiDAR frame, its frame turned by `rotation` (IMU to LiDAR);
+    rates and specific forces are expressed in the IMU frame, as its chip reports them.
     """
 
     def __init__(self, config: ImuConfig, rng: np.random.Generator) -> None:
@@ -22,6 +23,9 @@ class Imu:
         self.gyro_bias = rng.normal(0.0, config.gyro_bias, 3)
         self.accel_bias = rng.normal(0.0, config.accel_bias, 3)
         self.offset = np.asarray(config.offset, dtype=np.float64)
+        mounting = config.mounting()
+        # None for an IMU aligned with the LiDAR: its readings are then left bit for bit as they are
+        self.lidar_to_imu = None if mounting.magnitude() == 0.0 else mounting.inv()
 
     def true_measurements(
         self, trajectory: Trajectory, times: np.ndarray
@@ -30,7 +34,10 @@ class Imu:
         _, acc = trajectory.point_velocity_and_acceleration(times, self.offset)
         rot = trajectory.rotation(times)
         specific_force = rot.inv().apply(acc - GRAVITY)
-        return trajectory.angular_velocity(times), specific_force
+        rate = trajectory.angular_velocity(times)
+        if self.lidar_to_imu is None:
+            return rate, specific_force
+        return self.lidar_to_imu.apply(rate), self.lidar_to_imu.apply(specific_force)
 
     def samples(self, trajectory: Trajectory, times: np.ndarray) -> list[ImuSample]:
         """Measurements at `times` (consecutive, spaced `dt`), advancing the bias random walks."""

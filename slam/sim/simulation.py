@@ -14,6 +14,7 @@ import numpy as np
 
 from slam.io.atomic import atomic_path
 from slam.io.bag_writer import BagWriter
+from slam.io.tf_tree import FrameTransform
 from slam.sim.config import GnssConfig, ImuConfig, LidarConfig, SimConfig
 from slam.sim.gnss import QUALITIES, GnssEpoch, GnssReceiver
 from slam.sim.imu import Imu
@@ -26,6 +27,10 @@ from slam.sim.trajectory import Trajectory
 
 EPOCH = 1_700_000_000.0  # bag clock at simulation time 0
 REFERENCE_RATE = 200.0
+BASE_FRAME = "base_link"  # the vehicle's frame on the ground under the LiDAR, for /tf_static
+# an Ouster's os_lidar frame in its os_sensor frame: turned 180° about z, 36 mm up (the clouds
+# are in os_sensor; the transform is there as the driver publishes it)
+OUSTER_LIDAR = FrameTransform("os_sensor", "os_lidar", (0.0, 0.0, 1.0, 0.0), (0.0, 0.0, 0.03618))
 RANGE_BINS = (0.0, 3.0, 6.0, 12.0, 25.0, np.inf)
 
 
@@ -177,6 +182,8 @@ def simulate(
     truth = _Truth.empty(config, scene, clock.scans)
     bag = out_dir / bag_name(config)
     with BagWriter(bag, config.format) as writer:
+        if config.tf_static:
+            writer.write_tf_static(EPOCH + min(0.0, config.imu.time_offset), mounting(config))
         queue = _Queue(writer)
         for k, (points, cls) in enumerate(
             sweeps(config, scene, trajectory, lidar, clock.scans, workers)
@@ -194,6 +201,26 @@ def simulate(
     return _write_truth(out_dir, bag, config, scene, trajectory, clock, truth)
 
 
+def mounting(config: SimConfig) -> list[FrameTransform]:
+    """The sensors' frames as their drivers publish them: the IMU in the LiDAR frame, the LiDAR
+    and the GNSS antenna on the vehicle's base frame (the ground under the LiDAR)."""
+    lidar, imu, gnss = config.lidar, config.imu, config.gnss
+    mast = np.asarray(gnss.lever_arm) + (0.0, 0.0, lidar.mount_height)
+    up = (0.0, 0.0, 0.0, 1.0)
+    transforms = [
+        FrameTransform(BASE_FRAME, lidar.frame_id, up, (0.0, 0.0, lidar.mount_height)),
+        FrameTransform(lidar.frame_id, imu.frame_id, _xyzw(imu.mounting().as_quat()), imu.offset),
+        FrameTransform(
+            BASE_FRAME, gnss.frame_id, up, (float(mast[0]), float(mast[1]), float(mast[2]))
+        ),
+    ]
+    return transforms + ([OUSTER_LIDAR] if lidar.frame_id == OUSTER_LIDAR.parent else [])
+
+
+def _xyzw(q: np.ndarray) -> tuple[float, float, float, float]:
+    return (float(q[0]), float(q[1]), float(q[2]), float(q[3]))
+
+
 def _imu_and_receiver(config: SimConfig, scene: Scene) -> tuple[Imu, GnssReceiver]:
     """The IMU and the GNSS receiver, each with its own noise stream from the seed."""
     seeds = np.random.SeedSequence(config.seed).spawn(3)
@@ -204,9 +231,10 @@ def _imu_and_receiver(config: SimConfig, scene: Scene) -> tuple[Imu, GnssReceive
 def _queue_imu(
     queue: _Queue, config: ImuConfig, imu: Imu, trajectory: Trajectory, times: np.ndarray
 ) -> None:
-    """The IMU samples at `times`, recorded 1 ms after their stamp."""
+    """The IMU samples taken at `times`, stamped `time_offset` late and recorded 1 ms after
+    their stamp."""
     for sample in imu.samples(trajectory, times):
-        sample.stamp += EPOCH
+        sample.stamp += EPOCH + config.time_offset
         queue.push(sample.stamp + 0.001, lambda s=sample: queue.writer.write_imu(config.topic, s))
 
 
@@ -366,6 +394,19 @@ def _write_meta(
         "world_frame": "local ENU at origin: x east (along the rows), y north, z up",
         "lever_arm": list(config.gnss.lever_arm),
         "imu_offset": list(config.imu.offset),
+        "imu_rotation": list(_xyzw(config.imu.mounting().as_quat())),
+        "imu_time_offset": config.imu.time_offset,
+        "tf_static": [
+            {
+                "parent": t.parent,
+                "child": t.child,
+                "rotation": t.rotation,
+                "translation": t.translation,
+            }
+            for t in mounting(config)
+        ]
+        if config.tf_static
+        else None,
         "reference": {
             "file": "reference_tum.txt",
             "rate_hz": REFERENCE_RATE,
