@@ -10,7 +10,7 @@ input:
   time_field: null  # override the detected per-point time field
   stamp_marks: start  # which instant of the sweep header.stamp marks
   stamp_source: header  # what stamps each message of a bag: its header.stamp, or the bag's record time (for a driver whose header stamps go backwards or repeat; a sweep then ends at its record time, and each topic is as late as it was recorded)
-  imu_rotation: [0.0, 0.0, 0.0, 1.0]  # IMU frame to LiDAR frame rotation, quaternion x, y, z, w
+  imu_rotation: null  # IMU frame to LiDAR frame rotation, quaternion x, y, z, w; null = the bag's /tf_static, a simulator's meta.json, else aligned (identity)
   max_scans: null  # stop after this many scans (a quick look at a long bag)
 odometry:
   min_range: 1.5  # m: closer returns are dropped (the mower itself)
@@ -21,14 +21,14 @@ graph:
 gnss:
   enabled: true  # use GNSS fixes when the input has them
   origin: null  # ENU origin lat, lon, alt; null = the first good fix that agrees with the others
-  lever_arm: null  # m: antenna in the LiDAR frame; null = from a simulator's meta.json, else 0
+  lever_arm: null  # m: antenna in the LiDAR frame; null = the bag's /tf_static, a simulator's meta.json, else 0
   min_status: 0  # lowest NavSatStatus used: 0 fix, 1 SBAS, 2 GBAS/RTK
   max_std: 0.1  # m: fixes with a larger horizontal std are rejected (RTK float reports ~0.15 m but is often off by half a metre, and slowly)
   max_speed: 40.0  # m/s: a fix farther from the majority of the fixes than this speed reaches (plus advanced.speed_sigmas of their std) is rejected as unreachable; a mower may set 5
   dropout: []  # outage specs, e.g. time:30-90, region:rows.geojson
 imu:
   enabled: false  # IMU factors in the graph (opt-in: where the odometry's rotation errs for a moment in a fast turn, its positions already compensate, and the IMU's correct rotation then bends them; measured in scripts/bench_run.py)
-  translation: null  # m: IMU origin in the LiDAR frame; null = a simulator's meta.json imu_offset, else 0 (the rotation is input.imu_rotation)
+  translation: null  # m: IMU origin in the LiDAR frame; null = the bag's /tf_static, a simulator's meta.json imu_offset, else 0 (the rotation is input.imu_rotation)
 loops:
   enabled: true  # search for loop closures between submaps
   place_recognition: false  # also take candidates from MapClosures' density-map features, wherever the estimate puts them (needs pip install 'solarslam[map_closures]'; verified like the rest)

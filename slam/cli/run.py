@@ -22,6 +22,7 @@ from slam.cli.common import (
 from slam.cli.progress import progress_bars
 from slam.config import load_config
 from slam.gnss.dropout import GnssDropout
+from slam.io.extrinsics import resolve_extrinsics
 from slam.io.open_source import open_source
 from slam.io.output_folder import output
 from slam.mapper import Mapper, MapperResult
@@ -91,6 +92,7 @@ def run(
         cfg.gnss.dropout = [*cfg.gnss.dropout, *gnss_dropout]
     dropout = GnssDropout.from_specs(cfg.gnss.dropout)
     chain = chain_from_names(split_names(filters)) if filters else None
+    extrinsics = resolve_extrinsics(cfg, paths)
     apply_meta_defaults(cfg, paths[0])
     mapper = Mapper(cfg, chain, dropout)
     inputs = [*paths, *([config] if config else []), *_input_files(filters, cfg.gnss.dropout)]
@@ -100,7 +102,14 @@ def run(
             fmt = source.format
         filters_used = chain.report() if chain is not None else []
         report = run_report(
-            paths, fmt, cfg, result, filters_used, dropout, time.perf_counter() - started
+            paths,
+            fmt,
+            cfg,
+            result,
+            filters_used,
+            dropout,
+            time.perf_counter() - started,
+            extrinsics,
         )
         for line in report["warnings"]:
             err_console.print(f"[yellow]warning:[/] {line}", highlight=False, soft_wrap=True)

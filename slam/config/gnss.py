@@ -62,7 +62,8 @@ class GnssConfig(Section):
     )
     lever_arm: tuple[float, float, float] | None = Field(
         default=None,
-        description="m: antenna in the LiDAR frame; null = from a simulator's meta.json, else 0",
+        description="m: antenna in the LiDAR frame; null = the bag's /tf_static, a simulator's "
+        "meta.json, else 0",
     )
     min_status: int = Field(
         default=0, ge=-1, le=2, description="lowest NavSatStatus used: 0 fix, 1 SBAS, 2 GBAS/RTK"

@@ -87,8 +87,8 @@ class ImuConfig(Section):
     )
     translation: tuple[float, float, float] | None = Field(
         default=None,
-        description="m: IMU origin in the LiDAR frame; null = a simulator's meta.json imu_offset, "
-        "else 0 (the rotation is input.imu_rotation)",
+        description="m: IMU origin in the LiDAR frame; null = the bag's /tf_static, a "
+        "simulator's meta.json imu_offset, else 0 (the rotation is input.imu_rotation)",
     )
     advanced: ImuAdvanced = Field(default_factory=ImuAdvanced, description=ADVANCED)
 

@@ -8,6 +8,8 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from slam.config.section import ADVANCED, Section
 
+IDENTITY_ROTATION = (0.0, 0.0, 0.0, 1.0)
+
 
 class TimeFieldConfig(BaseModel):
     """An explicit per-point time field, for clouds whose driver we do not recognise."""
@@ -78,9 +80,10 @@ class InputConfig(Section):
         "time (for a driver whose header stamps go backwards or repeat; a sweep then ends at "
         "its record time, and each topic is as late as it was recorded)",
     )
-    imu_rotation: tuple[float, float, float, float] = Field(
-        default=(0.0, 0.0, 0.0, 1.0),
-        description="IMU frame to LiDAR frame rotation, quaternion x, y, z, w",
+    imu_rotation: tuple[float, float, float, float] | None = Field(
+        default=None,
+        description="IMU frame to LiDAR frame rotation, quaternion x, y, z, w; null = the bag's "
+        "/tf_static, a simulator's meta.json, else aligned (identity)",
     )
     max_scans: int | None = Field(
         default=None, ge=2, description="stop after this many scans (a quick look at a long bag)"

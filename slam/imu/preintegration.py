@@ -15,6 +15,7 @@ from scipy.spatial.transform import Rotation
 
 from slam.config import SlamConfig
 from slam.config.imu import ImuAdvanced
+from slam.config.input import IDENTITY_ROTATION
 from slam.io.records import ImuSample
 
 STANDARD_GRAVITY = 9.80665
@@ -129,8 +130,10 @@ def imu_extrinsic(
 
 def configured_extrinsic(config: SlamConfig) -> np.ndarray:
     """The IMU's pose in the LiDAR frame as configured: input.imu_rotation about imu.translation
-    (the LiDAR origin when unset), for the prediction and the factors alike."""
-    return imu_extrinsic(config.input.imu_rotation, config.imu.translation or (0.0, 0.0, 0.0))
+    (aligned with the LiDAR and at its origin where unset), for the prediction and the factors alike."""
+    return imu_extrinsic(
+        config.input.imu_rotation or IDENTITY_ROTATION, config.imu.translation or (0.0, 0.0, 0.0)
+    )
 
 
 def imu_params(

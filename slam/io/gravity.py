@@ -8,7 +8,7 @@ from collections.abc import Iterable, Iterator
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from slam.config.input import InputConfig
+from slam.config.input import IDENTITY_ROTATION, InputConfig
 from slam.io.records import ImuSample, Record, Scan
 
 
@@ -19,7 +19,7 @@ class GravityTracker:
 
     def __init__(self, config: InputConfig) -> None:
         self.window = config.advanced.gravity_window
-        self.to_lidar = Rotation.from_quat(config.imu_rotation)
+        self.to_lidar = Rotation.from_quat(config.imu_rotation or IDENTITY_ROTATION)
         self.recent: deque[tuple[float, np.ndarray]] = deque()
 
     def add(self, sample: ImuSample) -> None:

@@ -7,6 +7,7 @@ from typing import Any
 
 from slam.config import SlamConfig
 from slam.gnss.dropout import GnssDropout
+from slam.io.extrinsics import Extrinsics
 from slam.mapper import MapperResult
 from slam.odometry.degeneracy import degeneracy_summary
 from slam.outputs.gnss_used import GNSS_USED
@@ -21,6 +22,7 @@ def run_report(
     filters: list[dict[str, Any]],
     dropout: GnssDropout,
     wall: float,
+    extrinsics: Extrinsics,
 ) -> dict[str, Any]:
     duration = float(result.stamps[-1] - result.stamps[0])
     gnss = result.gnss.summary() if result.gnss is not None else {"fixes": 0, "used": 0}
@@ -32,7 +34,8 @@ def run_report(
         "frame": result.frame,
         "origin": result.origin,
         "counts": result.counts,
-        "warnings": input_warnings(result.counts, gnss, config),
+        "warnings": input_warnings(result.counts, gnss, config) + extrinsics.warnings,
+        "extrinsics": extrinsics.report(),
         "filters": filters,
         "gnss": {
             "enabled": config.gnss.enabled,

@@ -1,4 +1,4 @@
-"""The simulator's meta.json beside a bag: the lever arm and ENU origin a user would otherwise
+"""The simulator's meta.json beside a bag: the mounting and ENU origin a user would otherwise
 have to type."""
 
 from __future__ import annotations
@@ -27,15 +27,9 @@ def meta_origin(info: dict) -> tuple[float, float, float]:
 
 
 def apply_meta_defaults(config: SlamConfig, bag: Path) -> SlamConfig:
-    """Fill what the config leaves open (GNSS lever arm, IMU offset, ENU origin) from a simulated
-    bag's meta.json; a real bag's lever arm defaults to zero. Changes and returns `config`."""
+    """Fill the ENU origin where the config leaves it open from a simulated bag's meta.json (its
+    mounting is slam.io.extrinsics' to resolve). Changes and returns `config`."""
     meta = simulator_meta(bag)
-    if config.gnss.lever_arm is None:
-        config.gnss.lever_arm = (
-            tuple(meta["lever_arm"]) if meta and "lever_arm" in meta else (0.0, 0.0, 0.0)
-        )
-    if config.imu.translation is None and meta and "imu_offset" in meta:
-        config.imu.translation = tuple(meta["imu_offset"])
     if config.gnss.origin is None and meta is not None:
         config.gnss.origin = meta_origin(meta)
     return config

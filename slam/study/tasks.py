@@ -21,6 +21,7 @@ from slam.errors import SlamError
 from slam.gnss.dropout import GnssDropout
 from slam.graph.solve import FrontEnd, MapperResult, solve
 from slam.io.atomic import atomic_path
+from slam.io.extrinsics import Extrinsics, resolve_extrinsics
 from slam.io.open_source import open_source
 from slam.io.trajectory_files import read_trajectory, write_tum
 from slam.mapper import Mapper
@@ -81,11 +82,13 @@ def plan_sim_config(plan: BagPlan, spec: StudySpec) -> SimConfig:
     return sim_config(path, {**overrides, "seed": plan.seed})
 
 
-def cell_config(base: dict[str, Any], bag: BagInput) -> SlamConfig:
+def cell_config(base: dict[str, Any], bag: BagInput) -> tuple[SlamConfig, Extrinsics]:
+    """The cell's config with the bag's mounting and origin filled in, and where each came from."""
     config = SlamConfig.model_validate(base)
+    extrinsics = resolve_extrinsics(config, list(bag.paths))
     apply_meta_defaults(config, bag.paths[0])
     config.odometry.advanced.threads = REGISTRATION_THREADS
-    return config
+    return config, extrinsics
 
 
 @hands_on_errors
@@ -93,7 +96,7 @@ def front_end_task(
     bag: BagInput, filter_label: str, base: dict[str, Any], cache_dir: Path
 ) -> FrontEndInfo:
     """The bag's front end under this filter: from the cache, else computed and stored."""
-    config = cell_config(base, bag)
+    config, _ = cell_config(base, bag)
     chain = chain_from_names(split_names(filter_label))
     key = front_end_key(bag.content, chain.config(), config)
 
@@ -124,7 +127,7 @@ def run_cell(
     its evaluation into `cells/ID/` (in one rename; cell.json last), and return its table row."""
     cells_dir, cache_dir = dirs
     t0 = time.perf_counter()
-    config = cell_config(base, bag)
+    config, extrinsics = cell_config(base, bag)
     config.gnss.enabled = cell.gnss.enabled
     config.gnss.dropout = cell.gnss.dropout_specs(bag.rows, bag.name)
     config.output.plots = spec.cell_plots
@@ -135,7 +138,7 @@ def run_cell(
     report = run_report(
         list(bag.paths), front_end.source_format, config, result, front_end.filter_report,
         dropout, sum(front_end.seconds.values()) + result.seconds.get("graph", 0.0)
-        + result.seconds.get("loops", 0.0),
+        + result.seconds.get("loops", 0.0), extrinsics,
     )  # fmt: skip
     report["study"] = {
         "cell": cell.id,
