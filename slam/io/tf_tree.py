@@ -71,9 +71,15 @@ class TfTree:
         root_t, pose_t, topics_t = self._to_root(target)
         root_s, pose_s, topics_s = self._to_root(source)
         if root_t != root_s:
-            known = ", ".join(sorted({*self.up, *(frame_name(t.parent) for t in self.up.values())}))
+            known = {*self.up, *(frame_name(t.parent) for t in self.up.values())}
+
+            def where(frame: str, root: str) -> str:
+                if frame not in known:
+                    return f"'{frame}' is in none of them"
+                return f"'{frame}' is under '{root}'" if root != frame else f"'{frame}' is a root"
+
             raise TfChainError(
-                f"no chain of transforms from '{source}' to '{target}': '{source}' ends at "
-                f"'{root_s}', '{target}' at '{root_t}' (frames: {known or 'none'})"
+                f"no chain of transforms from '{source}' to '{target}': {where(source, root_s)}, "
+                f"{where(target, root_t)} (frames: {', '.join(sorted(known)) or 'none'})"
             )
         return np.linalg.inv(pose_t) @ pose_s, topics_t | topics_s
