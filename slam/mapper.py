@@ -24,8 +24,10 @@ from slam.io.records import GnssFix, ImuSample, Scan
 from slam.io.scan_gaps import scan_gaps
 from slam.io.source import Source
 from slam.odometry.imu_prediction import ImuMotionPrediction
-from slam.odometry.registration import Odometry
+from slam.odometry.registration import Odometry, OdometryStep
 from slam.odometry.scan_usability import RangeSpan, too_few_scans
+
+FIRST_SCAN_REALIGNED_AFTER = 10  # scans: scan 0 is aligned again on the map they have built
 
 __all__ = ["Mapper", "MapperResult"]
 
@@ -158,6 +160,14 @@ class _FrontEndPass:
         self.gravity: np.ndarray | None = None
         self.predicted = 0
         self.out_of_range = RangeSpan()  # what the scans without points in range hold
+        self._held: list[OdometryStep] = []  # registered, not yet in a submap
+
+    def _release(self) -> None:
+        """The held scans into the submaps, with their poses as they stand."""
+        first = len(self.stamps) - len(self._held)
+        for k, step in enumerate(self._held, start=first):
+            self.submaps.add(k, self.poses[k], step.points, step.intensity)
+        self._held = []
 
     def register(self, scan: Scan, counts: dict[str, int]) -> None:
         stamp = self.odometry.pose_stamp(scan)
@@ -175,10 +185,15 @@ class _FrontEndPass:
             self.prediction.level(scan.gravity, step.stamp)
         if self.stamps and len(self.imu):
             self.prediction.update(self.stamps[-1], step.stamp, self.poses[-1], step.pose)
-        self.submaps.add(len(self.stamps), step.pose, step.points, step.intensity)
         self.stamps.append(step.stamp)
         self.poses.append(step.pose)
         self.hessians.append(step.hessian)
+        self._held.append(step)
+        if len(self.stamps) == FIRST_SCAN_REALIGNED_AFTER:
+            self.poses[0] = self.odometry.realigned_first(self.poses[0])
+            self._release()
+        elif len(self.stamps) > FIRST_SCAN_REALIGNED_AFTER:
+            self._release()
         self.seconds["odometry"] += t1 - t0
         self.seconds["submaps"] += time.perf_counter() - t1
 
@@ -196,6 +211,7 @@ class _FrontEndPass:
         return motion
 
     def finish(self, fixes: list[GnssFix], counts: dict[str, int]) -> FrontEnd:
+        self._release()
         counts["imu_predicted_scans"] = self.predicted
         counts["kiss_icp_jumps"] = self.odometry.jumps
         return FrontEnd(

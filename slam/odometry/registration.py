@@ -78,6 +78,7 @@ class Odometry:
         self.forward = ForwardAxis(knobs.forward_axis, knobs.wheel_origin)
         self._last_stamp: float | None = None  # the previous pose's instant
         self.jumps = 0  # scans whose KISS-ICP step was replaced by the prediction
+        self._first_sample: np.ndarray | None = None  # scan 0's refinement sample, sensor frame
 
     def pose_stamp(self, scan: Scan) -> float:
         """The instant the registered pose describes: the latest point when points are timed
@@ -127,8 +128,10 @@ class Odometry:
         hessian = None
         c = self.config.advanced
         if c.refine:
-            if len(self.gaussians):
-                sample = _at_most(deskewed, c.refine_sample, c.refine_points)
+            sample = _at_most(deskewed, c.refine_sample, c.refine_points)
+            if not len(self.gaussians):
+                self._first_sample = sample
+            else:
                 alignment = self.gaussians.align(
                     sample,
                     self.pose,
@@ -144,6 +147,18 @@ class Odometry:
             self.forward.observe(self._step)
         self.steps += 1
         return OdometryStep(stamp, self.pose.copy(), deskewed, intensity, hessian)
+
+    def realigned_first(self, first_pose: np.ndarray) -> np.ndarray:
+        """Scan 0's pose aligned again, against the map the scans after it have built: the first
+        steps match a map of one sweep, so on swaying vegetation scan 0 sits centimetres and a
+        few tenths of a degree off the rest, and a known start pose (scan 0's) tilts the whole
+        trajectory by that much."""
+        if self._first_sample is None or not len(self.gaussians):
+            return first_pose
+        c = self.config.advanced
+        return self.gaussians.align(
+            self._first_sample, first_pose, c.refine_iterations, c.refine_kernel
+        ).pose
 
     def _jumped(self, step: np.ndarray, guess: np.ndarray, rotation_only: bool) -> bool:
         """Whether KISS-ICP's step left the predicted one by more than jump_sigmas of the
