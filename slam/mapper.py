@@ -10,6 +10,7 @@ import time
 from collections.abc import Callable
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from frontends.base import subset_scan
 from frontends.chain import FilterChain
@@ -18,6 +19,8 @@ from slam.gnss.dropout import GnssDropout
 from slam.graph.solve import FrontEnd, MapperResult, solve
 from slam.graph.submaps import SubmapBuilder
 from slam.imu.preintegration import ImuTrack
+from slam.imu.setup_check import SetupCheck, check_setup
+from slam.imu.time_offset import apply_imu_time_offset
 from slam.io.gravity import attach_gravity
 from slam.io.imu_screen import require_imu, skip_nonfinite_imu
 from slam.io.records import GnssFix, ImuSample, Scan
@@ -84,9 +87,14 @@ class Mapper:
         kinds = ["scan", "imu"] + (["gnss"] if read_gnss else [])
         total = _scan_total(source)
         records = attach_gravity(
-            skip_nonfinite_imu(source.records(kinds), counts), self.config.input
+            apply_imu_time_offset(
+                skip_nonfinite_imu(source.records(kinds), counts),
+                self.config.input.imu_time_offset,
+            ),
+            self.config.input,
         )
         pending: Scan | None = None  # held until the IMU has passed its end (read on)
+        first: Scan | None = None  # the first with gravity, unfiltered: the ground check's
         clock = time.perf_counter()
         for record in records:
             self.seconds["read"] += time.perf_counter() - clock
@@ -97,6 +105,8 @@ class Mapper:
             elif isinstance(record, Scan):
                 if counts["scans"] == self.config.input.max_scans:
                     break
+                if first is None or (first.gravity is None and record.gravity is not None):
+                    first = record
                 scan = self._filtered(record, counts)
                 if scan is not None:
                     if pending is not None:
@@ -123,9 +133,27 @@ class Mapper:
         counts["late_records"] = source.stats.late
         counts["bad_time_scans"] = source.stats.bad_time_scans
         front_end = front.finish(fixes, counts)
+        t0 = time.perf_counter()
+        front_end.setup = self._setup_check(front_end, first)
+        self.seconds["setup_checks"] = time.perf_counter() - t0
         front_end.seconds = dict(self.seconds)
         front_end.source_format = source.format
         return front_end
+
+    def _setup_check(self, front: FrontEnd, first: Scan | None) -> SetupCheck | None:
+        """The IMU set-up checks on the registered rotations; None without IMU samples."""
+        if front.imu is None or len(front.imu) < 2:
+            return None
+        return check_setup(
+            front.stamps,
+            Rotation.from_matrix(front.odometry[:, :3, :3]),
+            front.imu.stamps,
+            front.imu.gyro,
+            first.gravity if first is not None else None,
+            first.points if first is not None else None,
+            Rotation.from_quat(self.config.input.imu_rotation),
+            self.config.input.imu_time_offset,
+        )
 
     def _filtered(self, scan: Scan, counts: dict[str, int]) -> Scan | None:
         counts["scans"] += 1

@@ -82,6 +82,11 @@ class InputConfig(Section):
         default=(0.0, 0.0, 0.0, 1.0),
         description="IMU frame to LiDAR frame rotation, quaternion x, y, z, w",
     )
+    imu_time_offset: float = Field(
+        default=0.0,
+        description="s added to every IMU stamp to put it on the LiDAR's clock (run.json's "
+        "setup_checks estimate it)",
+    )
     max_scans: int | None = Field(
         default=None, ge=2, description="stop after this many scans (a quick look at a long bag)"
     )

@@ -23,6 +23,7 @@ from slam.graph.pose_graph import PoseGraph, Solution
 from slam.graph.submaps import Submap
 from slam.imu.in_graph import ImuInGraph, add_imu
 from slam.imu.preintegration import STANDARD_GRAVITY, ImuTrack
+from slam.imu.setup_check import SetupCheck
 from slam.io.records import GnssFix
 from slam.loops.consistency import solve_with_closures
 from slam.loops.place_recognition import place_matches
@@ -46,6 +47,7 @@ class FrontEnd:
     seconds: dict[str, float] = field(default_factory=dict)  # per front-end stage
     source_format: str = ""  # the input's format, for the run report
     filter_report: list[dict[str, Any]] = field(default_factory=list)  # per pre-filter
+    setup: SetupCheck | None = None  # the IMU set-up checks, where there is an IMU
 
 
 @dataclass
@@ -63,6 +65,7 @@ class MapperResult:
     imu: ImuInGraph | None
     counts: dict[str, int] = field(default_factory=dict)
     seconds: dict[str, float] = field(default_factory=dict)
+    setup: SetupCheck | None = None
 
     @property
     def origin(self) -> tuple[float, float, float] | None:
@@ -142,6 +145,7 @@ def solve(
         imu,
         front.counts,
         seconds,
+        front.setup,
     )
 
 

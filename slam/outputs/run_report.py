@@ -32,7 +32,8 @@ def run_report(
         "frame": result.frame,
         "origin": result.origin,
         "counts": result.counts,
-        "warnings": input_warnings(result.counts, gnss, config),
+        "warnings": input_warnings(result.counts, gnss, config)
+        + (result.setup.warnings() if result.setup is not None else []),
         "filters": filters,
         "gnss": {
             "enabled": config.gnss.enabled,
@@ -54,6 +55,7 @@ def run_report(
         ),
         "loops": result.loops.summary() if result.loops is not None else None,
         "imu": result.imu.summary(result.solution) if result.imu is not None else None,
+        "setup_checks": result.setup.summary() if result.setup is not None else None,
         "seconds": {**result.seconds, "wall_before_outputs": wall},
         "data_seconds": duration,
         "real_time_factor": wall / duration if duration > 0 else None,

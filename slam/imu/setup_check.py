@@ -1,0 +1,216 @@
+"""Checks that catch a wrong sensor set-up before the user trusts the map: the configured IMU
+rotation against the gyro's rates and against the ground under the first scan, and the IMU's
+time offset. They only report (run.json, one console line per finding); the map is made with
+the configuration as given.
+
+The gyro decides the rotation where the drive turned about two axes (turns and the roll and
+pitch of rough ground): a turn about the vertical keeps gravity where it is, so a mounting
+turned 180 degrees about z shows only in the roll and pitch rates. With turns about the vertical
+alone, the gyro checks where the configured rotation puts that axis, and gravity against the
+ground checks the tilt.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from slam.geometry.axis_rotations import (
+    angle_between,
+    describe_turn,
+    format_quaternion,
+    nearest_axis_aligned,
+    quaternion_list,
+)
+from slam.imu.ground_gravity import ground_normal, tilt_degrees
+from slam.imu.gyro_attitude import GyroAttitude
+from slam.imu.gyro_fit import GyroFit, fit_gyro_rotation, misfit, rate_pairs
+from slam.imu.time_offset import TimeOffset, estimate_time_offset
+
+MISFIT_DEGREES = 5.0  # a configured rotation this far from the fitted one is wrong ...
+MISFIT_RATIO = 1.5  # ... when its rates' misfit is this many times the fitted one's
+SNAP_DEGREES = 10.0  # a fitted rotation this close to an axis-aligned one is taken to be it
+MIN_EXCITATION = 0.005  # rad/s RMS about an axis: below it, the drive did not turn about it
+EXCITATION_NOISE = 3.0  # ... nor below this many times the fit's misfit per axis
+GRAVITY_DEGREES = 10.0  # beyond any slope a vehicle drives on
+REPORTED_OFFSET = 0.005  # s: a time offset this large is worth setting
+
+
+@dataclass
+class RotationCheck:
+    """The gyro's verdict on input.imu_rotation."""
+
+    verdict: str  # "fits", "does not fit", "not enough excitation", "too short"
+    fit: GyroFit | None = None
+    fitting: Rotation | None = None  # the rotation the data says (axis-aligned where close)
+
+    def summary(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"verdict": self.verdict}
+        if self.fit is not None:
+            out |= {
+                "fitted": quaternion_list(self.fit.rotation),
+                "residual": self.fit.residual,
+                "configured_residual": self.fit.configured_residual,
+                "excitation": self.fit.excitation.tolist(),
+                "windows": self.fit.windows,
+            }
+        if self.fitting is not None:
+            out["fitting"] = quaternion_list(self.fitting)
+        return out
+
+
+@dataclass
+class GravityCheck:
+    """The IMU's gravity against the ground under the first scan."""
+
+    verdict: str  # "fits", "does not fit", "no gravity", "no ground"
+    tilt: float | None = None  # degrees between the IMU's up and the ground's normal
+    cells: int = 0  # ground cells the plane rests on
+    fitting: Rotation | None = None  # the smallest change of the rotation that levels them
+
+    def summary(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"verdict": self.verdict, "tilt_degrees": self.tilt}
+        out["ground_cells"] = self.cells
+        if self.fitting is not None:
+            out["fitting"] = quaternion_list(self.fitting)
+        return out
+
+
+def _snapped(rotation: Rotation) -> Rotation:
+    nearest, degrees = nearest_axis_aligned(rotation)
+    return nearest if degrees <= SNAP_DEGREES else rotation
+
+
+def _aligned(configured: Rotation, source: np.ndarray, target: np.ndarray) -> Rotation:
+    """The configured rotation turned by the least that takes its image of `source` (IMU
+    frame) onto `target` (LiDAR frame)."""
+    mapped = configured.apply(source)
+    turn, _ = Rotation.align_vectors(target[None, :], mapped[None, :])
+    return turn * configured
+
+
+def check_rotation(
+    stamps: np.ndarray,
+    rotations: Rotation,
+    attitude: GyroAttitude,
+    configured: Rotation,
+    offset: float = 0.0,
+) -> RotationCheck:
+    """The gyro's verdict, from spans whose IMU stamps are moved by `offset`."""
+    pairs = rate_pairs(stamps, rotations, attitude, offset)
+    fit = fit_gyro_rotation(pairs, configured)
+    if fit is None:
+        return RotationCheck("too short")
+    if fit.excitation[0] < MIN_EXCITATION:
+        return RotationCheck("not enough excitation", fit)
+    noise = fit.residual / np.sqrt(3.0)
+    two_axes = fit.excitation[1] >= max(MIN_EXCITATION, EXCITATION_NOISE * noise)
+    if two_axes:
+        fitting = _snapped(fit.rotation)
+    else:  # only the main axis is known: move the configured rotation the least to fit it
+        main = fit.axes[:, 0]
+        fitting = _snapped(_aligned(configured, fit.rotation.inv().apply(main), main))
+    wrong = angle_between(
+        configured, fitting
+    ) > MISFIT_DEGREES and fit.configured_residual > MISFIT_RATIO * misfit(pairs, fitting)
+    if wrong:
+        return RotationCheck("does not fit", fit, fitting)
+    return RotationCheck("fits" if two_axes else "not enough excitation", fit, fitting)
+
+
+def check_gravity(
+    gravity: np.ndarray | None, points: np.ndarray | None, configured: Rotation
+) -> GravityCheck:
+    """`gravity`: the unit gravity of the first scan as the configured rotation gives it."""
+    if gravity is None:
+        return GravityCheck("no gravity")
+    normal, cells = ground_normal(points) if points is not None else (None, 0)
+    if normal is None:
+        return GravityCheck("no ground", cells=cells)
+    tilt = tilt_degrees(gravity, normal)
+    up_in_imu = configured.inv().apply(-gravity)
+    fitting = _snapped(_aligned(configured, up_in_imu, normal))
+    verdict = "does not fit" if tilt > GRAVITY_DEGREES else "fits"
+    return GravityCheck(verdict, tilt, cells, fitting)
+
+
+@dataclass
+class SetupCheck:
+    """Every check's result, for run.json and the console."""
+
+    configured: Rotation
+    rotation: RotationCheck
+    gravity: GravityCheck
+    time_offset: TimeOffset
+    configured_offset: float
+
+    def summary(self) -> dict[str, Any]:
+        return {
+            "imu_rotation": {
+                "configured": quaternion_list(self.configured),
+                "gyro": self.rotation.summary(),
+                "gravity": self.gravity.summary(),
+            },
+            "imu_time_offset": {
+                "configured": self.configured_offset,
+                "estimated": self.time_offset.estimate,
+                "correlation": self.time_offset.correlation,
+            },
+        }
+
+    def warnings(self) -> list[str]:
+        """One line for a rotation that does not fit (the gyro's word where it has one), one for
+        a time offset worth setting."""
+        lines = []
+        key = f"input.imu_rotation {format_quaternion(self.configured)} does not fit"
+        fitting = None
+        if self.rotation.verdict == "does not fit":
+            fitting = self.rotation.fitting
+            lines.append(f"{key}: the gyro fits {self._suggestion(fitting)}")
+        elif self.gravity.verdict == "does not fit" and self.rotation.verdict != "fits":
+            fitting = self.gravity.fitting
+            lines.append(
+                f"{key}: its gravity is {self.gravity.tilt:.0f}° off the ground under the first "
+                f"scan, which fits {self._suggestion(fitting)}"
+            )
+        estimate = self.time_offset.estimate
+        if estimate is not None and abs(estimate - self.configured_offset) > REPORTED_OFFSET:
+            left = estimate - self.configured_offset
+            lines.append(
+                f"the IMU's stamps run {1e3 * abs(left):.1f} ms "
+                f"{'behind' if left > 0 else 'ahead of'} the LiDAR's (the gyro against the "
+                f"registered rotations); set input.imu_time_offset: {estimate:.4f}"
+            )
+        return lines
+
+    def _suggestion(self, fitting: Rotation) -> str:
+        q = format_quaternion(fitting)
+        turn = describe_turn(fitting * self.configured.inv())
+        return f"{q} ({turn}); set input.imu_rotation: {q}"
+
+
+def check_setup(
+    stamps: np.ndarray,
+    rotations: Rotation,
+    imu_stamps: np.ndarray,
+    gyro: np.ndarray,
+    gravity: np.ndarray | None,
+    first_points: np.ndarray | None,
+    configured: Rotation,
+    configured_offset: float = 0.0,
+) -> SetupCheck:
+    """All checks; `imu_stamps` already carry `configured_offset`. The rotation is fitted once,
+    the time offset estimated with it, and the rotation fitted again at that offset."""
+    attitude = GyroAttitude(imu_stamps, gyro)
+    first = check_rotation(stamps, rotations, attitude, configured)
+    turn = first.fit.rotation if first.fit is not None else configured
+    offset = estimate_time_offset(stamps, rotations, attitude, turn, configured_offset)
+    rotation = first
+    if offset.estimate is not None:
+        residual = offset.estimate - configured_offset
+        rotation = check_rotation(stamps, rotations, attitude, configured, residual)
+    gravity_check = check_gravity(gravity, first_points, configured)
+    return SetupCheck(configured, rotation, gravity_check, offset, configured_offset)

@@ -1,0 +1,153 @@
+"""The set-up checks on a synthetic drive: the gyro given in a frame turned from the LiDAR's, its
+stamps shifted; the checks must name the turn and the shift."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from slam.geometry.axis_rotations import angle_between, format_quaternion
+from slam.imu.setup_check import check_gravity, check_setup
+from tests.slam.imu.synthetic_motion import Motion, synthetic_motion
+
+HALF_TURN_Z = Rotation.from_euler("z", 180, degrees=True)
+QUARTER_TURN_X = Rotation.from_euler("x", 90, degrees=True)
+IDENTITY = Rotation.identity()
+
+
+@pytest.fixture(scope="module")
+def rough() -> Motion:
+    return synthetic_motion(wobble=0.03)
+
+
+@pytest.fixture(scope="module")
+def flat() -> Motion:
+    return synthetic_motion(wobble=0.0)
+
+
+def checked(motion: Motion, mounted: Rotation, configured: Rotation, shift: float = 0.0):
+    """The checks on `motion` with the gyro read in an IMU frame that `mounted` turns into the
+    LiDAR frame, its stamps `shift` seconds late."""
+    gyro = mounted.inv().apply(motion.gyro)
+    return check_setup(
+        motion.scan_stamps,
+        motion.registered,
+        motion.imu_stamps + shift,
+        gyro,
+        None,
+        None,
+        configured,
+    )
+
+
+@pytest.mark.parametrize("mounted", [HALF_TURN_Z, QUARTER_TURN_X], ids=["180z", "90x"])
+def test_a_wrong_rotation_is_named_with_the_one_that_fits(rough: Motion, mounted: Rotation) -> None:
+    check = checked(rough, mounted, IDENTITY)
+    assert check.rotation.verdict == "does not fit"
+    assert angle_between(check.rotation.fitting, mounted) < 1e-6  # snapped onto it
+    assert angle_between(check.rotation.fit.rotation, mounted) < 1.0
+    q = format_quaternion(mounted)
+    assert check.warnings() == [
+        f"input.imu_rotation [0, 0, 0, 1] does not fit: the gyro fits {q} "
+        f"({'180° about z' if mounted is HALF_TURN_Z else '90° about x'}); "
+        f"set input.imu_rotation: {q}"
+    ]
+
+
+def test_the_right_rotation_fits(rough: Motion) -> None:
+    check = checked(rough, HALF_TURN_Z, HALF_TURN_Z)
+    assert check.rotation.verdict == "fits"
+    assert check.warnings() == []
+
+
+def test_flat_ground_cannot_tell_a_half_turn_about_the_vertical(flat: Motion) -> None:
+    check = checked(flat, HALF_TURN_Z, IDENTITY)
+    assert check.rotation.verdict == "not enough excitation"
+    assert check.warnings() == []
+
+
+def test_flat_ground_still_tells_where_the_vertical_is(flat: Motion) -> None:
+    check = checked(flat, QUARTER_TURN_X, IDENTITY)
+    assert check.rotation.verdict == "does not fit"
+    assert angle_between(check.rotation.fitting, QUARTER_TURN_X) < 1e-6
+
+
+@pytest.mark.parametrize("shift", [0.015, -0.04])
+def test_the_time_offset_is_estimated_to_a_millisecond(rough: Motion, shift: float) -> None:
+    check = checked(rough, QUARTER_TURN_X, IDENTITY, shift)
+    assert check.time_offset.estimate == pytest.approx(-shift, abs=1e-3)
+    assert check.rotation.verdict == "does not fit"  # fitted at the estimated offset
+    line = check.warnings()[-1]
+    ms = float(line.removeprefix("the IMU's stamps run ").split(" ms ")[0])
+    assert ms == pytest.approx(1e3 * abs(shift), abs=1.0)
+    assert ("ahead of" if shift > 0 else "behind") in line
+    assert float(line.split("set input.imu_time_offset: ")[1]) == pytest.approx(-shift, abs=1e-3)
+
+
+def test_a_configured_offset_counts_towards_the_estimate(rough: Motion) -> None:
+    gyro = QUARTER_TURN_X.inv().apply(rough.gyro)
+    stamps = rough.imu_stamps + 0.015 - 0.012  # 15 ms late, 12 ms of it configured
+    check = check_setup(
+        rough.scan_stamps, rough.registered, stamps, gyro, None, None, QUARTER_TURN_X, -0.012
+    )
+    assert check.time_offset.estimate == pytest.approx(-0.015, abs=1e-3)
+    assert check.warnings() == []  # 3 ms left: not worth a line
+
+
+def test_standing_still_gives_no_verdict_and_no_offset(flat: Motion) -> None:
+    rng = np.random.default_rng(1)
+    jitter = Rotation.from_rotvec(rng.normal(0.0, 7e-4, (len(flat.scan_stamps), 3)))
+    noise = rng.normal(0.0, 3e-3, flat.gyro.shape)
+    still = Motion(flat.scan_stamps, jitter, flat.imu_stamps, noise)
+    check = checked(still, QUARTER_TURN_X, IDENTITY)
+    assert check.rotation.verdict == "not enough excitation"
+    assert check.time_offset.estimate is None
+    assert check.warnings() == []
+
+
+def ground_scan(tilt: Rotation, seed: int = 0) -> np.ndarray:
+    """Points of a sensor 1 m above flat ground, the sensor tilted by `tilt`: the ground and
+    grass on it, a panel and a wall, in the sensor frame."""
+    rng = np.random.default_rng(seed)
+    xy = rng.uniform(-15, 15, (6000, 2))
+    ground = np.c_[xy, np.full(len(xy), -1.0) + rng.normal(0, 0.01, len(xy))]
+    grass = ground[:2000] + np.c_[np.zeros((2000, 2)), rng.uniform(0, 0.4, 2000)]
+    panel = np.c_[
+        rng.uniform(2, 8, (800, 1)), rng.uniform(3, 5, (800, 1)), rng.uniform(-0.2, 0.6, (800, 1))
+    ]
+    world = np.concatenate([ground, grass, panel])
+    return tilt.inv().apply(world)
+
+
+def test_gravity_against_the_ground() -> None:
+    slope = Rotation.from_euler("y", 4, degrees=True)  # the vehicle stands on a 7 % grade
+    points = ground_scan(IDENTITY)  # the sensor sits level on it
+    gravity_true = slope.inv().apply([0.0, 0.0, -1.0])  # in the sensor frame
+    fits = check_gravity(gravity_true, points, IDENTITY)
+    assert fits.verdict == "fits" and fits.tilt == pytest.approx(4.0, abs=0.5)
+    # an IMU mounted turned 90 degrees about x, configured as the identity
+    reading = QUARTER_TURN_X.inv().apply(gravity_true)
+    wrong = check_gravity(reading, points, IDENTITY)
+    assert wrong.verdict == "does not fit" and wrong.tilt == pytest.approx(90, abs=1)
+    assert angle_between(wrong.fitting, QUARTER_TURN_X) < 1e-6
+
+
+def test_gravity_speaks_where_the_gyro_cannot(flat: Motion) -> None:
+    points = ground_scan(IDENTITY)
+    reading = QUARTER_TURN_X.inv().apply([0.0, 0.0, -1.0])
+    check = check_setup(
+        flat.scan_stamps[:10],
+        flat.registered[:10],
+        flat.imu_stamps,
+        flat.gyro,
+        reading,
+        points,
+        IDENTITY,
+    )
+    assert check.rotation.verdict == "too short"
+    assert check.warnings() == [
+        "input.imu_rotation [0, 0, 0, 1] does not fit: its gravity is 90° off the ground under "
+        "the first scan, which fits [0.7071, 0, 0, 0.7071] (90° about x); set "
+        "input.imu_rotation: [0.7071, 0, 0, 0.7071]"
+    ]
