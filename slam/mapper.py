@@ -89,7 +89,7 @@ class Mapper:
         records = attach_gravity(
             apply_imu_time_offset(
                 skip_nonfinite_imu(source.records(kinds), counts),
-                self.config.input.imu_time_offset,
+                self.config.input.advanced.imu_time_offset,
             ),
             self.config.input,
         )
@@ -152,7 +152,7 @@ class Mapper:
             first.gravity if first is not None else None,
             first.points if first is not None else None,
             Rotation.from_quat(self.config.input.imu_rotation),
-            self.config.input.imu_time_offset,
+            self.config.input.advanced.imu_time_offset,
         )
 
     def _filtered(self, scan: Scan, counts: dict[str, int]) -> Scan | None:

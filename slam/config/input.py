@@ -53,6 +53,11 @@ class InputAdvanced(BaseModel):
         description="s of accelerometer readings averaged to measure gravity: its direction for "
         "each scan, its magnitude before the first (unless imu.advanced.gravity)",
     )
+    imu_time_offset: float = Field(
+        default=0.0,
+        description="s added to every IMU stamp to put it on the LiDAR's clock (run.json's "
+        "setup_checks estimate it)",
+    )
     kitti_azimuth_time: bool = Field(
         default=True, description="KITTI: derive per-point time from the azimuth of the sweep"
     )
@@ -81,11 +86,6 @@ class InputConfig(Section):
     imu_rotation: tuple[float, float, float, float] = Field(
         default=(0.0, 0.0, 0.0, 1.0),
         description="IMU frame to LiDAR frame rotation, quaternion x, y, z, w",
-    )
-    imu_time_offset: float = Field(
-        default=0.0,
-        description="s added to every IMU stamp to put it on the LiDAR's clock (run.json's "
-        "setup_checks estimate it)",
     )
     max_scans: int | None = Field(
         default=None, ge=2, description="stop after this many scans (a quick look at a long bag)"

@@ -158,12 +158,15 @@ class SetupCheck:
                 "configured": self.configured_offset,
                 "estimated": self.time_offset.estimate,
                 "correlation": self.time_offset.correlation,
+                "halves": list(self.time_offset.halves),
+                "consistent": self.time_offset.consistent,
             },
         }
 
     def warnings(self) -> list[str]:
-        """One line for a rotation that does not fit (the gyro's word where it has one), one for
-        a time offset worth setting."""
+        """One line for a rotation that does not fit (the gyro's word where it has one), else
+        one for a time offset worth setting (a wrong rotation misleads the registration, and
+        the offset with it)."""
         lines = []
         key = f"input.imu_rotation {format_quaternion(self.configured)} does not fit"
         fitting = None
@@ -177,12 +180,16 @@ class SetupCheck:
                 f"scan, which fits {self._suggestion(fitting)}"
             )
         estimate = self.time_offset.estimate
-        if estimate is not None and abs(estimate - self.configured_offset) > REPORTED_OFFSET:
+        if (
+            fitting is None
+            and self.time_offset.consistent
+            and abs(estimate - self.configured_offset) > REPORTED_OFFSET
+        ):
             left = estimate - self.configured_offset
             lines.append(
                 f"the IMU's stamps run {1e3 * abs(left):.1f} ms "
                 f"{'behind' if left > 0 else 'ahead of'} the LiDAR's (the gyro against the "
-                f"registered rotations); set input.imu_time_offset: {estimate:.4f}"
+                f"registered rotations); set input.advanced.imu_time_offset: {estimate:.4f}"
             )
         return lines
 

@@ -1,11 +1,13 @@
 """The IMU-to-LiDAR time offset: how far the IMU's stamps sit from the LiDAR's clock, estimated
 from the gyro against the registered rotations, and applied to the IMU's stamps where the config
-asks (input.imu_time_offset).
+asks (input.advanced.imu_time_offset).
 
 The registered rotation from one scan to the next and the gyro's integrated over the same span,
 shifted by a trial offset, agree best at the true offset: their rates (per axis, the gyro's
-turned into the LiDAR frame) are correlated over a grid of offsets within SEARCH, then on a finer
-grid about the best, and the peak is refined by a parabola through its neighbours.
+turned into the LiDAR frame) are compared over a grid of offsets within SEARCH, then on a finer
+grid about the best, and the best is refined by a parabola through its neighbours. The misfit is
+summed with a Huber loss: in a sudden turn the registration can miss one scan's rotation by more
+than any offset explains, and a squared misfit would let that scan set the offset.
 """
 
 from __future__ import annotations
@@ -24,14 +26,24 @@ COARSE_STEP = 0.004  # s: finer than the correlation peak is wide (about a scan 
 FINE_STEP = 0.0005  # s
 MIN_CORRELATION = 0.5  # below: the rates do not agree at any offset (no turns, wrong rotation)
 MIN_INTERVALS = 50
+AGREEMENT = 0.003  # s between the two halves' estimates
 
 
 @dataclass
 class TimeOffset:
-    """The offset to add to the IMU's stamps (s), None where no clear peak was found."""
+    """The offset to add to the IMU's stamps (s), None where no clear peak was found; and the
+    same from each half of the drive, which must agree for the estimate to be trusted."""
 
     estimate: float | None
     correlation: float  # the peak's correlation of gyro and registered rates, 1 = identical
+    halves: tuple[float | None, float | None] = (None, None)
+
+    @property
+    def consistent(self) -> bool:
+        """Both halves found an offset, within AGREEMENT of each other: one sudden turn the
+        registration followed late cannot pass for a clock offset."""
+        first, second = self.halves
+        return first is not None and second is not None and abs(first - second) <= AGREEMENT
 
 
 def apply_imu_time_offset(records: Iterable[Record], offset: float) -> Iterator[Record]:
@@ -42,40 +54,54 @@ def apply_imu_time_offset(records: Iterable[Record], offset: float) -> Iterator[
         yield record
 
 
-def _correlations(
+def _residuals(
     lidar: np.ndarray,
     starts: np.ndarray,
     ends: np.ndarray,
     attitude: GyroAttitude,
     rotation: Rotation,
     offsets: np.ndarray,
-) -> np.ndarray:
-    """Correlation of the registered rates with the gyro's at each trial offset, over the scan
-    intervals the gyro covers at all of them."""
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """(O, K, 3) registered rates minus the gyro's at each trial offset, each offset's median
+    taken off (the gyro's bias), over the scan intervals the gyro covers at all of them; and the
+    gyro's rates there. None where fewer than MIN_INTERVALS are covered."""
     t0 = (starts[None, :] - offsets[:, None]).ravel()
     t1 = (ends[None, :] - offsets[:, None]).ravel()
     rates, covered = attitude.mean_rates(t0, t1)
     rates = rotation.apply(rates).reshape(len(offsets), len(starts), 3)
     keep = covered.reshape(len(offsets), len(starts)).all(axis=0)
     if keep.sum() < MIN_INTERVALS:
-        return np.full(len(offsets), np.nan)
-    a = lidar[keep] - lidar[keep].mean(axis=0)
-    b = rates[:, keep] - rates[:, keep].mean(axis=1, keepdims=True)
-    dot = np.einsum("kc,okc->o", a, b)
-    return dot / np.sqrt(np.sum(a**2) * np.einsum("okc,okc->o", b, b))
+        return None
+    residual = lidar[keep][None] - rates[:, keep]
+    return residual - np.median(residual, axis=1, keepdims=True), rates[:, keep]
 
 
-def _peak(offsets: np.ndarray, scores: np.ndarray) -> tuple[float, float, bool]:
-    """Best offset (parabola through the best grid point and its neighbours), its score and
-    whether it lies inside the grid (not on an end)."""
-    i = int(np.nanargmax(scores))
-    if i == 0 or i == len(scores) - 1:
-        return float(offsets[i]), float(scores[i]), False
-    left, mid, right = scores[i - 1 : i + 2]
+def _huber(residual: np.ndarray, scale: float) -> np.ndarray:
+    """Summed Huber loss of the residual vectors' lengths, per offset: quadratic up to `scale`,
+    linear beyond, so that a scan the registration got wrong in a sudden turn cannot pull the
+    offset to itself."""
+    r = np.linalg.norm(residual, axis=2)
+    return np.sum(np.where(r <= scale, 0.5 * r**2, scale * (r - 0.5 * scale)), axis=1)
+
+
+def _correlation(lidar: np.ndarray, rates: np.ndarray) -> float:
+    """Correlation of two (K, 3) rate series about their means, 1 = identical."""
+    a = lidar - lidar.mean(axis=0)
+    b = rates - rates.mean(axis=0)
+    return float(np.sum(a * b) / np.sqrt(np.sum(a**2) * np.sum(b**2)))
+
+
+def _peak(offsets: np.ndarray, costs: np.ndarray) -> tuple[float, int, bool]:
+    """Best offset (parabola through the cheapest grid point and its neighbours), that point's
+    index, and whether it lies inside the grid (not on an end)."""
+    i = int(np.argmin(costs))
+    if i == 0 or i == len(costs) - 1:
+        return float(offsets[i]), i, False
+    left, mid, right = costs[i - 1 : i + 2]
     curvature = left - 2 * mid + right
-    shift = 0.5 * (left - right) / curvature if curvature < 0 else 0.0
+    shift = 0.5 * (left - right) / curvature if curvature > 0 else 0.0
     step = offsets[1] - offsets[0]
-    return float(offsets[i] + shift * step), float(mid), True
+    return float(offsets[i] + shift * step), i, True
 
 
 def estimate_time_offset(
@@ -88,17 +114,44 @@ def estimate_time_offset(
     """The offset to add to the IMU's original stamps, searched within SEARCH of `configured`
     (the attitude's stamps already carry it); `rotation` turns the gyro into the LiDAR frame."""
     stamps = np.asarray(stamps, dtype=np.float64)
+    best, correlation = _best_offset(stamps, rotations, attitude, rotation)
+    half = len(stamps) // 2
+    halves = tuple(
+        _best_offset(stamps[part], rotations[part], attitude, rotation)[0]
+        for part in (slice(0, half + 1), slice(half, None))
+    )
+    if best is None:
+        return TimeOffset(None, correlation)
+    return TimeOffset(
+        configured + best,
+        correlation,
+        tuple(None if h is None else configured + h for h in halves),
+    )
+
+
+def _best_offset(
+    stamps: np.ndarray, rotations: Rotation, attitude: GyroAttitude, rotation: Rotation
+) -> tuple[float | None, float]:
+    """The offset (s) that best fits, or None, and the correlation there."""
     if len(stamps) < MIN_INTERVALS + 1:
-        return TimeOffset(None, float("nan"))
+        return None, float("nan")
     starts, ends = stamps[:-1], stamps[1:]
     lidar = (rotations[:-1].inv() * rotations[1:]).as_rotvec() / (ends - starts)[:, None]
     coarse = np.arange(-SEARCH, SEARCH + 1e-12, COARSE_STEP)
-    scores = _correlations(lidar, starts, ends, attitude, rotation, coarse)
-    if not np.isfinite(scores).any():
-        return TimeOffset(None, float("nan"))
-    best, score, inside = _peak(coarse, scores)
-    if not inside or score < MIN_CORRELATION:
-        return TimeOffset(None, score)
+    found = _residuals(lidar, starts, ends, attitude, rotation, coarse)
+    if found is None:
+        return None, float("nan")
+    residual, rates = found
+    # the loss turns linear beyond three times the typical misfit at the best offset
+    lengths = np.linalg.norm(residual, axis=2)
+    scale = 3.0 * float(np.median(lengths[np.argmin(np.median(lengths, axis=1))]))
+    best, i, inside = _peak(coarse, _huber(residual, scale))
+    correlation = _correlation(residual[i] + rates[i], rates[i])  # the registered rates, kept
+    if not inside or correlation < MIN_CORRELATION:
+        return None, correlation
     fine = best + np.arange(-COARSE_STEP, COARSE_STEP + 1e-12, FINE_STEP)
-    best, score, inside = _peak(fine, _correlations(lidar, starts, ends, attitude, rotation, fine))
-    return TimeOffset(configured + best if inside else None, score)
+    found = _residuals(lidar, starts, ends, attitude, rotation, fine)
+    if found is None:
+        return None, correlation
+    best, _, inside = _peak(fine, _huber(found[0], scale))
+    return (best if inside else None), correlation

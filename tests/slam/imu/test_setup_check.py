@@ -75,14 +75,24 @@ def test_flat_ground_still_tells_where_the_vertical_is(flat: Motion) -> None:
 
 @pytest.mark.parametrize("shift", [0.015, -0.04])
 def test_the_time_offset_is_estimated_to_a_millisecond(rough: Motion, shift: float) -> None:
-    check = checked(rough, QUARTER_TURN_X, IDENTITY, shift)
+    check = checked(rough, QUARTER_TURN_X, QUARTER_TURN_X, shift)
     assert check.time_offset.estimate == pytest.approx(-shift, abs=1e-3)
-    assert check.rotation.verdict == "does not fit"  # fitted at the estimated offset
-    line = check.warnings()[-1]
+    assert check.time_offset.consistent
+    assert check.rotation.verdict == "fits"  # fitted at the estimated offset
+    [line] = check.warnings()
     ms = float(line.removeprefix("the IMU's stamps run ").split(" ms ")[0])
     assert ms == pytest.approx(1e3 * abs(shift), abs=1.0)
     assert ("ahead of" if shift > 0 else "behind") in line
-    assert float(line.split("set input.imu_time_offset: ")[1]) == pytest.approx(-shift, abs=1e-3)
+    assert float(line.split("set input.advanced.imu_time_offset: ")[1]) == pytest.approx(
+        -shift, abs=1e-3
+    )
+
+
+def test_a_wrong_rotation_is_the_one_line_before_the_offset(rough: Motion) -> None:
+    check = checked(rough, QUARTER_TURN_X, IDENTITY, 0.015)
+    assert check.rotation.verdict == "does not fit"  # fitted at the estimated offset
+    [line] = check.warnings()
+    assert line.startswith("input.imu_rotation [0, 0, 0, 1] does not fit")
 
 
 def test_a_configured_offset_counts_towards_the_estimate(rough: Motion) -> None:
@@ -151,3 +161,18 @@ def test_gravity_speaks_where_the_gyro_cannot(flat: Motion) -> None:
         "the first scan, which fits [0.7071, 0, 0, 0.7071] (90° about x); set "
         "input.imu_rotation: [0.7071, 0, 0, 0.7071]"
     ]
+
+
+def test_halves_that_disagree_keep_the_offset_off_the_console(rough: Motion) -> None:
+    """A clock that jumps by 15 ms halfway: neither offset fits the whole drive."""
+    jump = np.where(rough.imu_stamps < rough.imu_stamps[-1] / 2, 0.015, 0.0)
+    stamps = rough.imu_stamps + jump
+    keep = np.r_[True, np.diff(stamps) > 0]  # the samples the jump overlaps are dropped
+    gyro = QUARTER_TURN_X.inv().apply(rough.gyro[keep])
+    check = check_setup(
+        rough.scan_stamps, rough.registered, stamps[keep], gyro, None, None, QUARTER_TURN_X
+    )
+    first, second = check.time_offset.halves
+    assert first == pytest.approx(-0.015, abs=1e-3) and second == pytest.approx(0.0, abs=1e-3)
+    assert not check.time_offset.consistent
+    assert check.warnings() == []
