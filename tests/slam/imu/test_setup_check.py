@@ -9,6 +9,8 @@ from scipy.spatial.transform import Rotation
 
 from slam.geometry.axis_rotations import angle_between, format_quaternion
 from slam.imu.setup_check import check_gravity, check_setup
+from slam.imu.time_offset import apply_imu_time_offset
+from slam.io.records import ImuSample, Scan
 from tests.slam.imu.synthetic_motion import Motion, synthetic_motion
 
 HALF_TURN_Z = Rotation.from_euler("z", 180, degrees=True)
@@ -176,3 +178,11 @@ def test_halves_that_disagree_keep_the_offset_off_the_console(rough: Motion) -> 
     assert first == pytest.approx(-0.015, abs=1e-3) and second == pytest.approx(0.0, abs=1e-3)
     assert not check.time_offset.consistent
     assert check.warnings() == []
+
+
+def test_the_configured_offset_moves_imu_stamps_only() -> None:
+    imu = ImuSample(10.0, np.zeros(3), np.array([0.0, 0.0, 9.8]))
+    scan = Scan(10.0, np.zeros((1, 3)))
+    moved = list(apply_imu_time_offset([imu, scan], -0.015))
+    assert moved[0].stamp == pytest.approx(9.985) and moved[1].stamp == 10.0
+    assert imu.stamp == 10.0  # the record read stays as it was
