@@ -55,6 +55,11 @@ class InputAdvanced(BaseModel):
         description="s of accelerometer readings averaged to measure gravity: its direction for "
         "each scan, its magnitude before the first (unless imu.advanced.gravity)",
     )
+    imu_time_offset: float = Field(
+        default=0.0,
+        description="s added to every IMU stamp to put it on the LiDAR's clock (run.json's "
+        "setup_checks estimate it)",
+    )
     kitti_azimuth_time: bool = Field(
         default=True, description="KITTI: derive per-point time from the azimuth of the sweep"
     )
