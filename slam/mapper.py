@@ -204,7 +204,9 @@ class _FrontEndPass:
             counts["out_of_order_scans"] += 1  # later than the reorder window: skipped
             return
         t0 = time.perf_counter()
-        step = self.odometry.register(scan, self._predicted(stamp), len(self.stamps) == 1)
+        step = self.odometry.register(
+            scan, self._predicted(stamp), len(self.stamps) == 1, self._turning(stamp)
+        )
         t1 = time.perf_counter()
         if not len(step.points):  # registered by the motion alone
             counts["out_of_range_scans"] += 1
@@ -225,6 +227,12 @@ class _FrontEndPass:
             self._release()
         self.seconds["odometry"] += t1 - t0
         self.seconds["submaps"] += time.perf_counter() - t1
+
+    def _turning(self, stamp: float) -> Callable[[np.ndarray], np.ndarray] | None:
+        """The gyro's rotations within the sweep, for deskewing, where the IMU covers it."""
+        if not self.config.odometry.advanced.imu_deskew or not self.stamps or not len(self.imu):
+            return None
+        return self.prediction.turning(stamp)
 
     def _predicted(self, stamp: float) -> np.ndarray | None:
         """The IMU's motion since the last scan; for the first step only its rotation (no

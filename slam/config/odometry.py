@@ -103,6 +103,11 @@ class OdometryAdvanced(BaseModel):
         description="with an IMU, its motion since the last scan is the registration's initial "
         "guess, deskew motion and motion prior (else, and without an IMU, constant velocity)",
     )
+    imu_deskew: bool = Field(
+        default=True,
+        description="with an IMU, each point's rotation is deskewed by the gyro's rotation at its "
+        "instant (the translation by the predicted motion), not a constant twist over the sweep",
+    )
     nonholonomic: bool = Field(
         default=True,
         description="a wheeled vehicle: the predicted motion (guess, deskew, motion prior) moves "

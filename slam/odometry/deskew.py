@@ -10,6 +10,8 @@ the motion of the time that actually separates it from the pose's instant.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 from numba import njit, prange
 
@@ -28,6 +30,33 @@ def deskew(
     u = np.linalg.solve(_left_jacobian(omega), motion[:3, 3])  # translation part of the twist
     scale = (np.asarray(times, dtype=np.float64) - reference) / duration  # <= 0 up to the pose
     return _moved(np.ascontiguousarray(points, dtype=np.float64), scale, omega, u)
+
+
+ROTATION_STEP = 5e-4  # s: points this close in time share one measured rotation
+
+
+def deskew_turned(
+    points: np.ndarray,
+    times: np.ndarray,
+    reference: float,
+    duration: float,
+    motion: np.ndarray,
+    turning: Callable[[np.ndarray], np.ndarray],
+) -> np.ndarray:
+    """As `deskew`, but each point turned by the measured rotation of its instant: `turning`
+    gives, for instants (B,) on the points' clock, the rotations (B, 3, 3) from the sensor frame
+    then into the frame at `reference`. On rough ground the sensor shakes at several hertz, and
+    a constant twist over a sweep leaves centimetres of distortion at range; a gyro at 200 Hz
+    sees the shaking. The translation stays the constant twist's."""
+    if duration <= 0:
+        raise ValueError(f"deskew: the motion's duration must be positive, not {duration}")
+    omega = so3_log(np.ascontiguousarray(motion[:3, :3], dtype=np.float64))
+    u = np.linalg.solve(_left_jacobian(omega), motion[:3, 3])
+    offset = np.asarray(times, dtype=np.float64) - reference
+    steps, which = np.unique(np.round(offset / ROTATION_STEP).astype(np.int64), return_inverse=True)
+    rotations = turning(reference + steps * ROTATION_STEP)
+    turned = np.einsum("nij,nj->ni", rotations[which], points)
+    return turned + (offset / duration)[:, None] * u
 
 
 def _left_jacobian(omega: np.ndarray) -> np.ndarray:

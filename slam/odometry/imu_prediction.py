@@ -20,6 +20,8 @@ from the same residual, critically damped.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import gtsam
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -134,6 +136,31 @@ class ImuMotionPrediction:
             moved = self.velocity * dt + 0.5 * acceleration * dt**2
             motion[:3, 3] = pose0[:3, :3].T @ moved + pim.deltaPij()
         return motion
+
+    def turning(self, reference: float) -> Callable[[np.ndarray], np.ndarray] | None:
+        """The gyro's rotations from the sensor frame at given instants into the frame at
+        `reference` (bias-corrected, each rate held until the next sample), for deskewing; None
+        where the IMU does not reach `reference` or has no sample before it."""
+        stamps = self.track.stamps
+        if not len(stamps) or stamps[-1] < reference or stamps[0] >= reference:
+            return None
+
+        def rotations(instants: np.ndarray) -> np.ndarray:
+            start = float(min(instants.min(), reference))
+            lo = max(int(np.searchsorted(stamps, start, side="right")) - 1, 0)
+            hi = int(np.searchsorted(stamps, reference, side="left"))
+            near = stamps[lo : hi + 1]
+            rates = (self.track.gyro[lo : hi + 1] - self.gyro_bias) @ self.to_imu  # LiDAR frame
+            knots = np.unique(np.clip(np.r_[near, reference, instants], start, reference))
+            held = rates[np.clip(np.searchsorted(near, knots[:-1], side="right") - 1, 0, None)]
+            steps = Rotation.from_rotvec(held * np.diff(knots)[:, None]).inv().as_matrix()
+            back = np.empty((knots.size, 3, 3))  # from each knot's frame into the reference's
+            back[-1] = np.eye(3)
+            for k in range(knots.size - 2, -1, -1):
+                back[k] = back[k + 1] @ steps[k]
+            return back[np.searchsorted(knots, np.clip(instants, start, reference))]
+
+        return rotations
 
     def _learn_gyro_bias(
         self, pim: gtsam.PreintegratedCombinedMeasurements, registered: np.ndarray, dt: float

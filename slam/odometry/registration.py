@@ -14,6 +14,7 @@ trajectory ~0.1 s late.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numba
@@ -26,7 +27,7 @@ from slam.geometry.voxel_hash import first_in_voxel
 from slam.io.records import Scan
 from slam.odometry.coarse_icp import CoarseIcp
 from slam.odometry.degeneracy import local_hessian, per_point
-from slam.odometry.deskew import deskew
+from slam.odometry.deskew import deskew, deskew_turned
 from slam.odometry.forward_axis import ForwardAxis
 from slam.odometry.gaussian_map import GaussianMap, MotionPrior
 
@@ -88,12 +89,18 @@ class Odometry:
         return float(scan.sweep_start + 0.5 * self.sweep_period)
 
     def register(
-        self, scan: Scan, prediction: np.ndarray | None = None, rotation_only: bool = False
+        self,
+        scan: Scan,
+        prediction: np.ndarray | None = None,
+        rotation_only: bool = False,
+        turning: Callable[[np.ndarray], np.ndarray] | None = None,
     ) -> OdometryStep:
         """Register the next scan; `prediction` (the IMU's motion since the last scan, in the
         sensor frame) replaces the constant-velocity guess, for matching and deskewing.
         `rotation_only`: only its rotation is known (the first step: no velocity yet), so the
-        refinement is held to the gyro's rotation and its translation is left to the scan."""
+        refinement is held to the gyro's rotation and its translation is left to the scan.
+        `turning`: the gyro's rotations from instants (bag clock) into the frame at the pose's
+        instant, which deskew each point's rotation instead of the constant twist."""
         points, intensity, times = self._cropped(scan)
         if points.shape[0] < self.config.advanced.min_points:  # nothing to match: keep moving
             self.pose = self.pose @ self._step
@@ -108,9 +115,14 @@ class Odometry:
         if timed and self._last_stamp is not None and stamp > self._last_stamp:
             # ours, on the true time scale (slam/odometry/deskew.py); KISS-ICP gets no times and so
             # leaves the points as they are
-            reference = stamp - float(scan.sweep_start)
-            duration = stamp - self._last_stamp
-            points = deskew(points, times, reference, duration, motion)
+            start = float(scan.sweep_start)
+            reference, duration = stamp - start, stamp - self._last_stamp
+            if turning is None:
+                points = deskew(points, times, reference, duration, motion)
+            else:
+                points = deskew_turned(
+                    points, times, reference, duration, motion, lambda t: turning(t + start)
+                )
         self._last_stamp = stamp
         match = self.coarse.match(points, motion)
         deskewed = match.frame
