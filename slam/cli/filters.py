@@ -20,6 +20,7 @@ from slam.cli.progress import progress_bar
 from slam.config.input import InputConfig
 from slam.errors import SlamError
 from slam.io.bag_source import BagSource, decode_imu
+from slam.io.extrinsics import mounted_input
 from slam.io.gravity import GravityTracker, attach_gravity
 from slam.io.kitti import KittiSource
 from slam.io.open_source import open_source
@@ -101,7 +102,7 @@ def filter_bag(
       slam filter run/ run_f/ --filter crop,voxel --config my_filters.yaml
     """
     chain = _chain(names, config)
-    input_config = InputConfig(scan_topic=scan_topic)
+    input_config = mounted_input(InputConfig(scan_topic=scan_topic), [bag_in])
     inputs = [bag_in, *([config] if config is not None and config.exists() else [])]
     with (
         output(bag_out, "filter", inputs, force, kind="path") as staging,
@@ -167,7 +168,7 @@ def score_filter(
       slam score-filter kitti/sequences/08 --filter ransac_ground
     """
     chain = _chain(names, config)
-    with open_source([data], InputConfig(scan_topic=scan_topic)) as source:
+    with open_source([data], mounted_input(InputConfig(scan_topic=scan_topic), [data])) as source:
         if isinstance(source, KittiSource):
             label_dir = source.path / "labels"
             files = sorted(label_dir.glob("*.label"))

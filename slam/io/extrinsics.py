@@ -15,7 +15,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from slam.config import SlamConfig
-from slam.config.input import IDENTITY_ROTATION
+from slam.config.input import IDENTITY_ROTATION, InputConfig
 from slam.io.bag_source import BagSource
 from slam.io.bag_tf import BagMounting, read_bag_mounting
 from slam.io.open_source import open_source
@@ -94,6 +94,15 @@ def resolve_extrinsics(config: SlamConfig, paths: list[Path]) -> Extrinsics:
         for kind, name in (mounting.frames.items() if mounting is not None else ())
     }
     return Extrinsics(rotation, translation, lever, frames, warnings)
+
+
+def mounted_input(config: InputConfig, paths: list[Path]) -> InputConfig:
+    """The input config with input.imu_rotation taken from the bag where it is null, for the
+    commands that level filters by the IMU's gravity without mapping (`slam filter`,
+    `slam score-filter`)."""
+    full = SlamConfig(input=config)
+    resolve_extrinsics(full, paths)
+    return full.input
 
 
 def _bag_mounting(config: SlamConfig, paths: list[Path]) -> BagMounting | None:

@@ -11,8 +11,9 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from slam.config import SlamConfig
+from slam.config.input import InputConfig
 from slam.io.bag_writer import BagWriter
-from slam.io.extrinsics import resolve_extrinsics
+from slam.io.extrinsics import mounted_input, resolve_extrinsics
 from slam.io.records import ImuSample
 from slam.io.tf_tree import FrameTransform, TfChainError, TfTree
 from slam.sim.config import SimConfig
@@ -129,3 +130,13 @@ def test_a_rotated_imu_maps_from_tf_static_alone(mounted_bag: Path, tmp_path: Pa
     assert (Rotation.from_quat(rotation["value"]).inv() * OUSTER_IMU).magnitude() < 1e-6
     assert report["imu"]["factors"] >= 2
     assert np.linalg.norm(report["imu"]["final_bias"]["accelerometer"]) < 0.1
+
+
+def test_the_filter_commands_level_with_the_bags_imu_rotation(mounted_bag: Path) -> None:
+    """`slam filter` and `slam score-filter` read no SlamConfig, but their gravity must still
+    turn the IMU's readings by the mounting on /tf_static."""
+    resolved = mounted_input(InputConfig(), [mounted_bag])
+    turn = Rotation.from_quat(resolved.imu_rotation) * OUSTER_IMU.inv()
+    assert turn.magnitude() < 1e-6
+    kept = mounted_input(InputConfig(imu_rotation=(0.0, 0.0, 0.0, 1.0)), [mounted_bag])
+    assert kept.imu_rotation == (0.0, 0.0, 0.0, 1.0)  # a configured rotation wins
