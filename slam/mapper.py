@@ -10,22 +10,28 @@ import time
 from collections.abc import Callable
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from frontends.base import subset_scan
 from frontends.chain import FilterChain
 from slam.config import SlamConfig
+from slam.config.input import IDENTITY_ROTATION
 from slam.gnss.dropout import GnssDropout
 from slam.graph.solve import FrontEnd, MapperResult, solve
 from slam.graph.submaps import SubmapBuilder
 from slam.imu.preintegration import ImuTrack
+from slam.imu.setup_check import SetupCheck, check_setup
+from slam.imu.time_offset import apply_imu_time_offset
 from slam.io.gravity import attach_gravity
 from slam.io.imu_screen import require_imu, skip_nonfinite_imu
 from slam.io.records import GnssFix, ImuSample, Scan
 from slam.io.scan_gaps import scan_gaps
 from slam.io.source import Source
 from slam.odometry.imu_prediction import ImuMotionPrediction
-from slam.odometry.registration import Odometry
+from slam.odometry.registration import Odometry, OdometryStep
 from slam.odometry.scan_usability import RangeSpan, too_few_scans
+
+FIRST_SCAN_REALIGNED_AFTER = 10  # scans: scan 0 is aligned again on the map they have built
 
 __all__ = ["Mapper", "MapperResult"]
 
@@ -84,9 +90,14 @@ class Mapper:
         kinds = ["scan", "imu"] + (["gnss"] if read_gnss else [])
         total = _scan_total(source)
         records = attach_gravity(
-            skip_nonfinite_imu(source.records(kinds), counts), self.config.input
+            apply_imu_time_offset(
+                skip_nonfinite_imu(source.records(kinds), counts),
+                self.config.input.advanced.imu_time_offset,
+            ),
+            self.config.input,
         )
         pending: Scan | None = None  # held until the IMU has passed its end (read on)
+        first: Scan | None = None  # the first with gravity, unfiltered: the ground check's
         clock = time.perf_counter()
         for record in records:
             self.seconds["read"] += time.perf_counter() - clock
@@ -97,6 +108,8 @@ class Mapper:
             elif isinstance(record, Scan):
                 if counts["scans"] == self.config.input.max_scans:
                     break
+                if first is None or (first.gravity is None and record.gravity is not None):
+                    first = record
                 scan = self._filtered(record, counts)
                 if scan is not None:
                     if pending is not None:
@@ -123,9 +136,27 @@ class Mapper:
         counts["late_records"] = source.stats.late
         counts["bad_time_scans"] = source.stats.bad_time_scans
         front_end = front.finish(fixes, counts)
+        t0 = time.perf_counter()
+        front_end.setup = self._setup_check(front_end, first)
+        self.seconds["setup_checks"] = time.perf_counter() - t0
         front_end.seconds = dict(self.seconds)
         front_end.source_format = source.format
         return front_end
+
+    def _setup_check(self, front: FrontEnd, first: Scan | None) -> SetupCheck | None:
+        """The IMU set-up checks on the registered rotations; None without IMU samples."""
+        if front.imu is None or len(front.imu) < 2:
+            return None
+        return check_setup(
+            front.stamps,
+            Rotation.from_matrix(front.odometry[:, :3, :3]),
+            front.imu.stamps,
+            front.imu.gyro,
+            first.gravity if first is not None else None,
+            first.points if first is not None else None,
+            Rotation.from_quat(self.config.input.imu_rotation or IDENTITY_ROTATION),
+            self.config.input.advanced.imu_time_offset,
+        )
 
     def _filtered(self, scan: Scan, counts: dict[str, int]) -> Scan | None:
         counts["scans"] += 1
@@ -158,6 +189,14 @@ class _FrontEndPass:
         self.gravity: np.ndarray | None = None
         self.predicted = 0
         self.out_of_range = RangeSpan()  # what the scans without points in range hold
+        self._held: list[OdometryStep] = []  # registered, not yet in a submap
+
+    def _release(self) -> None:
+        """The held scans into the submaps, with their poses as they stand."""
+        first = len(self.stamps) - len(self._held)
+        for k, step in enumerate(self._held, start=first):
+            self.submaps.add(k, self.poses[k], step.points, step.intensity)
+        self._held = []
 
     def register(self, scan: Scan, counts: dict[str, int]) -> None:
         stamp = self.odometry.pose_stamp(scan)
@@ -165,7 +204,9 @@ class _FrontEndPass:
             counts["out_of_order_scans"] += 1  # later than the reorder window: skipped
             return
         t0 = time.perf_counter()
-        step = self.odometry.register(scan, self._predicted(stamp), len(self.stamps) == 1)
+        step = self.odometry.register(
+            scan, self._predicted(stamp), len(self.stamps) == 1, self._turning(stamp)
+        )
         t1 = time.perf_counter()
         if not len(step.points):  # registered by the motion alone
             counts["out_of_range_scans"] += 1
@@ -175,12 +216,23 @@ class _FrontEndPass:
             self.prediction.level(scan.gravity, step.stamp)
         if self.stamps and len(self.imu):
             self.prediction.update(self.stamps[-1], step.stamp, self.poses[-1], step.pose)
-        self.submaps.add(len(self.stamps), step.pose, step.points, step.intensity)
         self.stamps.append(step.stamp)
         self.poses.append(step.pose)
         self.hessians.append(step.hessian)
+        self._held.append(step)
+        if len(self.stamps) == FIRST_SCAN_REALIGNED_AFTER:
+            self.poses[0] = self.odometry.realigned_first(self.poses[0])
+            self._release()
+        elif len(self.stamps) > FIRST_SCAN_REALIGNED_AFTER:
+            self._release()
         self.seconds["odometry"] += t1 - t0
         self.seconds["submaps"] += time.perf_counter() - t1
+
+    def _turning(self, stamp: float) -> Callable[[np.ndarray], np.ndarray] | None:
+        """The gyro's rotations within the sweep, for deskewing, where the IMU covers it."""
+        if not self.config.odometry.advanced.imu_deskew or not self.stamps or not len(self.imu):
+            return None
+        return self.prediction.turning(stamp)
 
     def _predicted(self, stamp: float) -> np.ndarray | None:
         """The IMU's motion since the last scan; for the first step only its rotation (no
@@ -196,6 +248,7 @@ class _FrontEndPass:
         return motion
 
     def finish(self, fixes: list[GnssFix], counts: dict[str, int]) -> FrontEnd:
+        self._release()
         counts["imu_predicted_scans"] = self.predicted
         counts["kiss_icp_jumps"] = self.odometry.jumps
         return FrontEnd(

@@ -8,6 +8,8 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from slam.config.section import ADVANCED, Section
 
+IDENTITY_ROTATION = (0.0, 0.0, 0.0, 1.0)
+
 
 class TimeFieldConfig(BaseModel):
     """An explicit per-point time field, for clouds whose driver we do not recognise."""
@@ -53,6 +55,11 @@ class InputAdvanced(BaseModel):
         description="s of accelerometer readings averaged to measure gravity: its direction for "
         "each scan, its magnitude before the first (unless imu.advanced.gravity)",
     )
+    imu_time_offset: float = Field(
+        default=0.0,
+        description="s added to every IMU stamp to put it on the LiDAR's clock (run.json's "
+        "setup_checks estimate it)",
+    )
     kitti_azimuth_time: bool = Field(
         default=True, description="KITTI: derive per-point time from the azimuth of the sweep"
     )
@@ -78,9 +85,10 @@ class InputConfig(Section):
         "time (for a driver whose header stamps go backwards or repeat; a sweep then ends at "
         "its record time, and each topic is as late as it was recorded)",
     )
-    imu_rotation: tuple[float, float, float, float] = Field(
-        default=(0.0, 0.0, 0.0, 1.0),
-        description="IMU frame to LiDAR frame rotation, quaternion x, y, z, w",
+    imu_rotation: tuple[float, float, float, float] | None = Field(
+        default=None,
+        description="IMU frame to LiDAR frame rotation, quaternion x, y, z, w; null = the bag's "
+        "/tf_static, a simulator's meta.json, else aligned (identity)",
     )
     max_scans: int | None = Field(
         default=None, ge=2, description="stop after this many scans (a quick look at a long bag)"

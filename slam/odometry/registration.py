@@ -14,6 +14,7 @@ trajectory ~0.1 s late.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numba
@@ -26,7 +27,7 @@ from slam.geometry.voxel_hash import first_in_voxel
 from slam.io.records import Scan
 from slam.odometry.coarse_icp import CoarseIcp
 from slam.odometry.degeneracy import local_hessian, per_point
-from slam.odometry.deskew import deskew
+from slam.odometry.deskew import deskew, deskew_turned
 from slam.odometry.forward_axis import ForwardAxis
 from slam.odometry.gaussian_map import GaussianMap, MotionPrior
 
@@ -78,6 +79,7 @@ class Odometry:
         self.forward = ForwardAxis(knobs.forward_axis, knobs.wheel_origin)
         self._last_stamp: float | None = None  # the previous pose's instant
         self.jumps = 0  # scans whose KISS-ICP step was replaced by the prediction
+        self._first_sample: np.ndarray | None = None  # scan 0's refinement sample, sensor frame
 
     def pose_stamp(self, scan: Scan) -> float:
         """The instant the registered pose describes: the latest point when points are timed
@@ -87,12 +89,18 @@ class Odometry:
         return float(scan.sweep_start + 0.5 * self.sweep_period)
 
     def register(
-        self, scan: Scan, prediction: np.ndarray | None = None, rotation_only: bool = False
+        self,
+        scan: Scan,
+        prediction: np.ndarray | None = None,
+        rotation_only: bool = False,
+        turning: Callable[[np.ndarray], np.ndarray] | None = None,
     ) -> OdometryStep:
         """Register the next scan; `prediction` (the IMU's motion since the last scan, in the
         sensor frame) replaces the constant-velocity guess, for matching and deskewing.
         `rotation_only`: only its rotation is known (the first step: no velocity yet), so the
-        refinement is held to the gyro's rotation and its translation is left to the scan."""
+        refinement is held to the gyro's rotation and its translation is left to the scan.
+        `turning`: the gyro's rotations from instants (bag clock) into the frame at the pose's
+        instant, which deskew each point's rotation instead of the constant twist."""
         points, intensity, times = self._cropped(scan)
         if points.shape[0] < self.config.advanced.min_points:  # nothing to match: keep moving
             self.pose = self.pose @ self._step
@@ -107,9 +115,14 @@ class Odometry:
         if timed and self._last_stamp is not None and stamp > self._last_stamp:
             # ours, on the true time scale (slam/odometry/deskew.py); KISS-ICP gets no times and so
             # leaves the points as they are
-            reference = stamp - float(scan.sweep_start)
-            duration = stamp - self._last_stamp
-            points = deskew(points, times, reference, duration, motion)
+            start = float(scan.sweep_start)
+            reference, duration = stamp - start, stamp - self._last_stamp
+            if turning is None:
+                points = deskew(points, times, reference, duration, motion)
+            else:
+                points = deskew_turned(
+                    points, times, reference, duration, motion, lambda t: turning(t + start)
+                )
         self._last_stamp = stamp
         match = self.coarse.match(points, motion)
         deskewed = match.frame
@@ -127,8 +140,10 @@ class Odometry:
         hessian = None
         c = self.config.advanced
         if c.refine:
-            if len(self.gaussians):
-                sample = _at_most(deskewed, c.refine_sample, c.refine_points)
+            sample = _at_most(deskewed, c.refine_sample, c.refine_points)
+            if not len(self.gaussians):
+                self._first_sample = sample
+            else:
                 alignment = self.gaussians.align(
                     sample,
                     self.pose,
@@ -144,6 +159,18 @@ class Odometry:
             self.forward.observe(self._step)
         self.steps += 1
         return OdometryStep(stamp, self.pose.copy(), deskewed, intensity, hessian)
+
+    def realigned_first(self, first_pose: np.ndarray) -> np.ndarray:
+        """Scan 0's pose aligned again, against the map the scans after it have built: the first
+        steps match a map of one sweep, so on swaying vegetation scan 0 sits centimetres and a
+        few tenths of a degree off the rest, and a known start pose (scan 0's) tilts the whole
+        trajectory by that much."""
+        if self._first_sample is None or not len(self.gaussians):
+            return first_pose
+        c = self.config.advanced
+        return self.gaussians.align(
+            self._first_sample, first_pose, c.refine_iterations, c.refine_kernel
+        ).pose
 
     def _jumped(self, step: np.ndarray, guess: np.ndarray, rotation_only: bool) -> bool:
         """Whether KISS-ICP's step left the predicted one by more than jump_sigmas of the

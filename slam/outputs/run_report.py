@@ -7,6 +7,7 @@ from typing import Any
 
 from slam.config import SlamConfig
 from slam.gnss.dropout import GnssDropout
+from slam.io.extrinsics import Extrinsics
 from slam.mapper import MapperResult
 from slam.odometry.degeneracy import degeneracy_summary
 from slam.outputs.gnss_used import GNSS_USED
@@ -21,6 +22,7 @@ def run_report(
     filters: list[dict[str, Any]],
     dropout: GnssDropout,
     wall: float,
+    extrinsics: Extrinsics,
 ) -> dict[str, Any]:
     duration = float(result.stamps[-1] - result.stamps[0])
     gnss = result.gnss.summary() if result.gnss is not None else {"fixes": 0, "used": 0}
@@ -32,7 +34,10 @@ def run_report(
         "frame": result.frame,
         "origin": result.origin,
         "counts": result.counts,
-        "warnings": input_warnings(result.counts, gnss, config),
+        "warnings": input_warnings(result.counts, gnss, config)
+        + extrinsics.warnings
+        + (result.setup.warnings() if result.setup is not None else []),
+        "extrinsics": extrinsics.report(),
         "filters": filters,
         "gnss": {
             "enabled": config.gnss.enabled,
@@ -54,6 +59,7 @@ def run_report(
         ),
         "loops": result.loops.summary() if result.loops is not None else None,
         "imu": result.imu.summary(result.solution) if result.imu is not None else None,
+        "setup_checks": result.setup.summary() if result.setup is not None else None,
         "seconds": {**result.seconds, "wall_before_outputs": wall},
         "data_seconds": duration,
         "real_time_factor": wall / duration if duration > 0 else None,
