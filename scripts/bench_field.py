@@ -249,7 +249,7 @@ def imu_checks(bench: Bench) -> None:
 def imu_time_offset(report: dict) -> float | None:
     """The run's estimate of how late the IMU's stamps are, in seconds."""
     check = (report.get("setup_checks") or {}).get("imu_time_offset") or {}
-    value = check.get("offset_s")
+    value = check.get("estimated")
     return None if value is None else float(value)
 
 
