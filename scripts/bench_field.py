@@ -47,6 +47,11 @@ SIMULATIONS = {  # name: (simulator preset, extra `slam simulate` flags)
     "hillside high, IMU 15 ms late": ("field_high", []),  # and imu.time_offset: 0.015
     "row high": ("row_high", []),
 }
+WRONG_ROTATIONS = {  # a configured input.imu_rotation (x, y, z, w) that the IMU is not mounted by
+    "90° about z": [0.0, 0.0, 0.7071068, 0.7071068],
+    "180° about z": [0.0, 0.0, 0.0, 1.0],  # the Ouster's IMU, taken as aligned with the LiDAR
+    "180° about x": [1.0, 0.0, 0.0, 0.0],
+}
 IMU_LATE = 0.015  # s, the simulated IMU time offset
 OFFSET_TOLERANCE = 0.002  # s
 CROWD_COST = 0.10  # the crowd may cost this fraction of the same drive's mean without it
@@ -219,10 +224,7 @@ def imu_checks(bench: Bench) -> None:
     if not bench.args.checks:
         return
     sim = "hillside high"
-    for label, quat in (
-        ("90° about z", [0.0, 0.0, 0.7071068, 0.7071068]),
-        ("180° about x", [1.0, 0.0, 0.0, 0.0]),
-    ):
+    for label, quat in WRONG_ROTATIONS.items():
         config = bench.args.out / f"wrong_rotation_{_slug(label)}.yaml"
         config.write_text(yaml.safe_dump({"input": {"imu_rotation": quat, "max_scans": 900}}))
         out = bench.args.out / f"wrong_rotation_{_slug(label)}"
@@ -230,7 +232,7 @@ def imu_checks(bench: Bench) -> None:
             [*SLAM, "run", str(bench.bag(sim)), "--out", str(out), "--no-gnss", "--config", str(config)],
             cwd=ROOT, capture_output=True, text=True, check=True,
         )  # fmt: skip
-        lines = [line for line in done.stderr.splitlines() if "input.imu_rotation" in line]
+        lines = [line for line in done.stderr.splitlines() if "does not fit" in line]
         print(
             f"imu_rotation wrong by {label}: "
             + (f"reported: {lines[0].strip()}" if lines else "NOT reported")
