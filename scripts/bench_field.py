@@ -7,7 +7,7 @@ corridors and back over the start, the IMU turned 180° in the housing and the a
 both published on /tf_static and read from there (no extrinsics in the config). The start pose is
 known where there is no GNSS (`--align start`).
 
-    .venv/bin/python scripts/bench_field.py --out /tmp/bench_field         # about 90 minutes
+    .venv/bin/python scripts/bench_field.py --out /tmp/bench_field  # ~2 hours, ~45 GB of bags
     .venv/bin/python scripts/bench_field.py --out /tmp/bench_field --cases "hillside high, no GNSS"
     .venv/bin/python scripts/bench_field.py --out /tmp/seed7 --seed 7      # drives not tuned on
 """
@@ -43,8 +43,12 @@ SIMULATIONS = {  # name: (simulator preset, extra `slam simulate` flags)
     "hillside low": ("field_low", []),
     "hillside high, 32x512": ("field_high", ["--beams", "32", "--columns", "512"]),
     "hillside low, crowd": ("field_low", ["--walkers", "4", "--vehicles", "1"]),
-    "hillside high, 2 m/s 20 Hz": ("field_high", ["--speed", "2", "--rate", "20"]),
-    "hillside high, IMU 15 ms late": ("field_high", []),  # and imu.time_offset: 0.015
+    "hillside high, 2 m/s 20 Hz": (
+        "field_high",
+        ["--speed", "2", "--rate", "20", "--columns", "512"],
+    ),
+    # its first 100 s, with imu.time_offset: 0.015 (two corridors, four spins)
+    "hillside high, IMU 15 ms late": ("field_high", ["--seconds", "100"]),
     "row high": ("row_high", []),
 }
 WRONG_ROTATIONS = {  # a configured input.imu_rotation (x, y, z, w) that the IMU is not mounted by
