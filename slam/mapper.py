@@ -17,6 +17,7 @@ from frontends.chain import FilterChain
 from slam.config import SlamConfig
 from slam.config.input import IDENTITY_ROTATION
 from slam.gnss.dropout import GnssDropout
+from slam.gnss.lever_check import check_lever_arm
 from slam.graph.solve import FrontEnd, MapperResult, solve
 from slam.graph.submaps import SubmapBuilder
 from slam.imu.preintegration import ImuTrack
@@ -63,6 +64,9 @@ class Mapper:
         closure candidates verified after the first solve."""
         front = self.front_end(source, progress, read_gnss=self.config.gnss.enabled)
         result = solve(front, self.config, self.dropout, loop_progress)
+        if result.gnss is not None:
+            lever = self.config.gnss.lever_arm or (0.0, 0.0, 0.0)
+            result.lever = check_lever_arm(result.odometry, result.gnss.measurements, lever)
         result.seconds = {**self.seconds, **result.seconds}
         return result
 

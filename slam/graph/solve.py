@@ -18,6 +18,7 @@ import numpy as np
 from slam.config import SlamConfig
 from slam.gnss.dropout import GnssDropout
 from slam.gnss.fixes import GnssSelection, select_fixes
+from slam.gnss.lever_check import LeverCheck
 from slam.graph.placement import enu_alignment, level_transform
 from slam.graph.pose_graph import PoseGraph, Solution
 from slam.graph.submaps import Submap
@@ -66,6 +67,7 @@ class MapperResult:
     counts: dict[str, int] = field(default_factory=dict)
     seconds: dict[str, float] = field(default_factory=dict)
     setup: SetupCheck | None = None
+    lever: LeverCheck | None = None  # the fixes' check of gnss.lever_arm, where GNSS was read
 
     @property
     def origin(self) -> tuple[float, float, float] | None:

@@ -36,7 +36,8 @@ def run_report(
         "counts": result.counts,
         "warnings": input_warnings(result.counts, gnss, config)
         + extrinsics.warnings
-        + (result.setup.warnings() if result.setup is not None else []),
+        + (result.setup.warnings() if result.setup is not None else [])
+        + (result.lever.warnings() if result.lever is not None else []),
         "extrinsics": extrinsics.report(),
         "filters": filters,
         "gnss": {
@@ -59,9 +60,17 @@ def run_report(
         ),
         "loops": result.loops.summary() if result.loops is not None else None,
         "imu": result.imu.summary(result.solution) if result.imu is not None else None,
-        "setup_checks": result.setup.summary() if result.setup is not None else None,
+        "setup_checks": _setup_checks(result),
         "seconds": {**result.seconds, "wall_before_outputs": wall},
         "data_seconds": duration,
         "real_time_factor": wall / duration if duration > 0 else None,
         "scans_per_second": result.counts["nodes"] / wall if wall > 0 else None,
     }
+
+
+def _setup_checks(result: MapperResult) -> dict[str, Any] | None:
+    """The IMU's checks and the lever arm's, where there were any."""
+    checks = result.setup.summary() if result.setup is not None else {}
+    if result.lever is not None:
+        checks["gnss_lever_arm"] = result.lever.summary()
+    return checks or None
