@@ -113,7 +113,8 @@ def _heading_span(rotations: np.ndarray) -> float:
 @dataclass
 class _Fit:
     correction: np.ndarray  # (len(axes),)
-    covariance: np.ndarray  # (len(axes), len(axes))
+    information: np.ndarray  # (len(axes), len(axes)), unscaled
+    covariance: np.ndarray  # (len(axes), len(axes)), inf where the information is singular
     explained: float  # m RMS of the correction's heading-dependent part
 
 
@@ -143,7 +144,7 @@ def _fit(residuals: np.ndarray, rotations: np.ndarray, basis: np.ndarray, axes: 
         covariance = np.full((len(axes), len(axes)), np.inf)
     else:
         covariance = np.linalg.inv(information) * variance
-    return _Fit(correction, covariance, explained)
+    return _Fit(correction, information, covariance, explained)
 
 
 def check_lever_arm(
@@ -163,12 +164,15 @@ def check_lever_arm(
     residuals = enu - antenna_positions(odometry, configured, measurements)
     basis = _offset_basis(np.array([m.stamp for m in measurements]))
     axes = [0, 1, 2]
-    while axes:
+    while axes:  # the least certain axis left out until the others are certain
         fit = _fit(residuals, rotations, basis, axes)
         sigma = np.sqrt(np.diag(fit.covariance))
-        worst = int(np.argmax(sigma))
-        if sigma[worst] <= MAX_SIGMA:
-            break
+        if np.all(np.isfinite(sigma)):
+            worst = int(np.argmax(sigma))
+            if sigma[worst] <= MAX_SIGMA:
+                break
+        else:  # singular: the axis the offset leaves least of
+            worst = int(np.argmin(np.diag(fit.information)))
         axes.pop(worst)
     if not axes:
         return out
