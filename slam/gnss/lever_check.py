@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from scipy import sparse
 
 from slam.gnss.fixes import GnssMeasurement
 from slam.graph.placement import antenna_positions
@@ -119,27 +120,27 @@ class _Fit:
 
 
 def _fit(residuals: np.ndarray, rotations: np.ndarray, basis: np.ndarray, axes: list[int]) -> _Fit:
-    """Least squares on residual ≈ offset(t) + R d_axes; the covariance from the fit's own scatter,
-    inflated for its correlation from fix to fix (odometry drift and receiver errors are slow)."""
-    m, k = basis.shape
-    offset = np.kron(basis, np.eye(3))  # (3M, 3K): rows fix-major, columns knot-major
+    """Least squares on residual ≈ offset(t) + R d_axes, solved as the offset's fit and then `d`'s
+    on what the offset leaves (the offset is sparse: an hour of fixes stays cheap). The covariance
+    comes from the fit's own scatter, inflated for its correlation from fix to fix (odometry drift
+    and receiver errors are slow)."""
+    m = basis.shape[0]
+    offset = sparse.kron(sparse.csr_matrix(basis), sparse.identity(3), format="csr")
     lever = rotations[:, :, axes].reshape(3 * m, len(axes))
-    design = np.hstack([offset, lever])
     b = residuals.reshape(-1)
-    x, *_ = np.linalg.lstsq(design, b, rcond=None)
-    left = (b - design @ x).reshape(m, 3)
-    dof = max(design.shape[0] - design.shape[1], 1)
+    inverse = np.linalg.pinv((offset.T @ offset).toarray())
+    projected = lever - offset @ (inverse @ (offset.T @ lever))
+    rest = b - offset @ (inverse @ (offset.T @ b))
+    information = projected.T @ projected
+    correction = np.linalg.lstsq(information, projected.T @ rest, rcond=None)[0]
+    left = (rest - projected @ correction).reshape(m, 3)
+    dof = max(3 * m - offset.shape[1] - len(axes), 1)
     variance = float(np.sum(left**2)) / dof
     lag = np.sum(left[1:] * left[:-1]) / max(float(np.sum(left**2)), 1e-12)
     rho = float(np.clip(lag, 0.0, 0.99))
     variance *= (1 + rho) / (1 - rho)
-    # the correction's information once the offset has taken what it can
-    projected = lever - offset @ np.linalg.lstsq(offset, lever, rcond=None)[0]
-    information = projected.T @ projected
-    correction = x[3 * k :]
     explained = float(np.sqrt(np.mean((projected @ correction).reshape(m, 3) ** 2) * 3))
-    with np.errstate(all="ignore"):
-        eigenvalues = np.linalg.eigvalsh(information)
+    eigenvalues = np.linalg.eigvalsh(information)
     if eigenvalues.min() <= 1e-9 * max(eigenvalues.max(), 1e-12):
         covariance = np.full((len(axes), len(axes)), np.inf)
     else:
