@@ -173,6 +173,12 @@ class DriveConfig(_Section):
         le=0.02,
         description="rad, amplitude of the roll and pitch shaking on rough ground (3-7 Hz)",
     )
+    pivot: tuple[float, float, float] | None = Field(
+        None,
+        description="m, in the LiDAR frame: the point the vehicle turns and tilts about (the "
+        "drive wheels' midpoint, e.g. [-0.5, 0, -1.0]), which follows the path; a spin swings "
+        "the sensor on a circle about it and the shaking sways it; null = the sensor itself",
+    )
     seconds: float | None = Field(None, gt=0, description="duration; default: the whole scenario")
     standstill: float = Field(3.0, ge=0, description="s standing still at the start")
     corridor: int = Field(

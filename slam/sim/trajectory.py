@@ -4,6 +4,11 @@ Distance along the path follows a speed profile (standstill, smooth start, slowe
 steering wobble moves the vehicle off the centre line; roll and pitch follow the terrain under the
 wheels. Splines through a dense sampling give positions, velocities, accelerations, orientations and
 body rates that agree with each other, which is what the IMU and LiDAR models need.
+
+The path's point is the LiDAR itself, or, with `drive.pivot`, the point the vehicle turns and
+tilts about (a zero-turn mower's drive-wheel midpoint): the splines then follow that point, and the
+LiDAR is rigidly attached to it, so that a spin swings the sensor on a circle and the shaking sways
+it about the ground.
 """
 
 from __future__ import annotations
@@ -84,6 +89,8 @@ def _stopping_distance(
 class Trajectory:
     """Pose of the LiDAR in the world (ENU) frame as a function of time."""
 
+    _arm: np.ndarray | None  # the LiDAR in the pivot's frame; None: the path moves the LiDAR
+
     def __init__(self, config: SimConfig, scene: Scene) -> None:
         self.config = config
         path = build_path(config)
@@ -127,9 +134,13 @@ class Trajectory:
         y_axis = np.cross(normals, x_axis)
         rot = Rotation.from_matrix(np.stack([x_axis, y_axis, normals], axis=-1))  # body to world
         ground = scene.height(xy, rough=False)
-        pos = np.c_[xy, ground] + config.lidar.mount_height * normals
-        # The way the sensor covers, its vibration left out: chords at the knots, zero on a spin.
-        self._travelled = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(pos, axis=0), axis=1))]
+        self._arm = None if drive.pivot is None else -np.asarray(drive.pivot, dtype=np.float64)
+        lift = config.lidar.mount_height + (0.0 if drive.pivot is None else drive.pivot[2])
+        pos = np.c_[xy, ground] + lift * normals  # of the LiDAR, or of the pivot
+        # The way the sensor covers, its vibration left out: chords at the knots; zero on a spin
+        # unless the sensor sits off the pivot.
+        way = pos if self._arm is None else pos + rot.apply(self._arm)
+        self._travelled = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(way, axis=0), axis=1))]
         if drive.vibration > 0:
             roll, pitch, bounce = Vibration(drive.vibration, config.seed).at(t, np.gradient(s, t))
             rot = rot * Rotation.from_rotvec(np.c_[roll, np.zeros(t.size), np.zeros(t.size)])
@@ -142,18 +153,25 @@ class Trajectory:
 
     def travelled(self, t0: float, t1: float) -> float:
         """Distance (m) the sensor covers between t0 and t1, without the vibration's bounce;
-        unlike the path's distance it stands still while the mower spins in place."""
+        unlike the path's distance it stands still while the mower spins in place (or swings on a
+        circle about the pivot)."""
         return float(np.diff(np.interp([t0, t1], self.times, self._travelled))[0])
 
-    # positions, velocities and accelerations in the world frame
+    # positions, velocities and accelerations of the LiDAR in the world frame
     def position(self, t: np.ndarray | float) -> np.ndarray:
-        return self._pos(t)
+        if self._arm is None:
+            return self._pos(t)
+        return self._pos(t) + self.rotation(t).apply(self._arm)
 
     def velocity(self, t: np.ndarray | float) -> np.ndarray:
-        return self._pos(t, 1)
+        if self._arm is None:
+            return self._pos(t, 1)
+        return self.point_velocity_and_acceleration(t, np.zeros(3))[0]
 
     def acceleration(self, t: np.ndarray | float) -> np.ndarray:
-        return self._pos(t, 2)
+        if self._arm is None:
+            return self._pos(t, 2)
+        return self.point_velocity_and_acceleration(t, np.zeros(3))[1]
 
     def rotation(self, t: np.ndarray | float) -> Rotation:
         """Orientation of the LiDAR frame (body to world)."""
@@ -173,7 +191,8 @@ class Trajectory:
         R = self.rotation(t)
         w = self.angular_velocity(t)
         dw = self.angular_acceleration(t)
-        r = np.broadcast_to(offset, w.shape)
-        v = self.velocity(t) + R.apply(np.cross(w, r))
-        a = self.acceleration(t) + R.apply(np.cross(dw, r) + np.cross(w, np.cross(w, r)))
+        arm = offset if self._arm is None else self._arm + offset  # from the splines' point
+        r = np.broadcast_to(arm, w.shape)
+        v = self._pos(t, 1) + R.apply(np.cross(w, r))
+        a = self._pos(t, 2) + R.apply(np.cross(dw, r) + np.cross(w, np.cross(w, r)))
         return v, a
