@@ -40,20 +40,20 @@ def test_across_the_chord_the_prior_is_the_lateral_sigma() -> None:
 
 def test_a_sensor_ahead_of_the_axle_swings_sideways_in_a_turn() -> None:
     """A vehicle turning 0.1 rad on the spot about its axle, 1 m behind the sensor: the sensor
-    moves 0.1 m sideways (and 5 mm back), which the prediction keeps; with the sensor taken for
-    the axle it would be projected away."""
+    moves 0.1 m sideways (and 5 mm back), which the prediction keeps, with the axle configured
+    and while it is not yet known; with the sensor configured as the axle it is projected away."""
     turn = gtsam.Pose3(gtsam.Rot3.Yaw(0.1), gtsam.Point3(0.0, 0.0, 0.0))
     axle = gtsam.Pose3(gtsam.Rot3(), gtsam.Point3(-1.0, 0.0, 0.0))
     sensor_step = (axle * turn * axle.inverse()).matrix()
-    swung = OdometryConfig(
-        advanced=OdometryAdvanced(forward_axis=(1.0, 0.0, 0.0), wheel_origin=(-1.0, 0.0, 0.0))
-    )
-    np.testing.assert_allclose(Odometry(swung)._guess(sensor_step), sensor_step, atol=1e-12)
     assert sensor_step[1, 3] == pytest.approx(np.sin(0.1))
-    at_sensor = Odometry(
-        OdometryConfig(advanced=OdometryAdvanced(forward_axis=(1.0, 0.0, 0.0)))
-    )._guess(sensor_step)
-    assert abs(at_sensor[1, 3]) < 0.006  # only the chord's share of the 5 mm back
+
+    def guessed(wheel_origin: tuple[float, float, float] | None) -> np.ndarray:
+        knobs = OdometryAdvanced(forward_axis=(1.0, 0.0, 0.0), wheel_origin=wheel_origin)
+        return Odometry(OdometryConfig(advanced=knobs))._guess(sensor_step)
+
+    np.testing.assert_allclose(guessed((-1.0, 0.0, 0.0)), sensor_step, atol=1e-12)
+    np.testing.assert_allclose(guessed(None), sensor_step, atol=1e-12)
+    assert abs(guessed((0.0, 0.0, 0.0))[1, 3]) < 0.006  # only the chord's share of the 5 mm back
 
 
 @pytest.mark.parametrize(
