@@ -214,14 +214,44 @@ def test_odd_serpentine_returns_westwards_over_the_start(turn: str) -> None:
     assert np.abs(np.diff(np.unwrap(heading))).max() < 0.05  # no kinks
 
 
+AXLE = [-0.5, 0.0, -1.0]  # a zero-turn mower's drive wheels: 0.5 m behind, 1 m below the LiDAR
+
+
+def test_a_spin_about_the_axle_swings_the_sensor_on_a_circle() -> None:
+    """On flat ground the axle stands still in a spin, and the sensor circles it at 0.5 m, at its
+    height, turned as a sensor spinning about itself would be."""
+    flat = {"slope_x": 0.0, "slope_y": 0.0, "undulation": 0.0}
+    swung, in_place = (
+        trajectory(
+            park=SHORT_PARK,
+            ground=flat,
+            drive={"scenario": "serpentine", "turn": "spot", "wobble": 0.0, "pivot": pivot},
+        )
+        for pivot in (AXLE, None)
+    )
+    path = swung.path
+    spin = next(i for i, seg in enumerate(path.segments) if seg.spin)
+    start, end = path.bounds()[spin : spin + 2]
+    t = np.arange(0.0, swung.duration, 0.01)
+    during = t[(swung.distance(t) > start + 0.01) & (swung.distance(t) < end - 0.01)]
+    centre = np.tile(path.segments[spin].start, (during.size, 1))
+    assert during.size > 100
+    np.testing.assert_allclose(in_place.position(during)[:, :2], centre, atol=1e-6)
+    assert (swung.rotation(during).inv() * in_place.rotation(during)).magnitude().max() < 1e-9
+    # 0.5 m ahead of the axle at the same height: on a circle of 0.5 m about it
+    ahead = swung.position(during) - in_place.position(during)
+    heading = swung.rotation(during).apply([0.5, 0.0, 0.0])
+    np.testing.assert_allclose(ahead, heading, atol=1e-4)  # the sensor stays ahead of the axle
+
+
 @pytest.mark.parametrize(
     "drive",
-    [{"vibration": 0.02, "seconds": 60.0}, {}],
-    ids=["spin-on-rough-ground", "spin"],
+    [{"vibration": 0.02, "seconds": 60.0}, {}, {"vibration": 0.02, "pivot": AXLE}],
+    ids=["spin-on-rough-ground", "spin", "spin-about-the-axle-on-rough-ground"],
 )
 def test_noise_free_imu_reproduces_the_motion(drive: dict) -> None:
     """The gyro integrated over a spin (and a shaking stretch) gives the trajectory's rotation;
-    the accelerometer its velocity."""
+    the accelerometer its velocity, and that its position."""
     traj = spot_serpentine(**drive)
     imu = Imu(traj.config.imu, np.random.default_rng(0))
     t = np.arange(0.0, traj.duration, 0.01)
@@ -234,8 +264,12 @@ def test_noise_free_imu_reproduces_the_motion(drive: dict) -> None:
         vel = traj.point_velocity_and_acceleration(np.array([t0]), imu.offset)[0][0]
         for step in Rotation.from_rotvec(gyro * dt):
             rot = rot * step
-        vel = vel + ((traj.rotation(mid).apply(force) + GRAVITY) * dt).sum(axis=0)
+        accel = (traj.rotation(mid).apply(force) + GRAVITY) * dt
+        vels = vel + np.cumsum(accel, axis=0)
+        moved = ((vels - accel / 2) * dt).sum(axis=0)  # the midpoint velocity of each interval
         t1 = t0 + 4000 * dt
         assert (rot.inv() * traj.rotation(t1)).magnitude() < 1e-3
         end = traj.point_velocity_and_acceleration(np.array([t1]), imu.offset)[0][0]
-        assert np.linalg.norm(vel - end) < 1e-3
+        assert np.linalg.norm(vels[-1] - end) < 1e-3
+        at_imu = traj.position(np.array([t0, t1])) + traj.rotation([t0, t1]).apply(imu.offset)
+        assert np.linalg.norm(moved - (at_imu[1] - at_imu[0])) < 1e-3
