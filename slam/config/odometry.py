@@ -123,7 +123,8 @@ class OdometryAdvanced(BaseModel):
         default=None,
         description="m: the point the vehicle turns and tilts about (between the rear wheels, on "
         "the ground) in the LiDAR frame: a sensor ahead of it swings sideways in a turn, one on "
-        "a mast in a bump, and the predicted motion does too; null = the sensor itself",
+        "a mast in a bump, and the predicted motion does too; null = learned from the registered "
+        "steps (spins and shaking), the sensor itself until they show it",
     )
     degeneracy_threshold: float = Field(
         default=3.5e-5,
