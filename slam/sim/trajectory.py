@@ -128,8 +128,12 @@ class Trajectory:
             g = scene.gradient(xy + a * forward + b * side, rough=False)
             normals += np.c_[-g, np.ones(t.size)]
         normals /= np.linalg.norm(normals, axis=1, keepdims=True)
-        f3 = np.c_[forward, np.zeros(t.size)]
-        x_axis = f3 - np.einsum("ij,ij->i", f3, normals)[:, None] * normals
+        # The wheels roll along the surface above the path: forward is the path's direction
+        # lifted onto the tangent plane, (f, grade . f), which is orthogonal to the normal. (Its
+        # projection along the normal would turn it by grade-along times grade-across, 2.4 mrad on
+        # a 6%/4% hillside: a mower slipping sideways.)
+        grade = -normals[:, :2] / normals[:, 2:]
+        x_axis = np.c_[forward, np.einsum("ij,ij->i", grade, forward)]
         x_axis /= np.linalg.norm(x_axis, axis=1, keepdims=True)
         y_axis = np.cross(normals, x_axis)
         rot = Rotation.from_matrix(np.stack([x_axis, y_axis, normals], axis=-1))  # body to world

@@ -102,6 +102,16 @@ def test_the_vehicle_pitches_up_the_hillside() -> None:
     assert np.mean(nose[:, 2]) == pytest.approx(0.06, abs=0.02)
 
 
+def test_the_wheels_roll_forward_on_a_cross_slope_never_sideways() -> None:
+    """On a grade along and across the row the sensor moves along its own x axis: a body axis
+    projected along the ground's normal would slip sideways by grade-along x grade-across."""
+    traj = trajectory(ground={"terrain": "hillside", "undulation": 0.0}, drive={"seconds": 40.0})
+    t = np.arange(10.0, 40.0, 0.1)
+    velocity = traj.rotation(t).inv().apply(traj.velocity(t))  # in the sensor's frame
+    sideways = velocity[:, 1] / velocity[:, 0]
+    assert np.max(np.abs(sideways)) < 2e-4  # the projection slipped by 2.4e-3
+
+
 def test_the_steering_wobble_fades_in_without_a_gyro_spike() -> None:
     """Driving straight off the start, the true yaw rate stays that of a gentle wobble (about
     3.3 deg/s once it has grown in, a little more while it grows in over the first 3 m)."""
