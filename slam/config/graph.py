@@ -16,6 +16,11 @@ class SubmapAdvanced(BaseModel):
 
     distance: float = Field(default=10.0, gt=0, description="m travelled per submap")
     voxel_size: float = Field(default=0.1, gt=0, description="m: submap point downsampling")
+    remove_moving: bool = Field(
+        default=True,
+        description="drop the voxels that other scans see through far more often than they hit "
+        "(people, vehicles)",
+    )
 
 
 class SubmapConfig(Section):

@@ -1,14 +1,19 @@
 """Submaps: consecutive scans grouped by distance travelled, their deskewed points downsampled in
-the frame of the submap's first scan (its anchor), so that they move rigidly with that node."""
+the frame of the submap's first scan (its anchor), so that they move rigidly with that node.
+
+Where `remove_moving` is on, every scan also tests the voxels of the submap being built and of the
+one before it (which it still sees) for being seen through (slam/graph/transient.py); a submap
+keeps the voxels that were not transient once the scans after it have moved on."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from slam.config.graph import SubmapAdvanced
 from slam.geometry.voxel_hash import VoxelSet, first_in_voxel
+from slam.graph.transient import TEST_EVERY, RangeImage, Visibility
 
 
 @dataclass
@@ -22,46 +27,74 @@ class Submap:
         return self.points @ anchor_pose[:3, :3].T + anchor_pose[:3, 3]
 
 
+@dataclass
+class _Growing:
+    """A submap still taking points, or still being looked at by the scans after it."""
+
+    anchor: int
+    anchor_inv: np.ndarray  # odometry frame to anchor frame
+    voxels: VoxelSet
+    last: int = -1
+    points: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    intensity: list[np.ndarray | None] = field(default_factory=list)
+    visibility: Visibility = field(default_factory=Visibility)
+
+    def add(self, local: np.ndarray, intensity: np.ndarray | None) -> None:
+        new = self.voxels.add(local)  # the first point of each voxel of the submap
+        self.points = np.concatenate([self.points, local[new]])
+        self.intensity.append(None if intensity is None else intensity[new])
+        self.visibility.grow(len(new))
+
+    def observe(self, image: RangeImage, pose: np.ndarray) -> None:
+        self.visibility.observe(image, self.points, np.linalg.inv(self.anchor_inv @ pose))
+
+    def closed(self, remove_moving: bool) -> Submap:
+        keep = self.visibility.kept() if remove_moving else slice(None)
+        has_intensity = all(i is not None for i in self.intensity)
+        intensity = np.concatenate(self.intensity)[keep] if has_intensity else None
+        return Submap(self.anchor, self.last, self.points[keep], intensity)
+
+
 class SubmapBuilder:
     """Feed every registered scan with its odometry pose; closed submaps accumulate in `submaps`."""
 
     def __init__(self, config: SubmapAdvanced) -> None:
         self.config = config
         self.submaps: list[Submap] = []
-        self._anchor: int | None = None
-        self._anchor_inv = np.eye(4)
+        self._current: _Growing | None = None
+        self._previous: _Growing | None = None  # closed, still tested by the current's scans
         self._travelled = 0.0
-        self._previous: np.ndarray | None = None
-        self._chunks: list[tuple[np.ndarray, np.ndarray | None]] = []
-        self._voxels = VoxelSet(config.voxel_size)
-        self._last = -1
+        self._last_pose: np.ndarray | None = None
 
     def add(
         self, index: int, pose: np.ndarray, points: np.ndarray, intensity: np.ndarray | None
     ) -> None:
-        if self._previous is not None:
-            self._travelled += float(np.linalg.norm(pose[:3, 3] - self._previous[:3, 3]))
-        self._previous = pose
-        if self._anchor is None or self._travelled >= self.config.distance:
+        if self._last_pose is not None:
+            self._travelled += float(np.linalg.norm(pose[:3, 3] - self._last_pose[:3, 3]))
+        self._last_pose = pose
+        if self._current is None or self._travelled >= self.config.distance:
             self._close()
-            self._anchor, self._anchor_inv, self._travelled = index, np.linalg.inv(pose), 0.0
-        relative = self._anchor_inv @ pose
+            voxels = VoxelSet(self.config.voxel_size)
+            self._current, self._travelled = _Growing(index, np.linalg.inv(pose), voxels), 0.0
+        current = self._current
+        relative = current.anchor_inv @ pose
         keep = first_in_voxel(points, self.config.voxel_size)  # thin first, then move fewer
         local = points[keep] @ relative[:3, :3].T + relative[:3, 3]
-        new = self._voxels.add(local)  # the first point of each voxel of the submap
-        self._chunks.append((local[new], None if intensity is None else intensity[keep][new]))
-        self._last = index
+        current.add(local, None if intensity is None else intensity[keep])
+        current.last = index
+        if self.config.remove_moving and len(points) and index % TEST_EVERY == 0:
+            image = RangeImage(points)
+            for growing in (self._previous, current):
+                if growing is not None:
+                    growing.observe(image, pose)
 
     def _close(self) -> None:
-        if self._anchor is None or not self._chunks:
-            return
-        points = np.concatenate([p for p, _ in self._chunks])
-        has_intensity = all(i is not None for _, i in self._chunks)
-        intensity = np.concatenate([i for _, i in self._chunks]) if has_intensity else None
-        self.submaps.append(Submap(self._anchor, self._last, points, intensity))
-        self._chunks, self._voxels = [], VoxelSet(self.config.voxel_size)
+        """The previous submap is final; the current one becomes the previous."""
+        if self._previous is not None:
+            self.submaps.append(self._previous.closed(self.config.remove_moving))
+        self._previous, self._current = self._current, None
 
     def finish(self) -> list[Submap]:
         self._close()
-        self._anchor = None
+        self._close()
         return self.submaps

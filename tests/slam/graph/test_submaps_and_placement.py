@@ -45,7 +45,7 @@ def test_a_submap_holds_the_first_point_of_each_of_its_voxels_with_its_own_inten
     rng = np.random.default_rng(4)
     world = rng.uniform(-10, 10, (4000, 3))
     voxel = 0.5
-    builder = SubmapBuilder(SubmapAdvanced(distance=100.0, voxel_size=voxel))
+    builder = SubmapBuilder(SubmapAdvanced(distance=100.0, voxel_size=voxel, remove_moving=False))
     poses = [pose(0.3 * i, 0.02 * i) for i in range(6)]
     moved, ids = [], []
     for i, p in enumerate(poses):
