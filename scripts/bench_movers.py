@@ -53,15 +53,15 @@ class LabelledSource:
             yield record
 
 
-def class_shares(result: MapperResult, voxel: float, names: tuple[str, ...]) -> dict[str, float]:
-    """Each class's share of the map's voxels (as assemble_map places and thins them)."""
+def class_voxels(result: MapperResult, voxel: float, names: tuple[str, ...]) -> dict[str, float]:
+    """Each class's count of the map's voxels (as assemble_map places and thins them)."""
     points = np.concatenate([s.in_frame(result.poses[s.anchor]) for s in result.submaps])
     classes = np.concatenate([s.intensity for s in result.submaps]).astype(np.int64)
     ijk = np.floor((points - points.min(axis=0)) / voxel).astype(np.int64)
     _, inverse, counts = np.unique(ijk, axis=0, return_inverse=True, return_counts=True)
     weight = 1.0 / counts[inverse.ravel()]  # each voxel counts once, split among its points
     total = np.bincount(classes, weights=weight, minlength=len(names))
-    return {name: float(total[c] / total.sum()) for c, name in enumerate(names) if total[c] > 0}
+    return {name: float(total[c]) for c, name in enumerate(names) if total[c] > 0}
 
 
 def run(sim: Path, out: Path, remove_moving: bool) -> dict:
@@ -80,10 +80,9 @@ def run(sim: Path, out: Path, remove_moving: bool) -> dict:
     per_scan = sum(v for k, v in result.seconds.items() if k != "read") / scans
     return {
         "mean": error,
-        "shares": class_shares(result, config.output.map_voxel_size, labelled.names),
+        "voxels": class_voxels(result, config.output.map_voxel_size, labelled.names),
         "submaps_ms": 1e3 * result.seconds["submaps"] / scans,
         "per_scan_ms": 1e3 * per_scan,
-        "points": int(sum(len(s.points) for s in result.submaps)),
     }
 
 
@@ -94,18 +93,23 @@ def main() -> None:
     parser.add_argument("--off", action="store_true", help="also run with remove_moving off")
     args = parser.parse_args()
     shown = ("dynamic", "vegetation", "pole", "panel", "ground")
+    print("map voxels by class: share of the map (count)")
     print(
-        f"{'simulation':28s} {'removal':>7s} {'mean (m)':>9s} "
-        + " ".join(f"{n:>10s}" for n in shown)
-        + f" {'submap pts':>10s} {'submaps ms/scan':>15s} {'mapper ms/scan':>14s}"
+        f"{'simulation':16s} {'removal':>7s} {'mean (m)':>9s} "
+        + " ".join(f"{n:>18s}" for n in shown)
+        + f" {'map voxels':>10s} {'submaps ms/scan':>15s} {'mapper ms/scan':>14s}"
     )
     for sim in args.sims:
         for remove in (True, False) if args.off else (True,):
             r = run(sim, args.out / f"{sim.name}_{'on' if remove else 'off'}", remove)
+            voxels = r["voxels"]
+            total = sum(voxels.values())
             print(
-                f"{sim.name:28s} {'on' if remove else 'off':>7s} {r['mean']:9.4f} "
-                + " ".join(f"{r['shares'].get(n, 0.0):10.2%}" for n in shown)
-                + f" {r['points']:10d} {r['submaps_ms']:15.1f} {r['per_scan_ms']:14.1f}",
+                f"{sim.name:16s} {'on' if remove else 'off':>7s} {r['mean']:9.4f} "
+                + " ".join(
+                    f"{voxels.get(n, 0.0) / total:8.2%} ({voxels.get(n, 0.0):7.0f})" for n in shown
+                )
+                + f" {total:10.0f} {r['submaps_ms']:15.1f} {r['per_scan_ms']:14.1f}",
                 flush=True,
             )
 

@@ -1,19 +1,22 @@
 """Submaps: consecutive scans grouped by distance travelled, their deskewed points downsampled in
 the frame of the submap's first scan (its anchor), so that they move rigidly with that node.
 
-Where `remove_moving` is on, every scan also tests the voxels of the submap being built and of the
-one before it (which it still sees) for being seen through (slam/graph/transient.py); a submap
-keeps the voxels that were not transient once the scans after it have moved on."""
+Where `remove_moving` is on, the voxels are tested for being seen through (slam/graph/transient.py):
+every third scan tests those of the submap being built and of the one before it (which it still
+sees), and a new voxel is also tested by the last testing scans before it. A submap keeps the
+voxels that were not transient once the scans after it have moved on; what is held stays bounded
+(two submaps and a few range images), whatever the length of the drive."""
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from slam.config.graph import SubmapAdvanced
 from slam.geometry.voxel_hash import VoxelSet, first_in_voxel
-from slam.graph.transient import TEST_EVERY, RangeImage, Visibility
+from slam.graph.transient import EARLIER, TEST_EVERY, RangeImage, Visibility
 
 
 @dataclass
@@ -39,14 +42,18 @@ class _Growing:
     intensity: list[np.ndarray | None] = field(default_factory=list)
     visibility: Visibility = field(default_factory=Visibility)
 
-    def add(self, local: np.ndarray, intensity: np.ndarray | None) -> None:
+    def add(self, local: np.ndarray, intensity: np.ndarray | None) -> int:
+        """Index of the first of the points added."""
+        start = len(self.points)
         new = self.voxels.add(local)  # the first point of each voxel of the submap
         self.points = np.concatenate([self.points, local[new]])
         self.intensity.append(None if intensity is None else intensity[new])
         self.visibility.grow(len(new))
+        return start
 
-    def observe(self, image: RangeImage, pose: np.ndarray) -> None:
-        self.visibility.observe(image, self.points, np.linalg.inv(self.anchor_inv @ pose))
+    def observe(self, image: RangeImage, pose: np.ndarray, start: int = 0) -> None:
+        to_scan = np.linalg.inv(self.anchor_inv @ pose)
+        self.visibility.observe(image, self.points, to_scan, start)
 
     def closed(self, remove_moving: bool) -> Submap:
         keep = self.visibility.kept() if remove_moving else slice(None)
@@ -65,6 +72,7 @@ class SubmapBuilder:
         self._previous: _Growing | None = None  # closed, still tested by the current's scans
         self._travelled = 0.0
         self._last_pose: np.ndarray | None = None
+        self._earlier: deque[tuple[RangeImage, np.ndarray]] = deque(maxlen=EARLIER)
 
     def add(
         self, index: int, pose: np.ndarray, points: np.ndarray, intensity: np.ndarray | None
@@ -80,13 +88,18 @@ class SubmapBuilder:
         relative = current.anchor_inv @ pose
         keep = first_in_voxel(points, self.config.voxel_size)  # thin first, then move fewer
         local = points[keep] @ relative[:3, :3].T + relative[:3, 3]
-        current.add(local, None if intensity is None else intensity[keep])
+        start = current.add(local, None if intensity is None else intensity[keep])
         current.last = index
-        if self.config.remove_moving and len(points) and index % TEST_EVERY == 0:
+        if not self.config.remove_moving:
+            return
+        for image, earlier_pose in self._earlier:  # what the scans before saw of the new voxels
+            current.observe(image, earlier_pose, start)
+        if len(points) and index % TEST_EVERY == 0:
             image = RangeImage(points)
             for growing in (self._previous, current):
                 if growing is not None:
                     growing.observe(image, pose)
+            self._earlier.append((image, pose))
 
     def _close(self) -> None:
         """The previous submap is final; the current one becomes the previous."""

@@ -1,37 +1,60 @@
 """Moving things out of the submaps: a voxel that other scans see through is not there for good.
 
-Each scan becomes a spherical range image (the nearest return per azimuth x elevation bin, then
-the nearest over each bin's 3 x 3 neighbourhood, so that an edge, a gap between beams or a porous
-leaf is never taken for free space). A submap voxel projected into it counts as *hit* where the
-image's range agrees with the voxel's, and as *free* where the return lies clearly beyond it (or,
-above the horizon, where there is no return at all: the sky). A person or a second mower occupies
-its voxels for a few scans and is seen through in many more; a wall, a pole or a panel is hit
-whenever it is in view; porous vegetation is seen through now and then but hit as often.
+Each scan becomes a spherical range image: the nearest return per azimuth x elevation bin, and
+over each bin's 3 x 3 window the nearest and the farthest of them (so that an edge, a gap between
+beams or a porous leaf is never taken for free space). A submap voxel projected into it is *free*
+where even the window's nearest return lies clearly beyond it (or, above the horizon, where there
+is no return at all: the sky), and *hit* where it is not free and the window's farthest return
+reaches its range. A person or a second mower occupies its voxels for a few scans and is seen
+through in many more; a wall, a pole or a panel is hit whenever it is in view; porous vegetation
+is seen through now and then but hit as often.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 AZIMUTH_BINS = 1024  # 0.35 deg: finer than a 512-column sensor, the 3 x 3 window bridges its gaps
 ELEVATION_STEP = np.deg2rad(0.5)  # rad: half a 64-beam spacing over 33 deg, as finely as above
 ELEVATION_LIMIT = np.deg2rad(45.0)  # rad: the image spans +-45 deg (an OS0's field of view)
 NEAR = 1.5  # m: closer voxels are not tested (the vehicle's own returns are cropped there)
 FAR = 40.0  # m: farther voxels are not tested (sparse returns, no reliable "no return")
-MARGIN = 0.3  # m: a return must lie this much beyond a voxel to see through it ...
-MARGIN_PER_METRE = 0.02  # ... plus this much per metre of range (pose and beam-width errors)
+MARGIN = 0.5  # m: a return must lie this much beyond a voxel to see through it ...
+MARGIN_PER_METRE = 0.03  # ... plus this much per metre of range (pose and beam-width errors)
 FREE_RATIO = 3.0  # a voxel is dropped when it is free in this many times the scans it is hit in
 MIN_FREE = 8  # and free in at least this many scans
 TEST_EVERY = 3  # scans: one in three tests the voxels (neighbours see nearly the same)
+EARLIER = 20  # tests: a new voxel is also tested by the last 20 testing scans (6 s at 10 Hz)
 
 _ELEVATION_BINS = int(np.ceil(2 * ELEVATION_LIMIT / ELEVATION_STEP))
 
 
 @njit(cache=True, nogil=True)
-def _nearest_image(points, az_bins, el_step, el_limit, el_bins):  # pragma: no cover - compiled
-    """The nearest return per bin (inf where none), then the nearest over each 3 x 3 window; and
-    the lowest and highest rows with a return (the field of view, as far as it is known)."""
+def _window(image, nearest):  # pragma: no cover - compiled
+    """The nearest (or farthest) value over each bin's 3 x 3 window, one axis at a time."""
+    el_bins, az_bins = image.shape
+    across = np.empty_like(image)
+    for e in range(el_bins):
+        for a in range(az_bins):
+            left, mid, right = image[e, a - 1], image[e, a], image[e, (a + 1) % az_bins]
+            across[e, a] = min(left, mid, right) if nearest else max(left, mid, right)
+    out = across.copy()
+    for e in range(el_bins):
+        for other in (e - 1, e + 1):
+            if 0 <= other < el_bins:
+                if nearest:
+                    out[e] = np.minimum(out[e], across[other])
+                else:
+                    out[e] = np.maximum(out[e], across[other])
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _images(points, az_bins, el_step, el_limit, el_bins):  # pragma: no cover - compiled
+    """The nearest return per bin, then the nearest (inf where none) and the farthest (0 where
+    none) over each 3 x 3 window; and the lowest and highest rows with a return (the field of
+    view, as far as it is known)."""
     image = np.full((el_bins, az_bins), np.inf, np.float32)
     low, high = el_bins, -1
     az_scale = az_bins / (2.0 * np.pi)
@@ -47,22 +70,15 @@ def _nearest_image(points, az_bins, el_step, el_limit, el_bins):  # pragma: no c
         if r < image[e, a]:
             image[e, a] = r
         low, high = min(low, e), max(high, e)
-    across = np.empty((el_bins, az_bins), np.float32)  # the 3 x 3 minimum, one axis at a time
-    for e in range(el_bins):
-        for a in range(az_bins):
-            across[e, a] = min(image[e, a - 1], image[e, a], image[e, (a + 1) % az_bins])
-    near = across.copy()
-    for e in range(el_bins):
-        if e > 0:
-            near[e] = np.minimum(near[e], across[e - 1])
-        if e + 1 < el_bins:
-            near[e] = np.minimum(near[e], across[e + 1])
-    return near, low, high
+    near = _window(image, True)
+    far = _window(np.where(image == np.inf, np.float32(0.0), image), False)
+    return near, far, low, high
 
 
-@njit(cache=True, nogil=True, parallel=True, fastmath={"nsz", "arcp", "contract", "afn"})
+@njit(cache=True, nogil=True, fastmath={"nsz", "arcp", "contract", "afn"})
 def _count(
     near,
+    far,
     low,
     high,
     points,
@@ -81,7 +97,7 @@ def _count(
     and add to their hit and free counts; rows outside low..high are outside the field of view."""
     el_bins, az_bins = near.shape
     az_scale = az_bins / (2.0 * np.pi)
-    for p in prange(points.shape[0]):
+    for p in range(points.shape[0]):
         px, py, pz = points[p, 0], points[p, 1], points[p, 2]
         x = rotation[0, 0] * px + rotation[0, 1] * py + rotation[0, 2] * pz + translation[0]
         y = rotation[1, 0] * px + rotation[1, 1] * py + rotation[1, 2] * pz + translation[1]
@@ -100,7 +116,7 @@ def _count(
                 free[p] += 1
         elif seen > r + margin:
             free[p] += 1
-        elif seen >= r - margin:
+        elif far[e, a] >= r - margin:  # a return in the window at the voxel's range, or beyond
             hits[p] += 1
 
 
@@ -108,7 +124,7 @@ class RangeImage:
     """One scan's nearest returns by direction, in its sensor frame."""
 
     def __init__(self, points: np.ndarray) -> None:
-        self.near, self.low, self.high = _nearest_image(
+        self.near, self.far, self.low, self.high = _images(
             np.ascontiguousarray(points, np.float64),
             AZIMUTH_BINS,
             ELEVATION_STEP,
@@ -129,20 +145,23 @@ class Visibility:
         self.hits = np.concatenate([self.hits, np.zeros(count, np.int32)])
         self.free = np.concatenate([self.free, np.zeros(count, np.int32)])
 
-    def observe(self, image: RangeImage, points: np.ndarray, to_scan: np.ndarray) -> None:
-        """Count what the scan of `image` says of `points`; `to_scan` maps their frame into the
-        scan's sensor frame."""
+    def observe(
+        self, image: RangeImage, points: np.ndarray, to_scan: np.ndarray, start: int = 0
+    ) -> None:
+        """Count what the scan of `image` says of `points` (the cloud's from index `start` on);
+        `to_scan` maps their frame into the scan's sensor frame."""
         _count(
             image.near,
+            image.far,
             image.low,
             image.high,
-            points,
+            points[start:],
             np.ascontiguousarray(to_scan[:3, :3]),
             np.ascontiguousarray(to_scan[:3, 3]),
             ELEVATION_STEP,
             ELEVATION_LIMIT,
-            self.hits,
-            self.free,
+            self.hits[start:],
+            self.free[start:],
             NEAR,
             FAR,
             MARGIN,
