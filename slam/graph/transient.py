@@ -1,7 +1,7 @@
 """Moving things out of the submaps: a voxel that other scans see through is not there for good.
 
 Each scan becomes a spherical range image: the nearest return per azimuth x elevation bin, and
-over each bin's 3 x 3 window the nearest and the farthest of them (so that an edge, a gap between
+over each bin's window (3 bins across, 5 up and down) the nearest and the farthest of them (so that an edge, a gap between
 beams or a porous leaf is never taken for free space). A submap voxel projected into it is *free*
 where even the window's nearest return lies clearly beyond it (or, above the horizon, where there
 is no return at all: the sky), and *hit* where it is not free and the window's farthest return
@@ -15,8 +15,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-AZIMUTH_BINS = 1024  # 0.35 deg: finer than a 512-column sensor, the 3 x 3 window bridges its gaps
+AZIMUTH_BINS = 1024  # 0.35 deg: finer than a 512-column sensor, the window bridges its gaps
 ELEVATION_STEP = np.deg2rad(0.5)  # rad: half a 64-beam spacing over 33 deg, as finely as above
+ELEVATION_REACH = 2  # rows: the window spans +-1 deg, a 32-beam sensor's beams on either side
 ELEVATION_LIMIT = np.deg2rad(45.0)  # rad: the image spans +-45 deg (an OS0's field of view)
 NEAR = 1.5  # m: closer voxels are not tested (the vehicle's own returns are cropped there)
 FAR = 40.0  # m: farther voxels are not tested (sparse returns, no reliable "no return")
@@ -32,7 +33,7 @@ _ELEVATION_BINS = int(np.ceil(2 * ELEVATION_LIMIT / ELEVATION_STEP))
 
 @njit(cache=True, nogil=True)
 def _window(image, nearest):  # pragma: no cover - compiled
-    """The nearest (or farthest) value over each bin's 3 x 3 window, one axis at a time."""
+    """The nearest (or farthest) value over each bin's window, one axis at a time."""
     el_bins, az_bins = image.shape
     across = np.empty_like(image)
     for e in range(el_bins):
@@ -41,8 +42,8 @@ def _window(image, nearest):  # pragma: no cover - compiled
             across[e, a] = min(left, mid, right) if nearest else max(left, mid, right)
     out = across.copy()
     for e in range(el_bins):
-        for other in (e - 1, e + 1):
-            if 0 <= other < el_bins:
+        for other in range(e - ELEVATION_REACH, e + ELEVATION_REACH + 1):
+            if other != e and 0 <= other < el_bins:
                 if nearest:
                     out[e] = np.minimum(out[e], across[other])
                 else:
@@ -53,7 +54,7 @@ def _window(image, nearest):  # pragma: no cover - compiled
 @njit(cache=True, nogil=True)
 def _images(points, az_bins, el_step, el_limit, el_bins):  # pragma: no cover - compiled
     """The nearest return per bin, then the nearest (inf where none) and the farthest (0 where
-    none) over each 3 x 3 window; and the lowest and highest rows with a return (the field of
+    none) over each bin's window; and the lowest and highest rows with a return (the field of
     view, as far as it is known)."""
     image = np.full((el_bins, az_bins), np.inf, np.float32)
     low, high = el_bins, -1

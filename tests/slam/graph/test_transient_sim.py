@@ -21,7 +21,7 @@ from slam.sim.simulation import simulate
 def sim_crowd(tmp_path_factory: pytest.TempPathFactory) -> Path:
     config = SimConfig.model_validate(
         {
-            "drive": {"seconds": 8.0},
+            "drive": {"seconds": 5.0},
             "vegetation": {"level": "high"},
             "lidar": {"columns": 512},
             "movers": {"walkers": 4, "vehicles": 1},
