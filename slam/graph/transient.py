@@ -1,7 +1,7 @@
 """Moving things out of the submaps: a voxel that other scans see through is not there for good.
 
 Each scan becomes a spherical range image: the nearest return per azimuth x elevation bin, and
-over each bin's window (3 bins across, 5 up and down) the nearest and the farthest of them (so that an edge, a gap between
+over each bin's window (3 bins across, up and down to the next beams) the nearest and the farthest of them (so that an edge, a gap between
 beams or a porous leaf is never taken for free space). A submap voxel projected into it is *free*
 where even the window's nearest return lies clearly beyond it (or, above the horizon, where there
 is no return at all: the sky), and *hit* where it is not free and the window's farthest return
@@ -17,23 +17,23 @@ from numba import njit
 
 AZIMUTH_BINS = 1024  # 0.35 deg: finer than a 512-column sensor, the window bridges its gaps
 ELEVATION_STEP = np.deg2rad(0.5)  # rad: half a 64-beam spacing over 33 deg, as finely as above
-ELEVATION_REACH = 2  # rows: the window spans +-1 deg, a 32-beam sensor's beams on either side
 ELEVATION_LIMIT = np.deg2rad(45.0)  # rad: the image spans +-45 deg (an OS0's field of view)
 NEAR = 1.5  # m: closer voxels are not tested (the vehicle's own returns are cropped there)
 FAR = 40.0  # m: farther voxels are not tested (sparse returns, no reliable "no return")
-MARGIN = 0.5  # m: a return must lie this much beyond a voxel to see through it ...
-MARGIN_PER_METRE = 0.03  # ... plus this much per metre of range (pose and beam-width errors)
+MARGIN = 0.3  # m: a return must lie this much beyond a voxel to see through it ...
+MARGIN_PER_METRE = 0.02  # ... plus this much per metre of range (pose and beam-width errors)
 FREE_RATIO = 3.0  # a voxel is dropped when it is free in this many times the scans it is hit in
 MIN_FREE = 8  # and free in at least this many scans
 TEST_EVERY = 3  # scans: one in three tests the voxels (neighbours see nearly the same)
-EARLIER = 20  # tests: a new voxel is also tested by the last 20 testing scans (6 s at 10 Hz)
+EARLIER = 10  # tests: a new voxel is also tested by the last 10 testing scans (3 s at 10 Hz)
 
 _ELEVATION_BINS = int(np.ceil(2 * ELEVATION_LIMIT / ELEVATION_STEP))
 
 
 @njit(cache=True, nogil=True)
-def _window(image, nearest):  # pragma: no cover - compiled
-    """The nearest (or farthest) value over each bin's window, one axis at a time."""
+def _window(image, nearest, reach):  # pragma: no cover - compiled
+    """The nearest (or farthest) value over each bin's window (one bin either side across,
+    `reach` rows up and down), one axis at a time."""
     el_bins, az_bins = image.shape
     across = np.empty_like(image)
     for e in range(el_bins):
@@ -42,7 +42,7 @@ def _window(image, nearest):  # pragma: no cover - compiled
             across[e, a] = min(left, mid, right) if nearest else max(left, mid, right)
     out = across.copy()
     for e in range(el_bins):
-        for other in range(e - ELEVATION_REACH, e + ELEVATION_REACH + 1):
+        for other in range(e - reach, e + reach + 1):
             if other != e and 0 <= other < el_bins:
                 if nearest:
                     out[e] = np.minimum(out[e], across[other])
@@ -71,8 +71,12 @@ def _images(points, az_bins, el_step, el_limit, el_bins):  # pragma: no cover - 
         if r < image[e, a]:
             image[e, a] = r
         low, high = min(low, e), max(high, e)
-    near = _window(image, True)
-    far = _window(np.where(image == np.inf, np.float32(0.0), image), False)
+    rows = 0  # rows with a return: fewer than the span where the beams lie farther apart
+    for e in range(low, high + 1):
+        rows += np.any(image[e] < np.inf)
+    reach = max(1, int(round((high - low + 1) / max(rows, 1))))  # a beam on either side
+    near = _window(image, True, reach)
+    far = _window(np.where(image == np.inf, np.float32(0.0), image), False, reach)
     return near, far, low, high
 
 
