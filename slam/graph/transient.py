@@ -1,13 +1,13 @@
 """Moving things out of the submaps: a voxel that other scans see through is not there for good.
 
 Each scan becomes a spherical range image: the nearest return per azimuth x elevation bin, and
-over each bin's window (3 bins across, up and down to the next beams) the nearest and the farthest of them (so that an edge, a gap between
-beams or a porous leaf is never taken for free space). A submap voxel projected into it is *free*
-where even the window's nearest return lies clearly beyond it (or, above the horizon, where there
-is no return at all: the sky), and *hit* where it is not free and the window's farthest return
-reaches its range. A person or a second mower occupies its voxels for a few scans and is seen
-through in many more; a wall, a pole or a panel is hit whenever it is in view; porous vegetation
-is seen through now and then but hit as often.
+the nearest over each bin's window (3 bins across, up and down to the next beams), so that an edge,
+a gap between beams or a porous leaf is never taken for free space. A submap voxel projected into
+it is *free* where the window's nearest return lies clearly beyond it (or, above the horizon, where
+there is no return at all: the sky), and *hit* where that return lies at its range. A person or a
+second mower occupies its voxels for a few scans and is seen through in many more; a wall, a pole
+or a panel is hit whenever it is in view; porous vegetation is seen through now and then but hit
+as often.
 """
 
 from __future__ import annotations
@@ -25,37 +25,33 @@ MARGIN_PER_METRE = 0.02  # ... plus this much per metre of range (pose and beam-
 FREE_RATIO = 3.0  # a voxel is dropped when it is free in this many times the scans it is hit in
 MIN_FREE = 8  # and free in at least this many scans
 TEST_EVERY = 3  # scans: one in three tests the voxels (neighbours see nearly the same)
-EARLIER = 10  # tests: a new voxel is also tested by the last 10 testing scans (3 s at 10 Hz)
+EARLIER = 20  # tests: a new voxel is also tested by the last 20 testing scans (6 s at 10 Hz)
 
 _ELEVATION_BINS = int(np.ceil(2 * ELEVATION_LIMIT / ELEVATION_STEP))
 
 
 @njit(cache=True, nogil=True)
-def _window(image, nearest, reach):  # pragma: no cover - compiled
-    """The nearest (or farthest) value over each bin's window (one bin either side across,
-    `reach` rows up and down), one axis at a time."""
+def _window(image, reach):  # pragma: no cover - compiled
+    """The nearest value over each bin's window (one bin either side across, `reach` rows up
+    and down), one axis at a time."""
     el_bins, az_bins = image.shape
     across = np.empty_like(image)
     for e in range(el_bins):
         for a in range(az_bins):
             left, mid, right = image[e, a - 1], image[e, a], image[e, (a + 1) % az_bins]
-            across[e, a] = min(left, mid, right) if nearest else max(left, mid, right)
+            across[e, a] = min(left, mid, right)
     out = across.copy()
     for e in range(el_bins):
         for other in range(e - reach, e + reach + 1):
             if other != e and 0 <= other < el_bins:
-                if nearest:
-                    out[e] = np.minimum(out[e], across[other])
-                else:
-                    out[e] = np.maximum(out[e], across[other])
+                out[e] = np.minimum(out[e], across[other])
     return out
 
 
 @njit(cache=True, nogil=True)
 def _images(points, az_bins, el_step, el_limit, el_bins):  # pragma: no cover - compiled
-    """The nearest return per bin, then the nearest (inf where none) and the farthest (0 where
-    none) over each bin's window; and the lowest and highest rows with a return (the field of
-    view, as far as it is known)."""
+    """The nearest return per bin, then the nearest over each bin's window (inf where none); and
+    the lowest and highest rows with a return (the field of view, as far as it is known)."""
     image = np.full((el_bins, az_bins), np.inf, np.float32)
     low, high = el_bins, -1
     az_scale = az_bins / (2.0 * np.pi)
@@ -75,15 +71,12 @@ def _images(points, az_bins, el_step, el_limit, el_bins):  # pragma: no cover - 
     for e in range(low, high + 1):
         rows += np.any(image[e] < np.inf)
     reach = max(1, int(round((high - low + 1) / max(rows, 1))))  # a beam on either side
-    near = _window(image, True, reach)
-    far = _window(np.where(image == np.inf, np.float32(0.0), image), False, reach)
-    return near, far, low, high
+    return _window(image, reach), low, high
 
 
 @njit(cache=True, nogil=True, fastmath={"nsz", "arcp", "contract", "afn"})
 def _count(
     near,
-    far,
     low,
     high,
     points,
@@ -121,7 +114,7 @@ def _count(
                 free[p] += 1
         elif seen > r + margin:
             free[p] += 1
-        elif far[e, a] >= r - margin:  # a return in the window at the voxel's range, or beyond
+        elif seen >= r - margin:
             hits[p] += 1
 
 
@@ -129,7 +122,7 @@ class RangeImage:
     """One scan's nearest returns by direction, in its sensor frame."""
 
     def __init__(self, points: np.ndarray) -> None:
-        self.near, self.far, self.low, self.high = _images(
+        self.near, self.low, self.high = _images(
             np.ascontiguousarray(points, np.float64),
             AZIMUTH_BINS,
             ELEVATION_STEP,
@@ -157,7 +150,6 @@ class Visibility:
         `to_scan` maps their frame into the scan's sensor frame."""
         _count(
             image.near,
-            image.far,
             image.low,
             image.high,
             points[start:],

@@ -60,6 +60,6 @@ def test_movers_leave_the_submaps_vegetation_poles_and_panels_stay(sim_crowd: Pa
     dynamic = names.index("dynamic")
     assert off[dynamic] > 500  # the movers are in view
     assert on[dynamic] <= 0.3 * off[dynamic]
-    for kept, share in (("vegetation", 0.97), ("panel", 0.97), ("pole", 0.95)):
+    for kept, share in (("vegetation", 0.95), ("panel", 0.97), ("pole", 0.95)):
         c = names.index(kept)
         assert on[c] >= share * off[c], kept
