@@ -34,6 +34,7 @@ from scripts.bench_run import (  # noqa: E402
     slam_run,
     verdict,
 )
+from slam.geometry.alignment import alignment  # noqa: E402
 from slam.io.trajectory_files import read_trajectory  # noqa: E402
 from slam.outputs.ply import read_map_ply  # noqa: E402
 
@@ -218,9 +219,9 @@ def map_in_truth_frame(sim: Path, run: Path) -> np.ndarray:
     est = read_trajectory(run / "trajectory_tum.txt")
     ref = read_trajectory(sim / "reference_tum.txt")
     k = int(np.clip(np.searchsorted(ref.stamps, est.stamps[0]), 0, len(ref) - 1))
-    rotation = ref.orientations[k] * est.orientations[0].inv()
+    rotation, shift = alignment(est, ref.subset(np.array([k])), "start")
     points, _ = read_map_ply(run / "map.ply")
-    return rotation.apply(points - est.positions[0]) + ref.positions[k]
+    return rotation.apply(points) + shift
 
 
 def imu_checks(bench: Bench) -> None:

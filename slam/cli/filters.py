@@ -103,34 +103,36 @@ def filter_bag(
     """
     chain = _chain(names, config)
     inputs = [bag_in, *([config] if config is not None and config.exists() else [])]
-    with output(bag_out, "filter", inputs, force, kind="path") as staging:
+    with (
+        output(bag_out, "filter", inputs, force, kind="path") as staging,
         # the mounting is read only once the output is known not to be the input
-        input_config = mounted_input(InputConfig(scan_topic=scan_topic), [bag_in])
-        with BagSource([bag_in], input_config) as source:
-            topic = source.resolve_topic("scan")  # rewrite_bag insists on a PointCloud2 topic
-            typestore = source.typestore
-            where = f"{bag_in}: topic '{topic}'"
+        BagSource([bag_in], mounted_input(InputConfig(scan_topic=scan_topic), [bag_in])) as source,
+    ):
+        input_config = source.config
+        topic = source.resolve_topic("scan")  # rewrite_bag insists on a PointCloud2 topic
+        typestore = source.typestore
+        where = f"{bag_in}: topic '{topic}'"
 
-            gravity = GravityTracker(input_config)
-            imu_topic = source.resolve_topic("imu", required=False)
-            observe = {imu_topic: lambda m: gravity.add(decode_imu(m))} if imu_topic else {}
+        gravity = GravityTracker(input_config)
+        imu_topic = source.resolve_topic("imu", required=False)
+        observe = {imu_topic: lambda m: gravity.add(decode_imu(m))} if imu_topic else {}
 
-            def replace(msg: Any) -> Any:
-                scan = decode_pointcloud2(msg, input_config, where)
-                scan.gravity = gravity.at(scan.stamp)
-                keep = chain(scan)
-                return subset_cloud(typestore, msg, scan.source_index[keep], where)
+        def replace(msg: Any) -> Any:
+            scan = decode_pointcloud2(msg, input_config, where)
+            scan.gravity = gravity.at(scan.stamp)
+            keep = chain(scan)
+            return subset_cloud(typestore, msg, scan.source_index[keep], where)
 
-            total = sum(t.count for t in source.topics())
-            with progress_bar("filtering", unit="messages") as update:
-                done = [0]
+        total = sum(t.count for t in source.topics())
+        with progress_bar("filtering", unit="messages") as update:
+            done = [0]
 
-                def advance() -> None:
-                    done[0] += 1
-                    if done[0] % 50 == 0 or done[0] == total:
-                        update(done[0], total)
+            def advance() -> None:
+                done[0] += 1
+                if done[0] % 50 == 0 or done[0] == total:
+                    update(done[0], total)
 
-                stats = rewrite_bag(source, staging, topic, replace, advance, observe)
+            stats = rewrite_bag(source, staging, topic, replace, advance, observe)
     console.print(
         f"wrote {bag_out}: {stats.messages} messages, {stats.replaced} clouds filtered",
         highlight=False,

@@ -24,10 +24,7 @@ def deskew(
     """Points (N, 3) measured at `times` (s), moved into the sensor frame at `reference` (s, same
     clock); `motion` (4x4) is the sensor's motion over the `duration` seconds ending at
     `reference`, in its frame at the start, and is taken as a constant twist."""
-    if duration <= 0:
-        raise ValueError(f"deskew: the motion's duration must be positive, not {duration}")
-    omega = so3_log(np.ascontiguousarray(motion[:3, :3], dtype=np.float64))
-    u = np.linalg.solve(_left_jacobian(omega), motion[:3, 3])  # translation part of the twist
+    omega, u = _twist(motion, duration)
     scale = (np.asarray(times, dtype=np.float64) - reference) / duration  # <= 0 up to the pose
     return _moved(np.ascontiguousarray(points, dtype=np.float64), scale, omega, u)
 
@@ -48,15 +45,20 @@ def deskew_turned(
     then into the frame at `reference`. On rough ground the sensor shakes at several hertz, and
     a constant twist over a sweep leaves centimetres of distortion at range; a gyro at 200 Hz
     sees the shaking. The translation stays the constant twist's."""
-    if duration <= 0:
-        raise ValueError(f"deskew: the motion's duration must be positive, not {duration}")
-    omega = so3_log(np.ascontiguousarray(motion[:3, :3], dtype=np.float64))
-    u = np.linalg.solve(_left_jacobian(omega), motion[:3, 3])
+    _, u = _twist(motion, duration)
     offset = np.asarray(times, dtype=np.float64) - reference
     steps, which = np.unique(np.round(offset / ROTATION_STEP).astype(np.int64), return_inverse=True)
     rotations = turning(reference + steps * ROTATION_STEP)
     turned = np.einsum("nij,nj->ni", rotations[which], points)
     return turned + (offset / duration)[:, None] * u
+
+
+def _twist(motion: np.ndarray, duration: float) -> tuple[np.ndarray, np.ndarray]:
+    """The constant twist of `motion` over `duration`: its rotation vector and translation part."""
+    if duration <= 0:
+        raise ValueError(f"deskew: the motion's duration must be positive, not {duration}")
+    omega = so3_log(np.ascontiguousarray(motion[:3, :3], dtype=np.float64))
+    return omega, np.linalg.solve(_left_jacobian(omega), motion[:3, 3])
 
 
 def _left_jacobian(omega: np.ndarray) -> np.ndarray:
