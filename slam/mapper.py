@@ -153,13 +153,15 @@ class Mapper:
             return None
         return check_setup(
             front.stamps,
-            Rotation.from_matrix(front.odometry[:, :3, :3]),
+            front.odometry,
             front.imu.stamps,
             front.imu.gyro,
+            front.imu.accel,
             first.gravity if first is not None else None,
             first.points if first is not None else None,
             Rotation.from_quat(self.config.input.imu_rotation or IDENTITY_ROTATION),
             self.config.input.advanced.imu_time_offset,
+            None if front.gravity is None else front.odometry[0, :3, :3] @ front.gravity,
         )
 
     def _filtered(self, scan: Scan, counts: dict[str, int]) -> Scan | None:

@@ -7,7 +7,10 @@ The gyro decides the rotation where the drive turned about two axes (turns and t
 pitch of rough ground): a turn about the vertical keeps gravity where it is, so a mounting
 turned 180 degrees about z shows only in the roll and pitch rates. With turns about the vertical
 alone, the gyro checks where the configured rotation puts that axis, and gravity against the
-ground checks the tilt.
+ground checks the tilt. The accelerometer against the registered motion sees the rest: a
+mounting turned about the vertical turns the stops, starts and the slope's pull with it. It
+holds where the gyro cannot: a wrong rotation misleads the registered roll and pitch (the gyro's
+prediction and deskew), not the translation the scan geometry holds.
 """
 
 from __future__ import annotations
@@ -19,12 +22,14 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from slam.geometry.axis_rotations import (
+    AXIS_ALIGNED,
     angle_between,
     describe_turn,
     format_quaternion,
     nearest_axis_aligned,
     quaternion_list,
 )
+from slam.imu.accel_fit import AccelFit, fit_accel_rotation, velocity_changes
 from slam.imu.ground_gravity import ground_normal, tilt_degrees
 from slam.imu.gyro_attitude import GyroAttitude
 from slam.imu.gyro_fit import GyroFit, fit_gyro_rotation, misfit, rate_pairs
@@ -37,6 +42,8 @@ MIN_EXCITATION = 0.005  # rad/s RMS about an axis: below it, the drive did not t
 EXCITATION_NOISE = 3.0  # ... nor below this many times the fit's misfit per axis
 GRAVITY_DEGREES = 10.0  # beyond any slope a vehicle drives on
 REPORTED_OFFSET = 0.005  # s: a time offset this large is worth setting
+ACCEL_RATIO = 2.0  # the accelerometer's best mounting explains the motion this many times
+# better than the configured one (and than the next best, or the drive did not tell them apart)
 
 
 @dataclass
@@ -59,6 +66,26 @@ class RotationCheck:
             }
         if self.fitting is not None:
             out["fitting"] = quaternion_list(self.fitting)
+        return out
+
+
+@dataclass
+class AccelCheck:
+    """The accelerometer's verdict on input.imu_rotation."""
+
+    verdict: str  # "fits", "does not fit", "not enough excitation", "too short"
+    fit: AccelFit | None = None
+
+    def summary(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"verdict": self.verdict}
+        if self.fit is not None:
+            out |= {
+                "fitting": quaternion_list(self.fit.rotation),
+                "residual": self.fit.residual,
+                "configured_residual": self.fit.configured_residual,
+                "runner_up_residual": self.fit.runner_up_residual,
+                "windows": self.fit.windows,
+            }
         return out
 
 
@@ -121,10 +148,39 @@ def check_rotation(
     return RotationCheck("fits" if two_axes else "not enough excitation", fit, fitting)
 
 
+def check_accel(
+    stamps: np.ndarray,
+    poses: np.ndarray,
+    imu_stamps: np.ndarray,
+    accel: np.ndarray,
+    configured: Rotation,
+    down: np.ndarray | None = None,
+) -> AccelCheck:
+    """The accelerometer's verdict from the registered poses (N, 4, 4) at `stamps`; `down`:
+    gravity's direction in their frame, as the configured rotation levelled it."""
+    changes = velocity_changes(stamps, poses, imu_stamps, accel)
+    fit = fit_accel_rotation(changes, configured, down)
+    if fit is None:
+        return AccelCheck("too short")
+    if fit.runner_up_residual < ACCEL_RATIO * fit.residual:
+        return AccelCheck("not enough excitation", fit)
+    wrong = (
+        angle_between(configured, fit.rotation) > MISFIT_DEGREES
+        and fit.configured_residual > ACCEL_RATIO * fit.residual
+    )
+    return AccelCheck("does not fit" if wrong else "fits", fit)
+
+
 def check_gravity(
-    gravity: np.ndarray | None, points: np.ndarray | None, configured: Rotation
+    gravity: np.ndarray | None,
+    points: np.ndarray | None,
+    configured: Rotation,
+    accel: AccelFit | None = None,
 ) -> GravityCheck:
-    """`gravity`: the unit gravity of the first scan as the configured rotation gives it."""
+    """`gravity`: the unit gravity of the first scan as the configured rotation gives it. The
+    rotation that fits is the axis-aligned mounting that levels the ground and that the
+    accelerometer's fit likes best (gravity alone leaves the turn about the vertical open), else
+    the smallest change of the configured one that levels it."""
     if gravity is None:
         return GravityCheck("no gravity")
     normal, cells = ground_normal(points) if points is not None else (None, 0)
@@ -133,6 +189,12 @@ def check_gravity(
     tilt = tilt_degrees(gravity, normal)
     up_in_imu = configured.inv().apply(-gravity)
     fitting = _snapped(_aligned(configured, up_in_imu, normal))
+    if accel is not None:
+        ups = AXIS_ALIGNED.apply(up_in_imu)
+        level = np.degrees(np.arccos(np.clip(ups @ normal, -1.0, 1.0))) <= GRAVITY_DEGREES
+        if level.any():
+            best = np.flatnonzero(level)[np.argmin(accel.residuals[level])]
+            fitting = AXIS_ALIGNED[int(best)]
     verdict = "does not fit" if tilt > GRAVITY_DEGREES else "fits"
     return GravityCheck(verdict, tilt, cells, fitting)
 
@@ -143,6 +205,7 @@ class SetupCheck:
 
     configured: Rotation
     rotation: RotationCheck
+    accel: AccelCheck
     gravity: GravityCheck
     time_offset: TimeOffset
     configured_offset: float
@@ -152,6 +215,7 @@ class SetupCheck:
             "imu_rotation": {
                 "configured": quaternion_list(self.configured),
                 "gyro": self.rotation.summary(),
+                "accel": self.accel.summary(),
                 "gravity": self.gravity.summary(),
             },
             "imu_time_offset": {
@@ -164,9 +228,9 @@ class SetupCheck:
         }
 
     def warnings(self) -> list[str]:
-        """One line for a rotation that does not fit (the gyro's word where it has one), else
-        one for a time offset worth setting (a wrong rotation misleads the registration, and
-        the offset with it)."""
+        """One line for a rotation that does not fit (the gyro's word where it has one, then
+        gravity's, then the accelerometer's), else one for a time offset worth setting (a wrong
+        rotation misleads the registration, and the offset with it)."""
         lines = []
         key = f"input.imu_rotation {format_quaternion(self.configured)} does not fit"
         fitting = None
@@ -178,6 +242,12 @@ class SetupCheck:
             lines.append(
                 f"{key}: its gravity is {self.gravity.tilt:.0f}° off the ground under the first "
                 f"scan, which fits {self._suggestion(fitting)}"
+            )
+        elif self.accel.verdict == "does not fit" and self.rotation.verdict != "fits":
+            fitting = self.accel.fit.rotation
+            lines.append(
+                f"{key}: the accelerometer against the registered motion fits "
+                f"{self._suggestion(fitting)}"
             )
         estimate = self.time_offset.estimate
         if (
@@ -201,16 +271,20 @@ class SetupCheck:
 
 def check_setup(
     stamps: np.ndarray,
-    rotations: Rotation,
+    poses: np.ndarray,
     imu_stamps: np.ndarray,
     gyro: np.ndarray,
+    accel: np.ndarray,
     gravity: np.ndarray | None,
     first_points: np.ndarray | None,
     configured: Rotation,
     configured_offset: float = 0.0,
+    down: np.ndarray | None = None,
 ) -> SetupCheck:
-    """All checks; `imu_stamps` already carry `configured_offset`. The rotation is fitted once,
-    the time offset estimated with it, and the rotation fitted again at that offset."""
+    """All checks on the registered poses (N, 4, 4) at `stamps`; `imu_stamps` already carry
+    `configured_offset`; `down` is gravity's direction in the poses' frame. The rotation is fitted once, the time offset estimated with it, and the
+    rotation fitted again at that offset."""
+    rotations = Rotation.from_matrix(poses[:, :3, :3])
     attitude = GyroAttitude(imu_stamps, gyro)
     first = check_rotation(stamps, rotations, attitude, configured)
     turn = first.fit.rotation if first.fit is not None else configured
@@ -219,5 +293,6 @@ def check_setup(
     if offset.estimate is not None:
         residual = offset.estimate - configured_offset
         rotation = check_rotation(stamps, rotations, attitude, configured, residual)
-    gravity_check = check_gravity(gravity, first_points, configured)
-    return SetupCheck(configured, rotation, gravity_check, offset, configured_offset)
+    accel_check = check_accel(stamps, poses, imu_stamps, accel, configured, down)
+    gravity_check = check_gravity(gravity, first_points, configured, accel_check.fit)
+    return SetupCheck(configured, rotation, accel_check, gravity_check, offset, configured_offset)

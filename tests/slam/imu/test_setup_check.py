@@ -16,6 +16,7 @@ from tests.slam.imu.synthetic_motion import Motion, synthetic_motion
 HALF_TURN_Z = Rotation.from_euler("z", 180, degrees=True)
 QUARTER_TURN_X = Rotation.from_euler("x", 90, degrees=True)
 IDENTITY = Rotation.identity()
+DOWN = np.array([0.0, 0.0, -1.0])  # gravity in the registered poses' frame
 
 
 @pytest.fixture(scope="module")
@@ -31,15 +32,16 @@ def flat() -> Motion:
 def checked(motion: Motion, mounted: Rotation, configured: Rotation, shift: float = 0.0):
     """The checks on `motion` with the gyro read in an IMU frame that `mounted` turns into the
     LiDAR frame, its stamps `shift` seconds late."""
-    gyro = mounted.inv().apply(motion.gyro)
     return check_setup(
         motion.scan_stamps,
-        motion.registered,
+        motion.poses(),
         motion.imu_stamps + shift,
-        gyro,
+        mounted.inv().apply(motion.gyro),
+        mounted.inv().apply(motion.accel),
         None,
         None,
         configured,
+        down=DOWN,
     )
 
 
@@ -63,10 +65,54 @@ def test_the_right_rotation_fits(rough: Motion) -> None:
     assert check.warnings() == []
 
 
-def test_flat_ground_cannot_tell_a_half_turn_about_the_vertical(flat: Motion) -> None:
+def test_on_flat_ground_the_accelerometer_tells_a_half_turn_about_the_vertical(
+    flat: Motion,
+) -> None:
+    """Turns about the vertical alone leave the gyro blind to it; the stops and starts do not."""
     check = checked(flat, HALF_TURN_Z, IDENTITY)
     assert check.rotation.verdict == "not enough excitation"
-    assert check.warnings() == []
+    assert check.accel.verdict == "does not fit"
+    assert angle_between(check.accel.fit.rotation, HALF_TURN_Z) < 1e-6
+    assert check.warnings() == [
+        "input.imu_rotation [0, 0, 0, 1] does not fit: the accelerometer against the registered "
+        "motion fits [0, 0, 1, 0] (180° about z); set input.imu_rotation: [0, 0, 1, 0]"
+    ]
+
+
+@pytest.mark.parametrize("mounted", [HALF_TURN_Z, QUARTER_TURN_X], ids=["180z", "90x"])
+def test_the_accelerometer_finds_the_mounting_even_where_the_gyro_misleads(
+    rough: Motion, mounted: Rotation
+) -> None:
+    """A registration that followed a wrong gyro halfway loses the roll and pitch wobble; the
+    translation, the scan geometry's, still tells the mounting."""
+    yaw = rough.registered.as_euler("ZYX")[:, 0]
+    levelled = Motion(
+        rough.scan_stamps,
+        Rotation.from_euler("z", yaw[:, None]),
+        rough.imu_stamps,
+        rough.gyro,
+        rough.positions,
+        rough.accel,
+    )
+    check = checked(levelled, mounted, IDENTITY)
+    assert check.accel.verdict == "does not fit"
+    assert angle_between(check.accel.fit.rotation, mounted) < 1e-6
+    assert check.accel.fit.configured_residual > 5 * check.accel.fit.residual
+    assert check.warnings()[0].startswith("input.imu_rotation [0, 0, 0, 1] does not fit")
+
+
+def test_standing_still_the_accelerometer_has_no_verdict(flat: Motion) -> None:
+    still = Motion(
+        flat.scan_stamps,
+        flat.registered[:1] * Rotation.identity(len(flat.scan_stamps)),
+        flat.imu_stamps,
+        flat.gyro,
+        np.zeros_like(flat.positions),
+        np.tile([0.0, 0.0, 9.81], (len(flat.imu_stamps), 1))
+        + np.random.default_rng(2).normal(0.0, 0.02, flat.accel.shape),
+    )
+    check = checked(still, HALF_TURN_Z, IDENTITY)
+    assert check.accel.verdict == "not enough excitation"
 
 
 def test_flat_ground_still_tells_where_the_vertical_is(flat: Motion) -> None:
@@ -99,9 +145,10 @@ def test_a_wrong_rotation_is_the_one_line_before_the_offset(rough: Motion) -> No
 
 def test_a_configured_offset_counts_towards_the_estimate(rough: Motion) -> None:
     gyro = QUARTER_TURN_X.inv().apply(rough.gyro)
+    accel = QUARTER_TURN_X.inv().apply(rough.accel)
     stamps = rough.imu_stamps + 0.015 - 0.012  # 15 ms late, 12 ms of it configured
     check = check_setup(
-        rough.scan_stamps, rough.registered, stamps, gyro, None, None, QUARTER_TURN_X, -0.012
+        rough.scan_stamps, rough.poses(), stamps, gyro, accel, None, None, QUARTER_TURN_X, -0.012
     )
     assert check.time_offset.estimate == pytest.approx(-0.015, abs=1e-3)
     assert check.warnings() == []  # 3 ms left: not worth a line
@@ -111,7 +158,8 @@ def test_standing_still_gives_no_verdict_and_no_offset(flat: Motion) -> None:
     rng = np.random.default_rng(1)
     jitter = Rotation.from_rotvec(rng.normal(0.0, 7e-4, (len(flat.scan_stamps), 3)))
     noise = rng.normal(0.0, 3e-3, flat.gyro.shape)
-    still = Motion(flat.scan_stamps, jitter, flat.imu_stamps, noise)
+    accel = np.tile([0.0, 0.0, 9.81], (len(flat.imu_stamps), 1)) + 3 * noise
+    still = Motion(flat.scan_stamps, jitter, flat.imu_stamps, noise, 0 * flat.positions, accel)
     check = checked(still, QUARTER_TURN_X, IDENTITY)
     assert check.rotation.verdict == "not enough excitation"
     assert check.time_offset.estimate is None
@@ -150,9 +198,10 @@ def test_gravity_speaks_where_the_gyro_cannot(flat: Motion) -> None:
     reading = QUARTER_TURN_X.inv().apply([0.0, 0.0, -1.0])
     check = check_setup(
         flat.scan_stamps[:10],
-        flat.registered[:10],
+        flat.poses()[:10],
         flat.imu_stamps,
         flat.gyro,
+        flat.accel,
         reading,
         points,
         IDENTITY,
@@ -171,8 +220,9 @@ def test_halves_that_disagree_keep_the_offset_off_the_console(rough: Motion) -> 
     stamps = rough.imu_stamps + jump
     keep = np.r_[True, np.diff(stamps) > 0]  # the samples the jump overlaps are dropped
     gyro = QUARTER_TURN_X.inv().apply(rough.gyro[keep])
+    accel = QUARTER_TURN_X.inv().apply(rough.accel[keep])
     check = check_setup(
-        rough.scan_stamps, rough.registered, stamps[keep], gyro, None, None, QUARTER_TURN_X
+        rough.scan_stamps, rough.poses(), stamps[keep], gyro, accel, None, None, QUARTER_TURN_X
     )
     first, second = check.time_offset.halves
     assert first == pytest.approx(-0.015, abs=1e-3) and second == pytest.approx(0.0, abs=1e-3)
