@@ -27,6 +27,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from slam.config import SlamConfig
+from slam.imu.gyro_attitude import GyroAttitude
 from slam.imu.preintegration import (
     STANDARD_GRAVITY,
     ImuTrack,
@@ -139,26 +140,22 @@ class ImuMotionPrediction:
 
     def turning(self, reference: float) -> Callable[[np.ndarray], np.ndarray] | None:
         """The gyro's rotations from the sensor frame at given instants into the frame at
-        `reference` (bias-corrected, each rate held until the next sample), for deskewing; None
-        where the IMU does not reach `reference` or has no sample before it."""
+        `reference` (bias-corrected, integrated by the trapezoid rule: a rate held until the
+        next sample would lag the motion by half a sample period), for deskewing; None where the
+        IMU does not reach `reference` or has no sample before it."""
         stamps = self.track.stamps
-        if not len(stamps) or stamps[-1] < reference or stamps[0] >= reference:
+        if len(stamps) < 2 or stamps[-1] < reference or stamps[0] >= reference:
             return None
 
         def rotations(instants: np.ndarray) -> np.ndarray:
             start = float(min(instants.min(), reference))
-            lo = max(int(np.searchsorted(stamps, start, side="right")) - 1, 0)
-            hi = int(np.searchsorted(stamps, reference, side="left"))
-            near = stamps[lo : hi + 1]
+            lo = min(max(int(np.searchsorted(stamps, start, side="right")) - 1, 0), len(stamps) - 2)
+            hi = max(int(np.searchsorted(stamps, reference, side="left")), lo + 1)
             rates = (self.track.gyro[lo : hi + 1] - self.gyro_bias) @ self.to_imu  # LiDAR frame
-            knots = np.unique(np.clip(np.r_[near, reference, instants], start, reference))
-            held = rates[np.clip(np.searchsorted(near, knots[:-1], side="right") - 1, 0, None)]
-            steps = Rotation.from_rotvec(held * np.diff(knots)[:, None]).inv().as_matrix()
-            back = np.empty((knots.size, 3, 3))  # from each knot's frame into the reference's
-            back[-1] = np.eye(3)
-            for k in range(knots.size - 2, -1, -1):
-                back[k] = back[k + 1] @ steps[k]
-            return back[np.searchsorted(knots, np.clip(instants, start, reference))]
+            attitude = GyroAttitude(stamps[lo : hi + 1], rates)
+            at_reference, _ = attitude.at(np.array([reference]))
+            at_instants, _ = attitude.at(np.clip(instants, start, reference))
+            return (at_reference.inv() * at_instants).as_matrix()
 
         return rotations
 

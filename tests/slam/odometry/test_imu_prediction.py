@@ -10,6 +10,8 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from slam.config import SlamConfig
+from slam.imu.preintegration import ImuTrack
+from slam.io.records import ImuSample
 from slam.odometry.imu_prediction import ImuMotionPrediction
 from tests.slam.imu.test_preintegration import EPOCH, Drive, drive  # noqa: F401 (fixture)
 
@@ -138,3 +140,25 @@ def test_a_configured_gravity_is_the_one_the_prediction_levels_with(drive: Drive
     prediction.level(down, EPOCH + 10.0)
     assert prediction.gravity is not None
     np.testing.assert_allclose(prediction.gravity, 9.7 * down)
+
+
+def test_the_deskew_rotations_do_not_lag_a_shaking_sensor() -> None:
+    """A sensor rolling 0.02 rad at 5 Hz, its gyro at 200 Hz: the rotation from each instant of
+    a sweep into the frame at its end must be the true one to 0.3 milliradians; a
+    rate held until the next sample lags half a sample and misses by milliradians."""
+    amplitude, frequency = 0.02, 5.0
+
+    def roll(t: np.ndarray) -> np.ndarray:
+        return amplitude * np.sin(2 * np.pi * frequency * t)
+
+    track = ImuTrack()
+    for t in np.arange(0.0, 2.0, 0.005):
+        rate = amplitude * 2 * np.pi * frequency * np.cos(2 * np.pi * frequency * t)
+        track.add(ImuSample(EPOCH + t, np.array([rate, 0.0, 0.0]), np.array([0.0, 0.0, 9.81])))
+    reference = 1.0 + 0.0023  # between samples
+    instants = reference - np.linspace(0.0, 0.1, 41)
+    turning = ImuMotionPrediction(track, SlamConfig()).turning(EPOCH + reference)
+    assert turning is not None
+    measured = Rotation.from_matrix(turning(EPOCH + instants))
+    true = Rotation.from_rotvec(np.c_[roll(instants) - roll(reference), np.zeros((41, 2))])
+    assert np.max((true.inv() * measured).magnitude()) < 3e-4
