@@ -72,6 +72,7 @@ def velocity_changes(
     rising, falling = np.zeros((2, spans, 36))  # per span: force (27) and turn (9) sums
     orientation = Slerp(stamps, Rotation.from_matrix(poses[:, :3, :3]))
     edges = stamps[bounds]
+    force = 0.5 * (accel[:-1] + accel[1:])  # over each sample interval: the trapezoid rule
     for j in range(spans):
         lo, hi = np.searchsorted(imu_stamps, edges[j : j + 2])
         dt = np.diff(imu_stamps[lo : hi + 1])
@@ -79,7 +80,7 @@ def velocity_changes(
         turned = orientation(middle).as_matrix() * dt[:, None, None]
         sums = np.concatenate(
             [
-                np.einsum("nab,nc->nabc", turned, accel[lo:hi]).reshape(-1, 27),
+                np.einsum("nab,nc->nabc", turned, force[lo:hi]).reshape(-1, 27),
                 turned.reshape(-1, 9),
             ],
             axis=1,
