@@ -245,16 +245,18 @@ def imu_checks(bench: Bench) -> None:
     late = "hillside high, IMU 15 ms late"
     _, report = bench.run("imu 15 ms late", late, "none")
     estimate = imu_time_offset(report)
-    ok = estimate is not None and abs(estimate - IMU_LATE) <= OFFSET_TOLERANCE
-    shown = "none" if estimate is None else f"{estimate * 1e3:.1f} ms"
+    # the estimate is what to add to the IMU's stamps: minus their lateness
+    ok = estimate is not None and abs(estimate + IMU_LATE) <= OFFSET_TOLERANCE
+    shown = "none" if estimate is None else f"{estimate * 1e3:+.1f} ms"
     print(
-        f"IMU time offset: estimated {shown} for a simulated {IMU_LATE * 1e3:.0f} ms (goal within "
-        f"{OFFSET_TOLERANCE * 1e3:.0f} ms: {'met' if ok else 'NOT met'})"
+        f"IMU time offset: estimated {shown} for IMU stamps {IMU_LATE * 1e3:.0f} ms late "
+        f"(goal {-IMU_LATE * 1e3:+.0f} ms within {OFFSET_TOLERANCE * 1e3:.0f} ms: "
+        f"{'met' if ok else 'NOT met'})"
     )
 
 
 def imu_time_offset(report: dict) -> float | None:
-    """The run's estimate of how late the IMU's stamps are, in seconds."""
+    """The run's estimate of the offset to add to the IMU's stamps, in seconds."""
     check = (report.get("setup_checks") or {}).get("imu_time_offset") or {}
     value = check.get("estimated")
     return None if value is None else float(value)
