@@ -10,11 +10,14 @@ known where there is no GNSS (`--align start`).
     .venv/bin/python scripts/bench_field.py --out /tmp/bench_field  # ~2 hours, ~45 GB of bags
     .venv/bin/python scripts/bench_field.py --out /tmp/bench_field --cases "hillside high, no GNSS"
     .venv/bin/python scripts/bench_field.py --out /tmp/seed7 --seed 7      # drives not tuned on
+    .venv/bin/python scripts/bench_field.py --out /tmp/filters --filters --cases --no-checks \
+        --seconds 100                              # the filter presets against their oracles
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import subprocess
 import sys
 from dataclasses import dataclass, field
@@ -26,8 +29,10 @@ import yaml
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from scripts.bench_run import (  # noqa: E402
+    PRESET_COST,
     ROOT,
     SLAM,
+    _oracle,
     accuracy,
     false_closures,
     sh,
@@ -61,6 +66,15 @@ IMU_LATE = 0.015  # s, the simulated IMU time offset
 OFFSET_TOLERANCE = 0.002  # s
 CROWD_COST = 0.10  # the crowd may cost this fraction of the same drive's mean without it
 DYNAMIC_SHARE = 0.01  # of the map's points
+FILTER_DRIVES = ("hillside high", "hillside low")  # the presets run on these, without GNSS
+REMOVED_CLASSES = {  # filter preset: the simulated classes it aims to remove, for its oracle
+    "crop_ground": "ground",
+    "ransac_ground": "ground",
+    "patchwork": "ground",
+    "min_height": "ground",
+    "panel_pole": "none,ground,vegetation,rail,fence",  # keeps only panels and poles
+}  # the others (none, dbscan, voxel_outlier) aim at noise: their oracle is the unfiltered run
+RETENTION_GOALS = {"vegetation": (None, 0.05), "panel": (0.95, None), "pole": (0.85, None)}
 
 
 @dataclass(frozen=True)
@@ -109,7 +123,8 @@ class Bench:
                 preset, flags = SIMULATIONS[sim]
                 config = self.sim_config(sim, preset)
                 seed = ["--seed", str(self.args.seed)] if self.args.seed is not None else []
-                sh([*SLAM, "simulate", str(out), "--config", str(config), *flags, *seed])
+                seconds = ["--seconds", str(self.args.seconds)] if self.args.seconds else []
+                sh([*SLAM, "simulate", str(out), "--config", str(config), *flags, *seed, *seconds])
             self.bags[sim] = out / "run.bag"
         return self.bags[sim]
 
@@ -224,6 +239,69 @@ def map_in_truth_frame(sim: Path, run: Path) -> np.ndarray:
     return rotation.apply(points) + shift
 
 
+def filter_table(bench: Bench) -> None:
+    """Each filter preset's mean error on the hillside drives without GNSS, against the oracle
+    that removes exactly the classes the preset aims at; then panel_pole's class retention."""
+    if not bench.args.filters:
+        return
+    presets = sorted(p.stem for p in (ROOT / "configs" / "filters").glob("*.yaml"))
+    for sim in FILTER_DRIVES:
+        score = score_filter(bench.bag(sim), "panel_pole") if sim == "hillside high" else None
+        print(
+            f"\nfilter presets on {sim}, no GNSS: the excess of each over the oracle for the "
+            f"classes it removes (goal <= {PRESET_COST:.0%})"
+        )
+        print(
+            f"{'preset':14s} {'oracle: labels -':34s} {'mean (m)':>9s} {'oracle (m)':>11s} "
+            f"{'excess':>10s}"
+        )
+        oracles: dict[str | None, float] = {}
+        for preset in ["none", *(p for p in presets if p != "none")]:
+            classes = REMOVED_CLASSES.get(preset)
+            mean = filter_mean(bench, sim, preset, preset)
+            if preset == "none":
+                oracles[None] = mean
+            if classes not in oracles:
+                chain = _oracle(bench.args.out, bench.folder(sim), classes)
+                oracles[classes] = filter_mean(bench, sim, f"labels -{classes}", chain)
+            excess = mean / oracles[classes] - 1
+            print(
+                f"{preset:14s} {classes or '(nothing: the unfiltered run)':34s} {mean:9.3f} "
+                f"{oracles[classes]:11.3f} {excess:+7.0%} {'ok' if excess <= PRESET_COST else 'NO'}"
+            )
+        if score is not None:
+            print(f"panel_pole's class retention on {sim} (slam score-filter): {retention(score)}")
+
+
+def filter_mean(bench: Bench, sim: str, label: str, chain: str | Path) -> float:
+    """The mean error of a run on `sim` without GNSS with the filter chain."""
+    run, _ = bench.run(f"{sim}, filter {label}", sim, "none", "--filter", str(chain))
+    return accuracy(run, bench.truth(sim), "start")["global_error"]["mean"]
+
+
+def score_filter(bag: Path, preset: str) -> dict:
+    """`slam score-filter`'s result for the preset on the simulated bag."""
+    done = subprocess.run(
+        [*SLAM, "score-filter", str(bag), "--config", preset, "--json"],
+        cwd=ROOT, capture_output=True, text=True, check=True,
+    )  # fmt: skip
+    return json.loads(done.stdout)
+
+
+def retention(score: dict) -> str:
+    """Every class's kept share, with the RETENTION_GOALS verdicts."""
+    cells = []
+    for name, s in score["classes"].items():
+        cell = f"{name} {s['kept']:.1%}"
+        if name in RETENTION_GOALS:
+            low, high = RETENTION_GOALS[name]
+            ok = (low is None or s["kept"] >= low) and (high is None or s["kept"] <= high)
+            goal = f">= {low:.0%}" if low is not None else f"<= {high:.0%}"
+            cell += f" (goal {goal}: {'met' if ok else 'NOT met'})"
+        cells.append(cell)
+    return ", ".join(cells)
+
+
 def imu_checks(bench: Bench) -> None:
     """A wrong imu_rotation must be named in one line; the IMU's 15 ms lateness estimated."""
     if not bench.args.checks:
@@ -270,6 +348,15 @@ def parse_args() -> argparse.Namespace:
     parser.add_argument(
         "--no-checks", dest="checks", action="store_false", help="skip the IMU set-up checks"
     )
+    parser.add_argument(
+        "--filters",
+        action="store_true",
+        help="the filter presets on the hillside drives against their oracles, and panel_pole's "
+        "class retention",
+    )
+    parser.add_argument(
+        "--seconds", type=float, default=None, help="shorter drives (default: each preset's whole)"
+    )
     return parser.parse_args()
 
 
@@ -280,6 +367,7 @@ def main() -> None:
     results = accuracy_table(bench)
     crowd_check(bench, results)
     imu_checks(bench)
+    filter_table(bench)
 
 
 def _slug(name: str) -> str:
