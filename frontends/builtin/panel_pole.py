@@ -55,6 +55,16 @@ def cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     )
 
 
+def surface_contrast(signed: np.ndarray, width: float) -> np.ndarray:
+    """Per column of `signed` (distances of points above a plane), the points within `width` of
+    it less those `width` to `3 width` above it. A panel is a surface with open sky above: all of
+    its returns are in the slab (its rails and poles lie below). A plane cut through vegetation,
+    a volume, finds as many above it as in the slab."""
+    inner = (np.abs(signed) < width).sum(axis=0)
+    above = ((signed >= width) & (signed < 3 * width)).sum(axis=0)
+    return inner - above
+
+
 def _tilted_planes(
     points: np.ndarray, c: PanelPoleConfig, rng: np.random.Generator
 ) -> list[tuple[np.ndarray, float]]:
@@ -79,7 +89,7 @@ def _tilted_planes(
         normal *= np.where(normal[:, 2] < 0, -1.0, 1.0)[:, None]
         ok &= (normal[:, 2] >= lo) & (normal[:, 2] <= hi)
         offset = -np.einsum("ij,ij->i", normal, a)
-        counts = (np.abs(sub @ normal.T + offset) < c.panel_distance).sum(axis=0)
+        counts = surface_contrast(sub @ normal.T + offset, c.panel_distance)
         counts[~ok] = 0
         k = int(np.argmax(counts))
         if counts[k] * len(remaining) / len(sub) < c.min_panel_points:
@@ -144,21 +154,52 @@ def find_poles(xyz: np.ndarray, c: PanelPoleConfig, shift: float = 0.0) -> np.nd
     return inlier & pole[block]
 
 
-def _dense_band(values: np.ndarray, width: float, floor: float = 0.1) -> tuple[float, float] | None:
-    """The contiguous run of `width` bins around the fullest one holding over `floor` of its count."""
-    if values.size == 0:
+def _dense_band(
+    on_plane: np.ndarray, above: np.ndarray, width: float, floor: float = 0.1
+) -> tuple[float, float] | None:
+    """The contiguous run of `width` bins of the values `on_plane` around the fullest one, each
+    holding over `floor` of its count and under half as many values `above` the plane (a bin
+    across vegetation holds as many above the plane as on it); the run bridges single bins that
+    fail, as the gaps between a table's modules."""
+    if on_plane.size == 0:
         return None
-    lo = values.min()
-    counts = np.bincount(np.floor((values - lo) / width).astype(np.int64))
-    peak = int(np.argmax(counts))
-    full = counts >= floor * counts[peak]
-    a = peak
-    while a > 0 and full[a - 1]:
-        a -= 1
-    b = peak
-    while b < counts.size - 1 and full[b + 1]:
-        b += 1
+    lo = on_plane.min()
+    counts = np.bincount(np.floor((on_plane - lo) / width).astype(np.int64))
+    over = np.floor((above - lo) / width).astype(np.int64)
+    inside = (over >= 0) & (over < counts.size)
+    over_counts = np.bincount(over[inside], minlength=counts.size)
+    peak = int(np.argmax(counts - over_counts))
+    full = (counts >= floor * counts[peak]) & (over_counts < 0.5 * counts)
+    full = np.r_[False, full, False]  # padded: bin k is full[k + 1]
+    a = peak + 1
+    while full[a - 1] or (a > 1 and full[a - 2]):  # across a gap of one bin between modules
+        a -= 1 if full[a - 1] else 2
+    b = peak + 1
+    while full[b + 1] or (b + 2 < full.size and full[b + 2]):
+        b += 1 if full[b + 1] else 2
+    a, b = a - 1, b - 1
     return lo + a * width, lo + (b + 1) * width
+
+
+def row_direction(xy: np.ndarray) -> np.ndarray:
+    """The horizontal direction along which a plane's inliers stretch (their principal axis):
+    a row runs along the rows' grade, which on a slope along the row turns the plane's
+    horizontal lines away from the row (by 7 degrees for a 25-degree panel on a 6% grade)."""
+    centred = xy - xy.mean(axis=0)
+    return np.linalg.eigh(centred.T @ centred)[1][:, 1]
+
+
+def levelling(gravity: np.ndarray | None) -> np.ndarray:
+    """Rotation from the scan's frame to one whose z is up against `gravity` (the identity
+    without it), its x the sensor's x levelled: tilts and verticality are judged against the
+    plumb line, not against a sensor that pitches and rolls with the ground under it."""
+    if gravity is None:
+        return np.eye(3)
+    up = -np.asarray(gravity, float) / np.linalg.norm(gravity)
+    forward = np.array([1.0, 0.0, 0.0]) if abs(up[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    forward -= (forward @ up) * up
+    forward /= np.linalg.norm(forward)
+    return np.stack([forward, np.cross(up, forward), up])
 
 
 class PanelPole(Filter):
@@ -170,9 +211,9 @@ class PanelPole(Filter):
     def keep(self, scan: Scan) -> np.ndarray:
         c: PanelPoleConfig = self.config
         rng = np.random.default_rng(c.seed)
-        p = scan.points
-        keep = np.zeros(len(p), bool)
-        height = p[:, 2] + c.mount_height
+        keep = np.zeros(len(scan), bool)
+        height = scan.points[:, 2] + c.mount_height
+        p = scan.points @ levelling(scan.gravity).T
         planes = _tilted_planes(p[height > c.height_gate], c, rng)
         if not planes:
             return keep
@@ -181,12 +222,16 @@ class PanelPole(Filter):
         for n, o in planes:
             signed = p @ n + o
             on_plane = (np.abs(signed) < c.panel_distance) & high_enough
-            # The panel is a band of the infinite plane: across the row (downslope coordinate u)
-            # its inliers pile up over the panel's width; stray inliers elsewhere are vegetation.
-            down = n[:2] / max(float(np.linalg.norm(n[:2])), 1e-9)
-            u = p[:, :2] @ down
-            v = p[:, :2] @ np.array([-down[1], down[0]])
-            band = _dense_band(u[on_plane], 0.1)
+            above = (signed >= c.panel_distance) & (signed < 3 * c.panel_distance) & high_enough
+            if on_plane.sum() < 3:
+                continue
+            # The panel is a band of the infinite plane: across the row (coordinate u) its
+            # inliers pile up over the panel's width, with nothing above the plane; inliers
+            # elsewhere are vegetation, with as many again above them.
+            along = row_direction(p[on_plane, :2])
+            u = p[:, :2] @ np.array([-along[1], along[0]])
+            v = p[:, :2] @ along
+            band = _dense_band(u[on_plane], u[above], 0.1)
             if band is None:
                 continue
             panel = on_plane & (u >= band[0]) & (u <= band[1])
