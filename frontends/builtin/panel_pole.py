@@ -3,15 +3,27 @@ constraint, then the poles beneath each panel as near-vertical lines found block
 
 from __future__ import annotations
 
+from typing import Literal
+
 import numpy as np
 from pydantic import Field, model_validator
 
 from frontends.base import Filter, FilterConfig
+from frontends.builtin.simple import local_ground
 from slam.io.records import Scan
 
 
 class PanelPoleConfig(FilterConfig):
-    mount_height: float = Field(1.0, gt=0, description="m, sensor above the ground")
+    reference: Literal["sensor", "local"] = Field(
+        "local",
+        description="which ground the heights are measured from: 'sensor', the plane "
+        "mount_height under the sensor; 'local', the lowest return around each point",
+    )
+    mount_height: float = Field(1.0, gt=0, description="m, sensor above the ground ('sensor')")
+    ground_cell: float = Field(1.0, gt=0, description="m: grid cell of the local ground")
+    ground_window: int = Field(
+        1, ge=0, description="cells each side whose lowest return is the local ground"
+    )
     height_gate: float = Field(
         1.0, description="m above ground: points that may seed a panel plane"
     )
@@ -26,6 +38,9 @@ class PanelPoleConfig(FilterConfig):
     )
     max_rows: int = Field(8, ge=1, description="panel rows looked for per scan")
     iterations: int = Field(96, ge=1, description="RANSAC hypotheses per plane")
+    sample_cell: float = Field(
+        1.5, gt=0, description="m: a hypothesis' three points share a cube this large"
+    )
     block: float = Field(1.0, gt=0, description="m, side of the blocks searched for poles")
     pole_radius: float = Field(
         0.06, gt=0, description="m from the axis: pole points (radius + noise)"
@@ -55,14 +70,40 @@ def cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     )
 
 
-def surface_contrast(signed: np.ndarray, width: float) -> np.ndarray:
-    """Per column of `signed` (distances of points above a plane), the points within `width` of
-    it less those `width` to `3 width` above it. A panel is a surface with open sky above: all of
-    its returns are in the slab (its rails and poles lie below). A plane cut through vegetation,
-    a volume, finds as many above it as in the slab."""
+def behind(signed: np.ndarray, offset: np.ndarray | float, width: float) -> np.ndarray:
+    """Whether points lie `width` to `3 width` behind a plane as the sensor (at the origin) sees
+    it: on the side away from the sensor, `offset` being the sensor's own signed distance."""
+    away = -np.sign(offset) * signed
+    return (away >= width) & (away < 3 * width)
+
+
+def opaque_contrast(signed: np.ndarray, offset: np.ndarray, width: float) -> np.ndarray:
+    """Per column of `signed` (distances of points to a plane), the points within `width` of it
+    less those just behind it. A panel is opaque: nothing is seen behind it. A plane through
+    vegetation, which the beams pierce, finds as many behind it as on it (a canopy's top too)."""
     inner = (np.abs(signed) < width).sum(axis=0)
-    above = ((signed >= width) & (signed < 3 * width)).sum(axis=0)
-    return inner - above
+    return inner - behind(signed, offset, width).sum(axis=0)
+
+
+def local_triples(
+    points: np.ndarray, n: int, cell: float, rng: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """`n` random triples of points, the second and third from the first's cube of `cell`
+    metres. Rows seen from their ends each hold a few percent of the points: three points drawn
+    anywhere rarely share a panel, three drawn close together often do."""
+    ijk = np.floor(points / cell).astype(np.int64)
+    ijk -= ijk.min(axis=0)
+    key = (ijk[:, 0] * (ijk[:, 1].max() + 1) + ijk[:, 1]) * (ijk[:, 2].max() + 1) + ijk[:, 2]
+    order = np.argsort(key)
+    _, starts, counts = np.unique(key[order], return_index=True, return_counts=True)
+    cell_of = np.empty(len(points), np.int64)
+    cell_of[order] = np.repeat(np.arange(counts.size), counts)
+    first = rng.integers(0, len(points), n)
+    home = cell_of[first]
+    picks = [
+        order[starts[home] + (rng.random(n) * counts[home]).astype(np.int64)] for _ in range(2)
+    ]
+    return points[first], points[picks[0]], points[picks[1]]
 
 
 def _tilted_planes(
@@ -80,8 +121,7 @@ def _tilted_planes(
             if len(remaining) <= 2000
             else remaining[rng.choice(len(remaining), 2000, replace=False)]
         )
-        idx = rng.integers(0, len(sub), (c.iterations, 3))
-        a, b, d = sub[idx[:, 0]], sub[idx[:, 1]], sub[idx[:, 2]]
+        a, b, d = local_triples(sub, c.iterations, c.sample_cell, rng)
         normal = cross(b - a, d - a)
         norm = np.linalg.norm(normal, axis=1)
         ok = norm > 1e-9
@@ -89,7 +129,10 @@ def _tilted_planes(
         normal *= np.where(normal[:, 2] < 0, -1.0, 1.0)[:, None]
         ok &= (normal[:, 2] >= lo) & (normal[:, 2] <= hi)
         offset = -np.einsum("ij,ij->i", normal, a)
-        counts = surface_contrast(sub @ normal.T + offset, c.panel_distance)
+        # A plane through the sensor is seen edge-on: beams graze it, and what lies behind it
+        # is undefined; no panel is seen that way, vegetation around the sensor is.
+        ok &= np.abs(offset) >= 3 * c.panel_distance
+        counts = opaque_contrast(sub @ normal.T + offset, offset, c.panel_distance)
         counts[~ok] = 0
         k = int(np.argmax(counts))
         if counts[k] * len(remaining) / len(sub) < c.min_panel_points:
@@ -155,17 +198,17 @@ def find_poles(xyz: np.ndarray, c: PanelPoleConfig, shift: float = 0.0) -> np.nd
 
 
 def _dense_band(
-    on_plane: np.ndarray, above: np.ndarray, width: float, floor: float = 0.1
+    on_plane: np.ndarray, behind: np.ndarray, width: float, floor: float = 0.1
 ) -> tuple[float, float] | None:
     """The contiguous run of `width` bins of the values `on_plane` around the fullest one, each
-    holding over `floor` of its count and under half as many values `above` the plane (a bin
-    across vegetation holds as many above the plane as on it); the run bridges single bins that
+    holding over `floor` of its count and under half as many values `behind` the plane (a bin
+    across vegetation holds as many behind the plane as on it); the run bridges single bins that
     fail, as the gaps between a table's modules."""
     if on_plane.size == 0:
         return None
     lo = on_plane.min()
     counts = np.bincount(np.floor((on_plane - lo) / width).astype(np.int64))
-    over = np.floor((above - lo) / width).astype(np.int64)
+    over = np.floor((behind - lo) / width).astype(np.int64)
     inside = (over >= 0) & (over < counts.size)
     over_counts = np.bincount(over[inside], minlength=counts.size)
     peak = int(np.argmax(counts - over_counts))
@@ -210,10 +253,22 @@ class PanelPole(Filter):
 
     def keep(self, scan: Scan) -> np.ndarray:
         c: PanelPoleConfig = self.config
+        p = scan.points
+        if c.reference == "sensor":
+            height = p[:, 2] + c.mount_height
+        else:  # in the sensor's frame, which tilts with the ground under the vehicle
+            height = p[:, 2] - local_ground(
+                p, np.array([0.0, 0.0, 1.0]), c.ground_cell, c.ground_window
+            )
+        return panels_and_poles(p @ levelling(scan.gravity).T, height, c)
+
+
+def panels_and_poles(p: np.ndarray, height: np.ndarray, c: PanelPoleConfig) -> np.ndarray:
+    """Mask of the panel and pole points among `p` (levelled: z up), each `height` above the
+    ground."""
+    if True:
         rng = np.random.default_rng(c.seed)
-        keep = np.zeros(len(scan), bool)
-        height = scan.points[:, 2] + c.mount_height
-        p = scan.points @ levelling(scan.gravity).T
+        keep = np.zeros(len(p), bool)
         planes = _tilted_planes(p[height > c.height_gate], c, rng)
         if not planes:
             return keep
@@ -222,16 +277,16 @@ class PanelPole(Filter):
         for n, o in planes:
             signed = p @ n + o
             on_plane = (np.abs(signed) < c.panel_distance) & high_enough
-            above = (signed >= c.panel_distance) & (signed < 3 * c.panel_distance) & high_enough
+            hidden = behind(signed, o, c.panel_distance) & high_enough
             if on_plane.sum() < 3:
                 continue
             # The panel is a band of the infinite plane: across the row (coordinate u) its
-            # inliers pile up over the panel's width, with nothing above the plane; inliers
-            # elsewhere are vegetation, with as many again above them.
+            # inliers pile up over the panel's width, with nothing behind the plane; inliers
+            # elsewhere are vegetation, with as many again behind them.
             along = row_direction(p[on_plane, :2])
             u = p[:, :2] @ np.array([-along[1], along[0]])
             v = p[:, :2] @ along
-            band = _dense_band(u[on_plane], u[above], 0.1)
+            band = _dense_band(u[on_plane], u[hidden], 0.1)
             if band is None:
                 continue
             panel = on_plane & (u >= band[0]) & (u <= band[1])
