@@ -266,40 +266,39 @@ class PanelPole(Filter):
 def panels_and_poles(p: np.ndarray, height: np.ndarray, c: PanelPoleConfig) -> np.ndarray:
     """Mask of the panel and pole points among `p` (levelled: z up), each `height` above the
     ground."""
-    if True:
-        rng = np.random.default_rng(c.seed)
-        keep = np.zeros(len(p), bool)
-        planes = _tilted_planes(p[height > c.height_gate], c, rng)
-        if not planes:
-            return keep
-        high_enough = height > c.min_panel_height
-        below_any = np.zeros(len(p), bool)
-        for n, o in planes:
-            signed = p @ n + o
-            on_plane = (np.abs(signed) < c.panel_distance) & high_enough
-            hidden = behind(signed, o, c.panel_distance) & high_enough
-            if on_plane.sum() < 3:
-                continue
-            # The panel is a band of the infinite plane: across the row (coordinate u) its
-            # inliers pile up over the panel's width, with nothing behind the plane; inliers
-            # elsewhere are vegetation, with as many again behind them.
-            along = row_direction(p[on_plane, :2])
-            u = p[:, :2] @ np.array([-along[1], along[0]])
-            v = p[:, :2] @ along
-            band = _dense_band(u[on_plane], u[hidden], 0.1)
-            if band is None:
-                continue
-            panel = on_plane & (u >= band[0]) & (u <= band[1])
-            keep |= panel
-            v_lo, v_hi = v[panel].min(), v[panel].max()
-            below_any |= (
-                (u >= band[0])
-                & (u <= band[1])
-                & (v >= v_lo)
-                & (v <= v_hi)
-                & (signed < -c.panel_distance)
-            )
-        candidates = np.flatnonzero(below_any & ~keep & (height > c.min_pole_height))
-        for shift in (0.0, 0.5 * c.block):  # a second, offset grid catches poles on block edges
-            keep[candidates[find_poles(p[candidates], c, shift)]] = True
+    rng = np.random.default_rng(c.seed)
+    keep = np.zeros(len(p), bool)
+    planes = _tilted_planes(p[height > c.height_gate], c, rng)
+    if not planes:
         return keep
+    high_enough = height > c.min_panel_height
+    below_any = np.zeros(len(p), bool)
+    for n, o in planes:
+        signed = p @ n + o
+        on_plane = (np.abs(signed) < c.panel_distance) & high_enough
+        hidden = behind(signed, o, c.panel_distance) & high_enough
+        if on_plane.sum() < 3:
+            continue
+        # The panel is a band of the infinite plane: across the row (coordinate u) its
+        # inliers pile up over the panel's width, with nothing behind the plane; inliers
+        # elsewhere are vegetation, with as many again behind them.
+        along = row_direction(p[on_plane, :2])
+        u = p[:, :2] @ np.array([-along[1], along[0]])
+        v = p[:, :2] @ along
+        band = _dense_band(u[on_plane], u[hidden], 0.1)
+        if band is None:
+            continue
+        panel = on_plane & (u >= band[0]) & (u <= band[1])
+        keep |= panel
+        v_lo, v_hi = v[panel].min(), v[panel].max()
+        below_any |= (
+            (u >= band[0])
+            & (u <= band[1])
+            & (v >= v_lo)
+            & (v <= v_hi)
+            & (signed < -c.panel_distance)
+        )
+    candidates = np.flatnonzero(below_any & ~keep & (height > c.min_pole_height))
+    for shift in (0.0, 0.5 * c.block):  # a second, offset grid catches poles on block edges
+        keep[candidates[find_poles(p[candidates], c, shift)]] = True
+    return keep

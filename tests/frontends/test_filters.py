@@ -316,6 +316,73 @@ def test_panel_pole_keeps_both_rows_and_their_poles() -> None:
     assert 1 - keep[dropped].mean() >= 0.97
 
 
+def hillside_rows(seed: int = 2) -> tuple[Scan, dict[str, np.ndarray]]:
+    """Two panel rows on a 6% grade along them and 4% across, on plumb poles, grass up to
+    1.1 m; the mower stands in the corridor on a bump, pitched 5 degrees beyond the grade, and
+    its IMU gives gravity."""
+    from scipy.spatial.transform import Rotation
+
+    rng = np.random.default_rng(seed)
+    grade_x, grade_y, tilt = 0.06, 0.04, np.deg2rad(25)
+
+    def ground(xy: np.ndarray) -> np.ndarray:
+        return grade_x * xy[:, 0] + grade_y * xy[:, 1] - 1.0
+
+    parts, names = [], []
+
+    def add(name: str, pts: np.ndarray) -> None:
+        parts.append(pts)
+        names.extend([name] * len(pts))
+
+    for y_low in (-3.15, 1.35):  # the tables' low edges, 0.8 m above the ground, follow it
+        x, v = rng.uniform(-15, 15, 3000), rng.uniform(0, 2, 3000)
+        low_edge = ground(np.c_[x, np.full(x.size, y_low)]) + 0.8
+        add("panel", np.c_[x, y_low + v * np.cos(tilt), low_edge + v * np.sin(tilt)])
+        for px in np.arange(-14, 15, 4.0):
+            for py in (y_low + 0.36, y_low + 1.45):
+                foot = ground(np.array([[px, py]]))[0]
+                top = ground(np.array([[px, y_low]]))[0] + 0.8 + (py - y_low) * np.tan(tilt)
+                a, z = rng.uniform(0, 2 * np.pi, 25), rng.uniform(foot, top - 0.05, 25)
+                add("pole", np.c_[px + 0.025 * np.cos(a), py + 0.025 * np.sin(a), z])
+    r, a = rng.uniform(1.5, 25, 8000), rng.uniform(-np.pi, np.pi, 8000)
+    xy = np.c_[r * np.cos(a), r * np.sin(a)]
+    add("ground", np.c_[xy, ground(xy) + rng.normal(0, 0.01, 8000)])
+    xy = rng.uniform(-15, 15, (6000, 2))
+    add("vegetation", np.c_[xy, ground(xy) + rng.uniform(0, 1.1, 6000)])
+    pitch = np.arctan(grade_x) + np.deg2rad(5)
+    to_world = Rotation.from_euler("xy", [np.arctan(grade_y), -pitch])
+    labels = np.array(names)
+    scan = Scan(
+        0.0, to_world.inv().apply(np.vstack(parts)), gravity=to_world.inv().apply([0, 0, -1])
+    )
+    return scan, {n: np.flatnonzero(labels == n) for n in set(names)}
+
+
+@pytest.mark.parametrize("seed", [2, 3])
+def test_panel_pole_on_a_hillside(seed: int) -> None:
+    """Pitched beyond the grade, the sensor's own plane puts the far panels low and tilts the
+    poles; heights above the local ground and poles along gravity keep them. Measured from
+    the sensor's plane, the far panels fall under the height gate."""
+    scan, lab = hillside_rows(seed)
+    keep = get_filter("panel_pole")(scan)
+    assert keep[lab["panel"]].mean() >= 0.97
+    assert keep[lab["pole"]].mean() >= 0.9
+    dropped = np.r_[lab["ground"], lab["vegetation"]]
+    assert 1 - keep[dropped].mean() >= 0.98
+    from_sensor_plane = get_filter("panel_pole", {"reference": "sensor"})(scan)
+    assert from_sensor_plane[lab["panel"]].mean() < 0.9
+
+
+@pytest.mark.parametrize("seed", [0, 2])
+def test_panel_pole_finds_no_panel_in_a_canopy(seed: int) -> None:
+    """Grass 1.2 m high all round the sensor, densest near it as a LiDAR sees it: planes cut
+    through it hold many returns but as many just behind them; a panel is opaque."""
+    rng = np.random.default_rng(seed)
+    r, a = 8 * np.sqrt(rng.uniform(0.02, 1, 30000)), rng.uniform(-np.pi, np.pi, 30000)
+    grass = np.c_[r * np.cos(a), r * np.sin(a), -1 + rng.uniform(0, 1.2, 30000)]
+    assert get_filter("panel_pole")(Scan(0.0, grass)).mean() < 0.005
+
+
 def test_panel_pole_config_is_checked() -> None:
     with pytest.raises(SlamError, match="tilt_max_deg must exceed tilt_min_deg"):
         get_filter("panel_pole", {"tilt_min_deg": 30, "tilt_max_deg": 20})
