@@ -201,8 +201,8 @@ def _dense_band(
     on_plane: np.ndarray, behind: np.ndarray, width: float, floor: float = 0.1
 ) -> tuple[float, float] | None:
     """The contiguous run of `width` bins of the values `on_plane` around the fullest one, each
-    holding over `floor` of its count and under half as many values `behind` the plane (a bin
-    across vegetation holds as many behind the plane as on it); the run bridges single bins that
+    holding over `floor` of its count and fewer values `behind` the plane (a bin across
+    vegetation holds as many behind the plane as on it); the run bridges single bins that
     fail, as the gaps between a table's modules."""
     if on_plane.size == 0:
         return None
@@ -212,7 +212,7 @@ def _dense_band(
     inside = (over >= 0) & (over < counts.size)
     over_counts = np.bincount(over[inside], minlength=counts.size)
     peak = int(np.argmax(counts - over_counts))
-    full = (counts >= floor * counts[peak]) & (over_counts < 0.5 * counts)
+    full = (counts >= floor * counts[peak]) & (over_counts < counts)
     full = np.r_[False, full, False]  # padded: bin k is full[k + 1]
     a = peak + 1
     while full[a - 1] or (a > 1 and full[a - 2]):  # across a gap of one bin between modules
