@@ -1,5 +1,5 @@
 """Keep the solar structure, drop the rest: every panel row in view by RANSAC under a tilt
-constraint, then the poles beneath each panel as near-vertical lines found block by block."""
+constraint against gravity, then the poles beneath each panel as plumb lines found block by block."""
 
 from __future__ import annotations
 
@@ -30,8 +30,10 @@ class PanelPoleConfig(FilterConfig):
     min_panel_height: float = Field(
         0.6, description="m above ground: the lowest a panel point may be"
     )
-    tilt_min_deg: float = Field(10.0, ge=0, description="least panel tilt")
-    tilt_max_deg: float = Field(40.0, le=80, description="largest panel tilt")
+    tilt_min_deg: float = Field(
+        10.0, ge=0, description="least panel tilt from level (gravity's, where the IMU gives it)"
+    )
+    tilt_max_deg: float = Field(40.0, le=80, description="largest panel tilt from level")
     panel_distance: float = Field(0.06, gt=0, description="m from the plane: panel points")
     min_panel_points: int = Field(
         150, ge=3, description="a plane with fewer inliers is no panel row"
@@ -256,7 +258,8 @@ class PanelPole(Filter):
         p = scan.points
         if c.reference == "sensor":
             height = p[:, 2] + c.mount_height
-        else:  # in the sensor's frame, which tilts with the ground under the vehicle
+        else:  # in the sensor's frame: it tilts with the ground under the vehicle, so a grade
+            # does not put a window's lowest return at its downhill edge, as a level grid would
             height = p[:, 2] - local_ground(
                 p, np.array([0.0, 0.0, 1.0]), c.ground_cell, c.ground_window
             )
