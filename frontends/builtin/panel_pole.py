@@ -1,5 +1,6 @@
 """Keep the solar structure, drop the rest: every panel row in view by RANSAC under a tilt
-constraint against gravity, then the poles beneath each panel as plumb lines found block by block."""
+constraint against gravity, then the poles as plumb lines no taller than the panels, found block
+by block."""
 
 from __future__ import annotations
 
@@ -153,17 +154,21 @@ def _tilted_planes(
     return planes
 
 
-def find_poles(xyz: np.ndarray, c: PanelPoleConfig, shift: float = 0.0) -> np.ndarray:
-    """Mask of the points on a near-vertical line in their `block` × `block` cell.
+def find_poles(
+    xyh: np.ndarray, c: PanelPoleConfig, ceiling: float, shift: float = 0.0
+) -> np.ndarray:
+    """Mask of the points (levelled x, y and height above the ground) on a plumb line in their
+    `block` × `block` cell.
 
     All blocks at once: each block's hypothesis is the vertical line through its densest 5 cm
     column of returns (where a pole piles them up); its inliers are the points within
     `pole_radius`. A block has a pole if the line holds `min_pole_points`, spans 0.3 m in height,
-    and is several times denser than the block around it (vegetation is not).
+    is several times denser than the block around it (vegetation is not), and reaches no higher
+    than `ceiling`, the panels' top: a pole holds a panel up, a fence post or a trunk stands taller.
     """
-    if len(xyz) == 0:
+    if len(xyh) == 0:
         return np.zeros(0, bool)
-    xy = xyz[:, :2] + shift
+    xy = xyh[:, :2] + shift
     block_key = np.floor(xy / c.block).astype(np.int64)
     _, block = np.unique(block_key[:, 0] * 2_000_003 + block_key[:, 1], return_inverse=True)
     n_blocks = int(block.max()) + 1
@@ -188,7 +193,7 @@ def find_poles(xyz: np.ndarray, c: PanelPoleConfig, shift: float = 0.0) -> np.nd
     anchor = sums / np.maximum(np.bincount(block[in_best], minlength=n_blocks), 1)[:, None]
     inlier = np.linalg.norm(xy - anchor[block], axis=1) < c.pole_radius
     count = np.bincount(block[inlier], minlength=n_blocks)
-    z = xyz[:, 2]
+    z = xyh[:, 2]
     top = np.full(n_blocks, -np.inf)
     bottom = np.full(n_blocks, np.inf)
     np.maximum.at(top, block[inlier], z[inlier])
@@ -196,6 +201,7 @@ def find_poles(xyz: np.ndarray, c: PanelPoleConfig, shift: float = 0.0) -> np.nd
     per_block = np.bincount(block, minlength=n_blocks)
     expected = per_block * np.pi * c.pole_radius**2 / c.block**2
     pole = (count >= c.min_pole_points) & (top - bottom >= 0.3) & (count >= 4 * expected)
+    pole &= top <= ceiling
     return inlier & pole[block]
 
 
@@ -248,7 +254,7 @@ def levelling(gravity: np.ndarray | None) -> np.ndarray:
 
 
 class PanelPole(Filter):
-    """Keeps panels (every row in view) and the poles beneath them; drops ground and vegetation."""
+    """Keeps panels (every row in view) and the poles of the rows; drops ground and vegetation."""
 
     name = "panel_pole"
     Config = PanelPoleConfig
@@ -275,7 +281,6 @@ def panels_and_poles(p: np.ndarray, height: np.ndarray, c: PanelPoleConfig) -> n
     if not planes:
         return keep
     high_enough = height > c.min_panel_height
-    below_any = np.zeros(len(p), bool)
     for n, o in planes:
         signed = p @ n + o
         on_plane = (np.abs(signed) < c.panel_distance) & high_enough
@@ -287,21 +292,16 @@ def panels_and_poles(p: np.ndarray, height: np.ndarray, c: PanelPoleConfig) -> n
         # elsewhere are vegetation, with as many again behind them.
         along = row_direction(p[on_plane, :2])
         u = p[:, :2] @ np.array([-along[1], along[0]])
-        v = p[:, :2] @ along
         band = _dense_band(u[on_plane], u[hidden], 0.1)
-        if band is None:
-            continue
-        panel = on_plane & (u >= band[0]) & (u <= band[1])
-        keep |= panel
-        v_lo, v_hi = v[panel].min(), v[panel].max()
-        below_any |= (
-            (u >= band[0])
-            & (u <= band[1])
-            & (v >= v_lo)
-            & (v <= v_hi)
-            & (signed < -c.panel_distance)
-        )
-    candidates = np.flatnonzero(below_any & ~keep & (height > c.min_pole_height))
+        if band is not None:
+            keep |= on_plane & (u >= band[0]) & (u <= band[1])
+    if not keep.any():
+        return keep
+    # Poles anywhere, not only under the panels found: the rows behind the nearest one hide
+    # their panels from a sensor in the corridor, not the poles beneath them.
+    candidates = np.flatnonzero(~keep & (height > c.min_pole_height))
+    xyh = np.c_[p[candidates, :2], height[candidates]]
+    ceiling = float(height[keep].max())
     for shift in (0.0, 0.5 * c.block):  # a second, offset grid catches poles on block edges
-        keep[candidates[find_poles(p[candidates], c, shift)]] = True
+        keep[candidates[find_poles(xyh, c, ceiling, shift)]] = True
     return keep

@@ -316,6 +316,20 @@ def test_panel_pole_keeps_both_rows_and_their_poles() -> None:
     assert 1 - keep[dropped].mean() >= 0.97
 
 
+def test_panel_pole_keeps_hidden_rows_poles_not_posts() -> None:
+    """Beyond the north row, a row whose panels it hides: that row's pole is kept; a 2 m fence
+    post, taller than any panel, is not."""
+    scan, lab = solar_rows()
+    rng = np.random.default_rng(7)
+    a = rng.uniform(0, 2 * np.pi, (2, 40))
+    pole = np.c_[2 + 0.025 * np.cos(a[0]), 6.2 + 0.025 * np.sin(a[0]), rng.uniform(-1, -0.1, 40)]
+    post = np.c_[-6 + 0.025 * np.cos(a[1]), 9 + 0.025 * np.sin(a[1]), rng.uniform(-1, 1, 40)]
+    keep = get_filter("panel_pole")(Scan(0.0, np.vstack([scan.points, pole, post])))
+    n = len(scan)
+    assert keep[n : n + 40].mean() >= 0.9
+    assert not keep[n + 40 :].any()
+
+
 def hillside_rows(seed: int = 2) -> tuple[Scan, dict[str, np.ndarray]]:
     """Two panel rows on a 6% grade along them and 4% across, on plumb poles, grass up to
     1.1 m; the mower stands in the corridor on a bump, pitched 5 degrees beyond the grade, and
