@@ -9,21 +9,16 @@ from typing import Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from frontends.base import Filter, FilterConfig
-from frontends.builtin.simple import local_ground
+from frontends.base import Filter
+from frontends.builtin.simple import GroundReferenceConfig, local_ground
 from slam.io.records import Scan
 
 
-class PanelPoleConfig(FilterConfig):
+class PanelPoleConfig(GroundReferenceConfig):
     reference: Literal["sensor", "local"] = Field(
         "local",
         description="which ground the heights are measured from: 'sensor', the plane "
         "mount_height under the sensor; 'local', the lowest return around each point",
-    )
-    mount_height: float = Field(1.0, gt=0, description="m, sensor above the ground ('sensor')")
-    ground_cell: float = Field(1.0, gt=0, description="m: grid cell of the local ground")
-    ground_window: int = Field(
-        1, ge=0, description="cells each side whose lowest return is the local ground"
     )
     height_gate: float = Field(
         1.0, description="m above ground: points that may seed a panel plane"

@@ -60,8 +60,9 @@ class Crop(Filter):
         return keep
 
 
-class MinHeightConfig(FilterConfig):
-    height: float = Field(0.5, description="m above the ground")
+class GroundReferenceConfig(FilterConfig):
+    """Where a filter measures heights from: the plane under the sensor or the local ground."""
+
     reference: Literal["sensor", "local"] = Field(
         "sensor",
         description="which ground: 'sensor', a level plane mount_height under the sensor (the "
@@ -72,6 +73,10 @@ class MinHeightConfig(FilterConfig):
     ground_window: int = Field(
         1, ge=0, description="cells each side whose lowest return is the local ground"
     )
+
+
+class MinHeightConfig(GroundReferenceConfig):
+    height: float = Field(0.5, description="m above the ground")
 
 
 class MinHeight(Filter):
