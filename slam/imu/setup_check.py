@@ -257,9 +257,11 @@ class SetupCheck:
         ):
             left = estimate - self.configured_offset
             lines.append(
-                f"the IMU's stamps run {1e3 * abs(left):.1f} ms "
-                f"{'behind' if left > 0 else 'ahead of'} the LiDAR's (the gyro against the "
-                f"registered rotations); set input.advanced.imu_time_offset: {estimate:.4f}"
+                "the IMU's clock and the LiDAR's disagree: the gyro fits the registered rotations "
+                f"best with the IMU's stamps moved by {1e3 * left:+.1f} ms "
+                f"(input.advanced.imu_time_offset: {estimate:.4f}); the registration follows the "
+                "IMU's clock, so the true offset can be larger or of the other sign: check the "
+                "drivers' time synchronisation"
             )
         return lines
 

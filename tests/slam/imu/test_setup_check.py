@@ -128,12 +128,11 @@ def test_the_time_offset_is_estimated_to_a_millisecond(rough: Motion, shift: flo
     assert check.time_offset.consistent
     assert check.rotation.verdict == "fits"  # fitted at the estimated offset
     [line] = check.warnings()
-    ms = float(line.removeprefix("the IMU's stamps run ").split(" ms ")[0])
-    assert ms == pytest.approx(1e3 * abs(shift), abs=1.0)
-    assert ("ahead of" if shift > 0 else "behind") in line
-    assert float(line.split("set input.advanced.imu_time_offset: ")[1]) == pytest.approx(
-        -shift, abs=1e-3
-    )
+    assert line.startswith("the IMU's clock and the LiDAR's disagree")
+    ms = float(line.split("moved by ")[1].split(" ms")[0])
+    assert ms == pytest.approx(-1e3 * shift, abs=1.0)
+    value = float(line.split("input.advanced.imu_time_offset: ")[1].split(")")[0])
+    assert value == pytest.approx(-shift, abs=1e-3)
 
 
 def test_a_wrong_rotation_is_the_one_line_before_the_offset(rough: Motion) -> None:
