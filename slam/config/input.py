@@ -57,8 +57,9 @@ class InputAdvanced(BaseModel):
     )
     imu_time_offset: float = Field(
         default=0.0,
-        description="s added to every IMU stamp to put it on the LiDAR's clock (run.json's "
-        "setup_checks estimate it)",
+        description="s added to every IMU stamp to put it on the LiDAR's clock, from the "
+        "drivers' time synchronisation (run.json's setup_checks only tell that the clocks "
+        "disagree)",
     )
     kitti_azimuth_time: bool = Field(
         default=True, description="KITTI: derive per-point time from the azimuth of the sweep"
