@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import functools
 import signal
+import sys
 import warnings
 from collections.abc import Callable, Iterator
 from contextlib import AbstractContextManager, contextmanager
@@ -28,13 +29,23 @@ F = TypeVar("F", bound=Callable[..., Any])
 class _State:
     debug = False
     depth = 0  # commands running: the demo calls others, and only the outermost reports
+    interrupted = False  # a Ctrl-C (or a stop) arrived, even where its exception was swallowed
 
 
 state = _State()
 
 
 def _raise_interrupt(signum: int, frame: object) -> None:
+    """Noted before raised: a signal that lands in a callback from compiled code (numba's
+    compiler calls back into Python) raises there, and the caller ignores the exception."""
+    state.interrupted = True
     raise KeyboardInterrupt
+
+
+def raise_if_interrupted() -> None:
+    """Raise the Ctrl-C that a compiled function's callback swallowed."""
+    if state.interrupted:
+        raise KeyboardInterrupt
 
 
 STOPS = (signal.SIGTERM, signal.SIGHUP)  # a kill or a scheduler's stop; a closed terminal
@@ -42,8 +53,29 @@ STOPS = (signal.SIGTERM, signal.SIGHUP)  # a kill or a scheduler's stop; a close
 
 def _sigterm_as_ctrl_c() -> AbstractContextManager[None]:
     """A SIGTERM or SIGHUP unwinds as a Ctrl-C does, so that no half-written output or
-    held-aside previous result is left behind (set by the outermost command only)."""
-    return signal_handlers(STOPS if state.depth == 1 else (), _raise_interrupt)
+    held-aside previous result is left behind; every one is noted (set by the outermost command
+    only)."""
+    signals = (signal.SIGINT, *STOPS) if state.depth == 1 else ()
+    return signal_handlers(signals, _raise_interrupt)
+
+
+@contextmanager
+def _swallowed_ctrl_c_quiet() -> Iterator[None]:
+    """A Ctrl-C that a compiled caller ignored is not printed as an "Exception ignored"
+    traceback: it is noted, and the command stops at its next progress update."""
+    shown_by_python = sys.unraisablehook
+
+    def hook(unraisable: Any) -> None:
+        if isinstance(unraisable.exc_value, KeyboardInterrupt):
+            state.interrupted = True
+        else:
+            shown_by_python(unraisable)
+
+    sys.unraisablehook = hook
+    try:
+        yield
+    finally:
+        sys.unraisablehook = shown_by_python
 
 
 @contextmanager
@@ -73,9 +105,10 @@ def reports_errors(func: F) -> F:
     def wrapper(*args: Any, **kwargs: Any) -> Any:
         if state.depth == 0:
             reset_events()
+            state.interrupted = False
         state.depth += 1
         try:
-            with _sigterm_as_ctrl_c(), _config_warnings_as_lines():
+            with _sigterm_as_ctrl_c(), _swallowed_ctrl_c_quiet(), _config_warnings_as_lines():
                 return func(*args, **kwargs)
         except SlamError as exc:
             if state.debug or state.depth > 1:

@@ -18,7 +18,7 @@ from rich.progress import (
 )
 from rich.text import Text
 
-from slam.cli.common import err_console
+from slam.cli.common import err_console, raise_if_interrupted
 
 
 class RateColumn(ProgressColumn):
@@ -50,6 +50,7 @@ def progress_bars() -> Iterator[Callable[[str, str], Callable[[int, int], None]]
             task: list[TaskID] = []
 
             def update(done: int, total: int) -> None:
+                raise_if_interrupted()
                 if not task:
                     task.append(progress.add_task(description, total=None, unit=unit))
                 progress.update(task[0], completed=done, total=total)

@@ -9,6 +9,11 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
+
+from slam.cli.common import _raise_interrupt, _swallowed_ctrl_c_quiet, state
+from slam.cli.progress import progress_bar
+from slam.errors import signal_handlers
 from slam.io.output_folder import output
 
 
@@ -61,3 +66,34 @@ def test_ctrl_c_at_the_terminal_reaches_the_simulators_workers_and_prints_one_li
     assert lines == [f"interrupted: nothing new was written: {out} keeps its previous result"]
     assert (out / "run.bag").read_bytes() == b"the previous drive"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["sim"]
+
+
+def test_a_ctrl_c_that_compiled_code_swallowed_stops_at_the_next_progress_update() -> None:
+    """numba's compiler calls back into Python; a Ctrl-C raised in that callback is ignored by its
+    caller, and the command must still stop."""
+    with signal_handlers((signal.SIGINT,), _raise_interrupt), progress_bar("mapping") as update:
+        update(1, 10)
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.1)  # the handler runs at the next bytecode
+        except KeyboardInterrupt:
+            pass  # what the compiled caller does with it
+        try:
+            with pytest.raises(KeyboardInterrupt):
+                update(2, 10)
+        finally:
+            state.interrupted = False
+
+
+def test_a_ctrl_c_that_compiled_code_swallowed_prints_no_traceback(capsys) -> None:
+    class Callback:  # Python reports what a __del__ raises as ctypes does a callback's
+        def __del__(self) -> None:
+            raise KeyboardInterrupt
+
+    try:
+        with _swallowed_ctrl_c_quiet():
+            Callback()
+        assert state.interrupted
+    finally:
+        state.interrupted = False
+    assert "Exception ignored" not in capsys.readouterr().err
