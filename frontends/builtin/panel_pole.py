@@ -10,7 +10,7 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from frontends.base import Filter
-from frontends.builtin.simple import GroundReferenceConfig, local_ground
+from frontends.builtin.simple import GroundReferenceConfig, height_above_ground
 from slam.io.records import Scan
 
 
@@ -257,13 +257,9 @@ class PanelPole(Filter):
     def keep(self, scan: Scan) -> np.ndarray:
         c: PanelPoleConfig = self.config
         p = scan.points
-        if c.reference == "sensor":
-            height = p[:, 2] + c.mount_height
-        else:  # in the sensor's frame: it tilts with the ground under the vehicle, so a grade
-            # does not put a window's lowest return at its downhill edge, as a level grid would
-            height = p[:, 2] - local_ground(
-                p, np.array([0.0, 0.0, 1.0]), c.ground_cell, c.ground_window
-            )
+        # along the sensor's z: it tilts with the ground under the vehicle, so a grade does not
+        # put a local window's lowest return at its downhill edge, as a level grid would
+        height = height_above_ground(p, np.array([0.0, 0.0, 1.0]), c)
         return panels_and_poles(p @ levelling(scan.gravity).T, height, c)
 
 

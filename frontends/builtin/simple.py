@@ -75,6 +75,14 @@ class GroundReferenceConfig(FilterConfig):
     )
 
 
+def height_above_ground(points: np.ndarray, up: np.ndarray, c: GroundReferenceConfig) -> np.ndarray:
+    """Per point, its height along the unit `up` above the ground `c.reference` names."""
+    height = points @ up
+    if c.reference == "sensor":
+        return height + c.mount_height
+    return height - local_ground(points, up, c.ground_cell, c.ground_window)
+
+
 class MinHeightConfig(GroundReferenceConfig):
     height: float = Field(0.5, description="m above the ground")
 
@@ -96,10 +104,7 @@ class MinHeight(Filter):
         c: MinHeightConfig = self.config
         up = np.array([0.0, 0.0, 1.0]) if scan.gravity is None else -np.asarray(scan.gravity)
         up = up / np.linalg.norm(up)
-        height = scan.points @ up
-        if c.reference == "sensor":
-            return height + c.mount_height >= c.height
-        return height - local_ground(scan.points, up, c.ground_cell, c.ground_window) >= c.height
+        return height_above_ground(scan.points, up, c) >= c.height
 
 
 class VoxelConfig(FilterConfig):
