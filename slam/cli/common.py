@@ -51,10 +51,10 @@ def raise_if_interrupted() -> None:
 STOPS = (signal.SIGTERM, signal.SIGHUP)  # a kill or a scheduler's stop; a closed terminal
 
 
-def _sigterm_as_ctrl_c() -> AbstractContextManager[None]:
+def _stops_as_ctrl_c() -> AbstractContextManager[None]:
     """A SIGTERM or SIGHUP unwinds as a Ctrl-C does, so that no half-written output or
-    held-aside previous result is left behind; every one is noted (set by the outermost command
-    only)."""
+    held-aside previous result is left behind, and each of them and a Ctrl-C is noted before it
+    is raised (set by the outermost command only)."""
     signals = (signal.SIGINT, *STOPS) if state.depth == 1 else ()
     return signal_handlers(signals, _raise_interrupt)
 
@@ -108,7 +108,7 @@ def reports_errors(func: F) -> F:
             state.interrupted = False
         state.depth += 1
         try:
-            with _sigterm_as_ctrl_c(), _swallowed_ctrl_c_quiet(), _config_warnings_as_lines():
+            with _stops_as_ctrl_c(), _swallowed_ctrl_c_quiet(), _config_warnings_as_lines():
                 return func(*args, **kwargs)
         except SlamError as exc:
             if state.debug or state.depth > 1:

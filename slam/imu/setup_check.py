@@ -284,8 +284,9 @@ def check_setup(
     down: np.ndarray | None = None,
 ) -> SetupCheck:
     """All checks on the registered poses (N, 4, 4) at `stamps`; `imu_stamps` already carry
-    `configured_offset`; `down` is gravity's direction in the poses' frame. The rotation is fitted once, the time offset estimated with it, and the
-    rotation fitted again at that offset."""
+    `configured_offset`; `down` is gravity's direction in the poses' frame. The rotation is
+    fitted once, the time offset estimated with it, and the rotation fitted again at that
+    offset."""
     rotations = Rotation.from_matrix(poses[:, :3, :3])
     attitude = GyroAttitude(imu_stamps, gyro)
     first = check_rotation(stamps, rotations, attitude, configured)
