@@ -65,8 +65,8 @@ def test_a_sensor_ahead_of_the_axle_swings_sideways_in_a_turn() -> None:
             )
         ),
         OdometryConfig(
-            advanced=OdometryAdvanced(forward_axis=(1.0, 0.0, 0.0))
-        ),  # the default: isotropic
+            advanced=OdometryAdvanced(forward_axis=(1.0, 0.0, 0.0), motion_prior_lateral=None)
+        ),
         OdometryConfig(
             advanced=OdometryAdvanced(motion_prior_lateral=0.001)
         ),  # the forward axis is not learnt yet
