@@ -190,5 +190,7 @@ def _copy_value(source: gtsam.Values, key: int, target: gtsam.Values) -> None:
         target.insert(key, source.atVector(key))
     elif kind == "b":
         target.insert(key, source.atConstantBias(key))
+    elif kind == "a":
+        target.insert(key, source.atPoint3(key))
     else:
         raise ValueError(f"no copy for variable {gtsam.Symbol(key).string()}")

@@ -14,14 +14,17 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from slam.config import SlamConfig
+from slam.config.input import IDENTITY_ROTATION
 from slam.gnss.dropout import GnssDropout
 from slam.gnss.fixes import GnssSelection, select_fixes
 from slam.gnss.lever_check import LeverCheck
 from slam.graph.placement import enu_alignment, level_transform
 from slam.graph.pose_graph import PoseGraph, Solution
 from slam.graph.submaps import Submap
+from slam.imu.gravity_in_graph import GravityInGraph, add_gravity
 from slam.imu.in_graph import ImuInGraph, add_imu
 from slam.imu.preintegration import STANDARD_GRAVITY, ImuTrack
 from slam.imu.setup_check import SetupCheck
@@ -67,6 +70,7 @@ class MapperResult:
     counts: dict[str, int] = field(default_factory=dict)
     seconds: dict[str, float] = field(default_factory=dict)
     setup: SetupCheck | None = None
+    gravity: GravityInGraph | None = None  # the tilt factors, where there is an IMU
     lever: LeverCheck | None = None  # the fixes' check of gnss.lever_arm, where GNSS was read
 
     @property
@@ -99,10 +103,16 @@ def solve(
     graph = PoseGraph(config.graph)
     for pose in placed:
         graph.add_node(pose)
-    with_imu = config.imu.enabled and front.imu is not None and len(front.imu) >= 2
-    graph.add_prior(0, placed[0], _prior_sigmas(config, frame, with_imu))
+    has_imu = front.imu is not None and len(front.imu) >= 2
+    with_imu = config.imu.enabled and has_imu
     degeneracy = _add_odometry(graph, front, config)
     imu = add_imu(graph, front.imu, front.stamps, placed, config) if with_imu else None
+    gravity = None
+    if has_imu and not with_imu and config.imu.gravity_factors:
+        rotation = Rotation.from_quat(config.input.imu_rotation or IDENTITY_ROTATION)
+        gravity = add_gravity(graph, front.imu, front.stamps, placed, rotation, config)
+    tilt_free = with_imu or gravity is not None
+    graph.add_prior(0, placed[0], _prior_sigmas(config, frame, tilt_free))
     if frame == "enu":
         for m in selection.measurements:
             graph.add_gnss(m, lever, config.gnss)
@@ -148,6 +158,7 @@ def solve(
         front.counts,
         seconds,
         front.setup,
+        gravity=gravity,
     )
 
 
@@ -157,10 +168,11 @@ def travelled(poses: np.ndarray) -> np.ndarray:
     return np.r_[0.0, np.cumsum(steps)]
 
 
-def _prior_sigmas(config: SlamConfig, frame: str, with_imu: bool) -> np.ndarray:
+def _prior_sigmas(config: SlamConfig, frame: str, tilt_free: bool) -> np.ndarray:
     """The first pose's prior. Its tilt comes from the mean specific force at the start, which
-    carries the accelerometer's bias (0.1 m/s^2 tilts it by 0.6 deg); IMU factors tell bias from
-    tilt once the vehicle turns, so with them the tilt is held only as firmly as that bias."""
+    carries the accelerometer's bias (0.1 m/s^2 tilts it by 0.6 deg); IMU or gravity factors
+    tell bias from tilt once the vehicle turns, so with them the tilt is held only as firmly as
+    that bias."""
     g = config.graph.advanced
     if frame == "enu":  # heading and position from the fixes
         return np.array(
@@ -169,7 +181,7 @@ def _prior_sigmas(config: SlamConfig, frame: str, with_imu: bool) -> np.ndarray:
             + [g.gnss_prior_sigma_translation] * 3
         )
     tilt = g.prior_sigma_rotation
-    if with_imu:
+    if tilt_free:
         tilt = max(tilt, config.imu.advanced.accel_bias_sigma / STANDARD_GRAVITY)
     return np.array([tilt] * 2 + [g.prior_sigma_rotation] + [g.prior_sigma_translation] * 3)
 

@@ -39,6 +39,7 @@ class VelocityChanges:
     weight: np.ndarray  # (K,) s: the triangle's integral, gravity's factor
     force: np.ndarray  # (K, 3, 3, 3): sum over samples of w R_wl[a, b] f[c] dt
     turn: np.ndarray  # (K, 3, 3): sum over samples of w R_wl dt
+    centre: np.ndarray  # (K,) the scan at the boundary between the pair's spans
 
 
 @dataclass
@@ -95,6 +96,7 @@ def velocity_changes(
         weight=0.5 * (durations[:-1] + durations[1:]),
         force=pairs[:, :27].reshape(-1, 3, 3, 3),
         turn=pairs[:, 27:].reshape(-1, 3, 3),
+        centre=bounds[1:-1],
     )
 
 

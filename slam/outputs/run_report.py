@@ -60,6 +60,7 @@ def run_report(
         ),
         "loops": result.loops.summary() if result.loops is not None else None,
         "imu": result.imu.summary(result.solution) if result.imu is not None else None,
+        "gravity": result.gravity.summary(result.solution) if result.gravity is not None else None,
         "setup_checks": _setup_checks(result),
         "seconds": {**result.seconds, "wall_before_outputs": wall},
         "data_seconds": duration,

@@ -1,0 +1,117 @@
+"""Gravity in the pose graph: the tilt of every second held to the accelerometer.
+
+Without GNSS, only gravity sees the map's tilt. The odometry's pitch and roll drift by a few
+milliradians over a 100 m row, and one milliradian of pitch is 0.1 m of height 100 m further.
+Over a pair of consecutive spans the LiDAR's registered mean velocity changes by the specific
+force turned into the map frame, plus gravity times the span (slam/imu/accel_fit.py). The turns
+within the pair come from the odometry, which is exact over seconds, so the specific force can
+be summed in the frame of the pair's middle node k: R_k (F + T b) = dv - g W, with F and T the
+sums in node k's frame, b the accelerometer's bias, W the pair's weight and g = (0, 0, -|g|) in
+the graph's levelled frame. The factor holds the up direction in node k's frame:
+|g| W R_k^T z = F + T b - R_k^T dv, with R_k^T dv taken at the initial guess (a velocity change
+of centimetres a second, turned by milliradians). So it sees the node's tilt and not its
+heading: the horizontal accelerations would otherwise pull on the heading, which the odometry
+holds only as a random walk over a drive. One factor per pair, a bias per pair that walks slowly
+between pairs, the first bias held within a MEMS part's offset.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import partial
+
+import gtsam
+import numpy as np
+from gtsam.symbol_shorthand import A, X
+from scipy.spatial.transform import Rotation
+
+from slam.config import SlamConfig
+from slam.graph.pose_graph import PoseGraph, Solution
+from slam.imu.accel_fit import velocity_changes
+from slam.imu.preintegration import ImuTrack, local_gravity
+
+
+@dataclass
+class GravityInGraph:
+    """What gravity contributed, for run.json."""
+
+    factors: list[gtsam.CustomFactor]  # one per pair of spans
+    nodes: np.ndarray  # (K,) each pair's middle node, which carries its bias
+    gravity: float  # m/s^2, measured or configured
+
+    def summary(self, solution: Solution) -> dict:
+        misfit = [np.linalg.norm(f.unwhitenedError(solution.values)) for f in self.factors]
+        return {
+            "factors": len(self.factors),
+            "gravity": self.gravity,
+            "misfit_rms": float(np.sqrt(np.mean(np.square(misfit)))),
+            "final_bias": np.asarray(solution.values.atPoint3(A(int(self.nodes[-1])))).tolist(),
+        }
+
+
+def tilt_error(
+    weight: float,
+    measured: np.ndarray,
+    turn: np.ndarray,
+    this: gtsam.CustomFactor,
+    values: gtsam.Values,
+    jacobians: list[np.ndarray] | None,
+) -> np.ndarray:
+    """weight R_k^T z - measured - turn b: the up direction in node k's frame, scaled by gravity
+    times the pair's weight, against what the accelerometer and the registered velocity change
+    leave for gravity. Blind to a turn of node k about the vertical. Jacobians over node k
+    (GTSAM's rotation-first tangent, right-perturbed) and over the bias."""
+    keys = this.keys()
+    up = weight * values.atPose3(keys[0]).rotation().matrix()[2]  # R^T z: the third row
+    if jacobians is not None:
+        skew = np.array([[0.0, -up[2], up[1]], [up[2], 0.0, -up[0]], [-up[1], up[0], 0.0]])
+        jacobians[0] = np.hstack([skew, np.zeros((3, 3))])
+        jacobians[1] = -turn
+    return up - measured - turn @ values.atPoint3(keys[1])
+
+
+def add_gravity(
+    graph: PoseGraph,
+    track: ImuTrack,
+    stamps: np.ndarray,
+    poses: np.ndarray,
+    imu_rotation: Rotation,
+    config: SlamConfig,
+) -> GravityInGraph | None:
+    """A tilt factor per pair of one-second spans and a bias at its middle node; `poses` are the
+    nodes' initial poses in the graph's levelled frame. None with fewer than two pairs."""
+    c = config.imu.advanced
+    changes = velocity_changes(stamps, poses, track.stamps, track.accel)
+    if len(changes.dv) < 2:
+        return None
+    gravity = local_gravity(track, float(stamps[0]), config)
+    r = imu_rotation.as_matrix()
+    kernel = gtsam.noiseModel.mEstimator.Huber.Create(3.0)
+    noise = gtsam.noiseModel.Robust.Create(
+        kernel, gtsam.noiseModel.Isotropic.Sigma(3, c.gravity_sigma)
+    )
+    factors = []
+    previous = None
+    for j, k in enumerate(changes.centre):
+        node = int(k)
+        to_body = poses[node, :3, :3].T  # the velocity change turned with the initial guess:
+        measured = to_body @ (np.einsum("abc,bc->a", changes.force[j], r) - changes.dv[j])
+        turn = to_body @ changes.turn[j] @ r  # a tilt of milliradians turns it by as little
+        weight = gravity * changes.weight[j]
+        graph.add_variable(A(node), gtsam.Point3(0.0, 0.0, 0.0))
+        factor = gtsam.CustomFactor(
+            noise, gtsam.KeyVector([X(node), A(node)]), partial(tilt_error, weight, measured, turn)
+        )
+        graph.add_factor(factor)
+        factors.append(factor)
+        if previous is None:
+            held = gtsam.noiseModel.Isotropic.Sigma(3, c.accel_bias_sigma)
+            graph.add_factor(gtsam.PriorFactorPoint3(A(node), gtsam.Point3(0.0, 0.0, 0.0), held))
+        else:
+            walk = c.accel_bias_walk * np.sqrt(max(stamps[node] - stamps[previous], 1e-3))
+            step = gtsam.noiseModel.Isotropic.Sigma(3, walk)
+            graph.add_factor(
+                gtsam.BetweenFactorPoint3(A(previous), A(node), gtsam.Point3(0.0, 0.0, 0.0), step)
+            )
+        previous = node
+    return GravityInGraph(factors, changes.centre, float(gravity))
