@@ -66,6 +66,12 @@ class ImuAdvanced(BaseModel):
         description="m/s: prior on the first node's velocity, per axis (its value comes from "
         "finite differences of the odometry)",
     )
+    gravity_factors: bool = Field(
+        default=True,
+        description="hold each second's tilt to the accelerometer's gravity, with its bias "
+        "estimated (without the IMU factors: they hold it already); the odometry's pitch and "
+        "roll drift otherwise, and a milliradian is 0.1 m of height 100 m further",
+    )
     gravity_sigma: float = Field(
         default=0.01,
         gt=0,
@@ -91,12 +97,6 @@ class ImuConfig(Section):
         description="IMU factors in the graph (opt-in: where the odometry's rotation errs for a "
         "moment in a fast turn, its positions already compensate, and the IMU's correct rotation "
         "then bends them; measured in scripts/bench_run.py)",
-    )
-    gravity_factors: bool = Field(
-        default=True,
-        description="hold each second's tilt to the accelerometer's gravity, with its bias "
-        "estimated (without the IMU factors: they hold it already); the odometry's pitch and "
-        "roll drift otherwise, and a milliradian is 0.1 m of height 100 m further",
     )
     translation: tuple[float, float, float] | None = Field(
         default=None,

@@ -108,7 +108,7 @@ def solve(
     degeneracy = _add_odometry(graph, front, config)
     imu = add_imu(graph, front.imu, front.stamps, placed, config) if with_imu else None
     gravity = None
-    if has_imu and not with_imu and config.imu.gravity_factors:
+    if has_imu and not with_imu and config.imu.advanced.gravity_factors:
         rotation = Rotation.from_quat(config.input.imu_rotation or IDENTITY_ROTATION)
         gravity = add_gravity(graph, front.imu, front.stamps, placed, rotation, config)
     tilt_free = with_imu or gravity is not None

@@ -9,6 +9,13 @@ from typer.testing import CliRunner
 from slam.cli import app
 from slam.sim.config import SimConfig
 from slam.sim.simulation import simulate
+from tests.slam.imu.simulated_drive import Drive, simulated_drive
+
+
+@pytest.fixture(scope="session")
+def drive() -> Drive:
+    """A short simulated serpentine and its IMU, for the tests of the IMU's parts."""
+    return simulated_drive()
 
 
 @pytest.fixture(scope="session")

@@ -49,7 +49,10 @@ def test_gravity_holds_the_tilt_the_odometry_drifts_in(drive: Drive, factors: bo
     front, truth = drifting_front(drive)
     config = SlamConfig.model_validate(
         {
-            "imu": {"gravity_factors": factors, "translation": list(drive.config.imu.offset)},
+            "imu": {
+                "translation": list(drive.config.imu.offset),
+                "advanced": {"gravity_factors": factors},
+            },
             "loops": {"enabled": False},
             "gnss": {"enabled": False},
         }

@@ -79,7 +79,8 @@ def test_closures_are_found_and_none_is_false(mapped: Path, serpentine: Path) ->
         angle = Rotation.from_matrix(truth[:3, :3]).inv() * Rotation.from_quat(quat)
         assert np.degrees(angle.magnitude()) < 1.0
     assert sum(loops["rejected_by_reason"].values()) == loops["rejected"]
-    assert report["graph"]["factors"] == report["graph"]["nodes"] + loops["accepted"]
+    gravity = report["gravity"]["factors"]  # each with its bias' prior or walk
+    assert report["graph"]["factors"] == report["graph"]["nodes"] + loops["accepted"] + 2 * gravity
 
 
 def test_the_loop_keeps_the_map_in_place(mapped: Path, serpentine: Path) -> None:

@@ -13,7 +13,7 @@ from slam.config import SlamConfig
 from slam.imu.preintegration import ImuTrack
 from slam.io.records import ImuSample
 from slam.odometry.imu_prediction import ImuMotionPrediction
-from tests.slam.imu.test_preintegration import EPOCH, Drive, drive  # noqa: F401 (fixture)
+from tests.slam.imu.simulated_drive import EPOCH, Drive
 
 DT = 0.1
 
