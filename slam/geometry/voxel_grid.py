@@ -12,23 +12,44 @@ def voxel_downsample(
     """The centroid of each occupied voxel of edge `voxel` (m) and, when given, the mean intensity
     of its points. Voxel keys are taken relative to the cloud's minimum, so large coordinates
     neither overflow nor lose the cell boundaries to rounding."""
+    centroids, mean_intensity, _ = voxel_downsample_stamped(points, voxel, intensity, None)
+    return centroids, mean_intensity
+
+
+def voxel_downsample_stamped(
+    points: np.ndarray,
+    voxel: float,
+    intensity: np.ndarray | None,
+    stamps: np.ndarray | None,
+) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
+    """As `voxel_downsample`, and per voxel the earliest of its points' `stamps` (when given):
+    the time the place was first seen, a time some scan was taken (a mean of two passes is not)."""
     if voxel <= 0:
         raise ValueError(f"voxel size must be positive, got {voxel}")
     points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     values = None if intensity is None else np.asarray(intensity, dtype=np.float64).ravel()
     if values is not None and values.size != len(points):
         raise ValueError(f"{values.size} intensities for {len(points)} points")
+    times = None if stamps is None else np.asarray(stamps, dtype=np.float64).ravel()
+    if times is not None and times.size != len(points):
+        raise ValueError(f"{times.size} stamps for {len(points)} points")
     if len(points) == 0:
-        return np.zeros((0, 3)), None if values is None else np.zeros(0)
+        empty = np.zeros(0)
+        return np.zeros((0, 3)), None if values is None else empty, None if times is None else empty
     ijk = np.floor((points - points.min(axis=0)) / voxel).astype(np.int64)
     span = ijk.max(axis=0) + 1
     if float(np.prod(span.astype(np.float64))) >= 2.0**63:
         raise ValueError(f"a {voxel} m grid over this cloud's extent has too many voxels to index")
     keys = ijk[:, 0] + span[0] * (ijk[:, 1] + span[1] * ijk[:, 2])
     _, inverse, counts = np.unique(keys, return_inverse=True, return_counts=True)
+    inverse = inverse.ravel()
 
     def mean(column: np.ndarray) -> np.ndarray:
         return np.bincount(inverse, weights=column, minlength=counts.size) / counts
 
     centroids = np.column_stack([mean(points[:, d]) for d in range(3)])
-    return centroids, None if values is None else mean(values)
+    earliest = None
+    if times is not None:
+        earliest = np.full(counts.size, np.inf)
+        np.minimum.at(earliest, inverse, times)
+    return centroids, None if values is None else mean(values), earliest

@@ -25,6 +25,7 @@ class Submap:
     last: int  # last scan node in the submap
     points: np.ndarray  # (M, 3), anchor frame
     intensity: np.ndarray | None
+    node: np.ndarray | None = None  # (M,) the scan node whose points first filled each voxel
 
     def in_frame(self, anchor_pose: np.ndarray) -> np.ndarray:
         return self.points @ anchor_pose[:3, :3].T + anchor_pose[:3, 3]
@@ -40,14 +41,16 @@ class _Growing:
     last: int = -1
     points: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     intensity: list[np.ndarray | None] = field(default_factory=list)
+    nodes: list[np.ndarray] = field(default_factory=list)
     visibility: Visibility = field(default_factory=Visibility)
 
-    def add(self, local: np.ndarray, intensity: np.ndarray | None) -> int:
-        """Index of the first of the points added."""
+    def add(self, local: np.ndarray, intensity: np.ndarray | None, node: int) -> int:
+        """Index of the first of the points added (those of scan node `node`)."""
         start = len(self.points)
         new = self.voxels.add(local)  # the first point of each voxel of the submap
         self.points = np.concatenate([self.points, local[new]])
         self.intensity.append(None if intensity is None else intensity[new])
+        self.nodes.append(np.full(len(new), node, np.int64))
         self.visibility.grow(len(new))
         return start
 
@@ -59,7 +62,8 @@ class _Growing:
         keep = self.visibility.kept() if remove_moving else slice(None)
         has_intensity = all(i is not None for i in self.intensity)
         intensity = np.concatenate(self.intensity)[keep] if has_intensity else None
-        return Submap(self.anchor, self.last, self.points[keep], intensity)
+        nodes = np.concatenate(self.nodes) if self.nodes else np.zeros(0, np.int64)
+        return Submap(self.anchor, self.last, self.points[keep], intensity, nodes[keep])
 
 
 class SubmapBuilder:
@@ -88,7 +92,7 @@ class SubmapBuilder:
         relative = current.anchor_inv @ pose
         keep = first_in_voxel(points, self.config.voxel_size)  # thin first, then move fewer
         local = points[keep] @ relative[:3, :3].T + relative[:3, 3]
-        start = current.add(local, None if intensity is None else intensity[keep])
+        start = current.add(local, None if intensity is None else intensity[keep], index)
         current.last = index
         if not self.config.remove_moving:
             return

@@ -1,5 +1,6 @@
-"""The map as a binary little-endian PLY: float32 x, y, z and intensity, the layout Open3D, CloudCompare
-and PDAL all read. Coordinates are local (metres from the map origin), so float32 keeps
+"""The map as a binary little-endian PLY: float32 x, y, z and intensity, and where known a float64
+`time` (the stamp, in seconds, of the scan that first saw the point), the layout Open3D,
+CloudCompare and PDAL all read. Coordinates are local (metres from the map origin), so float32 keeps
 sub-centimetre precision over several kilometres.
 
 Written here, not by Open3D's `o3d.t.io.write_point_cloud`: that writes the same vertex records
@@ -8,6 +9,7 @@ points, and has no place for the header's frame comment."""
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -29,8 +31,13 @@ _TYPES = {
 }
 
 
-def write_map_ply(path: Path, points: np.ndarray, intensity: np.ndarray | None) -> None:
-    """Write `points` (N, 3) and, when given, one intensity per point."""
+def write_map_ply(
+    path: Path,
+    points: np.ndarray,
+    intensity: np.ndarray | None,
+    time: np.ndarray | None = None,
+) -> None:
+    """Write `points` (N, 3) and, when given, one intensity and one stamp (s) per point."""
     points = np.asarray(points).reshape(-1, 3)
     fields = [("x", "<f4"), ("y", "<f4"), ("z", "<f4")]
     if intensity is not None:
@@ -38,17 +45,24 @@ def write_map_ply(path: Path, points: np.ndarray, intensity: np.ndarray | None) 
         if intensity.size != len(points):
             raise ValueError(f"{intensity.size} intensities for {len(points)} points")
         fields.append(("intensity", "<f4"))
+    if time is not None:
+        time = np.asarray(time).ravel()
+        if time.size != len(points):
+            raise ValueError(f"{time.size} stamps for {len(points)} points")
+        fields.append(("time", "<f8"))
     vertices = np.empty(len(points), dtype=fields)
     for d, name in enumerate("xyz"):
         vertices[name] = points[:, d]
     if intensity is not None:
         vertices["intensity"] = intensity
+    if time is not None:
+        vertices["time"] = time
     header = [
         "ply",
         f"format {_FORMAT}",
         "comment solarslam map, local frame, metres",
         f"element vertex {len(points)}",
-        *(f"property float {name}" for name, _ in fields),
+        *(f"property {'double' if kind == '<f8' else 'float'} {name}" for name, kind in fields),
         "end_header",
     ]
     with atomic_path(path) as tmp, open(tmp, "wb") as f:
@@ -65,11 +79,41 @@ def read_map_ply(path: Path) -> tuple[np.ndarray, np.ndarray | None]:
         vertices = np.fromfile(f, dtype=dtype, count=count)
     if vertices.size != count:
         raise SlamError(f"{path}: truncated PLY, {vertices.size} of {count} vertices")
-    if not {"x", "y", "z"} <= set(dtype.names):
+    return _columns(vertices, path)
+
+
+def _columns(vertices: np.ndarray, path: Path) -> tuple[np.ndarray, np.ndarray | None]:
+    names = vertices.dtype.names or ()
+    if not {"x", "y", "z"} <= set(names):
         raise SlamError(f"{path}: PLY vertices have no x, y, z")
     points = np.column_stack([vertices[name].astype(np.float64) for name in "xyz"])
-    intensity = vertices["intensity"].astype(np.float64) if "intensity" in dtype.names else None
+    intensity = vertices["intensity"].astype(np.float64) if "intensity" in names else None
     return points, intensity
+
+
+def map_ply_count(path: Path) -> int:
+    """The number of vertices the header of the PLY at `path` announces."""
+    with open(path, "rb") as f:
+        return _read_header(f, Path(path))[0]
+
+
+def read_map_ply_chunks(
+    path: Path, chunk: int
+) -> Iterator[tuple[np.ndarray, np.ndarray | None, np.ndarray | None]]:
+    """The vertices `chunk` at a time, as (points (n, 3), intensity or None, time or None), so
+    that a map larger than memory can be streamed."""
+    path = Path(path)
+    with open(path, "rb") as f:
+        count, dtype = _read_header(f, path)
+        done = 0
+        while done < count:
+            vertices = np.fromfile(f, dtype=dtype, count=min(chunk, count - done))
+            if vertices.size == 0:
+                raise SlamError(f"{path}: truncated PLY, {done} of {count} vertices")
+            done += vertices.size
+            points, intensity = _columns(vertices, path)
+            time = vertices["time"].astype(np.float64) if "time" in dtype.names else None
+            yield points, intensity, time
 
 
 def _read_header(f, path: Path) -> tuple[int, np.dtype]:

@@ -13,7 +13,7 @@ from scipy.spatial.transform import Rotation
 
 from slam.config import SlamConfig, write_config
 from slam.geometry.trajectory import Trajectory
-from slam.geometry.voxel_grid import voxel_downsample
+from slam.geometry.voxel_grid import voxel_downsample_stamped
 from slam.io.json_report import write_json
 from slam.io.trajectory_files import write_tum
 from slam.loops.factor import closure_information
@@ -29,15 +29,26 @@ def trajectory(stamps: np.ndarray, poses: np.ndarray, name: str) -> Trajectory:
     return Trajectory(stamps, poses[:, :3, 3], Rotation.from_matrix(poses[:, :3, :3]), None, name)
 
 
-def assemble_map(result: MapperResult, voxel: float) -> tuple[np.ndarray, np.ndarray | None]:
-    """Every submap placed by its optimized anchor, downsampled once more as a whole."""
+def assemble_map(
+    result: MapperResult, voxel: float
+) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
+    """Every submap placed by its optimized anchor, downsampled once more as a whole; per point
+    its intensity and the stamp of the scan that first saw it (None where a submap lacks them)."""
     parts = [s.in_frame(result.poses[s.anchor]) for s in result.submaps]
     if not parts:
-        return np.zeros((0, 3)), None
+        return np.zeros((0, 3)), None, None
     points = np.concatenate(parts)
     with_intensity = all(s.intensity is not None for s in result.submaps)
     intensity = np.concatenate([s.intensity for s in result.submaps]) if with_intensity else None
-    return voxel_downsample(points, voxel, intensity)
+    with_nodes = all(s.node is not None for s in result.submaps)
+    stamps = (
+        np.asarray(result.stamps, dtype=np.float64)[
+            np.concatenate([s.node for s in result.submaps])
+        ]
+        if with_nodes
+        else None
+    )
+    return voxel_downsample_stamped(points, voxel, intensity, stamps)
 
 
 def closure_links(result: MapperResult) -> dict[str, np.ndarray]:
@@ -72,8 +83,8 @@ def write_outputs(
         write_gnss_used(out / GNSS_USED, result.gnss.measurements if result.frame == "enu" else [])
     seconds["trajectories"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    points, intensity = assemble_map(result, config.output.map_voxel_size)
-    write_map_ply(out / "map.ply", points, intensity)
+    points, intensity, stamps = assemble_map(result, config.output.map_voxel_size)
+    write_map_ply(out / "map.ply", points, intensity, stamps)
     write_map_json(
         out / "map.json",
         frame=result.frame,
