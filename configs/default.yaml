@@ -35,3 +35,4 @@ loops:
 output:
   map_voxel_size: 0.1  # m: map.ply downsampling
   plots: true  # write map_topdown.png
+  export: false  # write export/: map.laz and GeoTIFF rasters for GIS tools

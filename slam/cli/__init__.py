@@ -10,6 +10,7 @@ from slam import __version__
 from slam.cli import compare as compare_cmd
 from slam.cli import demo as demo_cmd
 from slam.cli import evaluate as evaluate_cmd
+from slam.cli import export as export_cmd
 from slam.cli import filters as filters_cmd
 from slam.cli import info as info_cmd
 from slam.cli import layers as layers_cmd
@@ -51,6 +52,7 @@ app.command("demo")(demo_cmd.demo)
 app.command("info")(info_cmd.info)
 app.command("simulate")(simulate_cmd.simulate)
 app.command("evaluate")(evaluate_cmd.evaluate)
+app.command("export")(export_cmd.export)
 app.command("filters")(filters_cmd.filters)
 app.command("compare")(compare_cmd.compare)
 app.command("filter")(filters_cmd.filter_bag)

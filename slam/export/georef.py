@@ -23,16 +23,18 @@ def utm_crs(latitude: float, longitude: float) -> pyproj.CRS:
 
 
 def parse_crs(text: str, flag: str = "--crs") -> pyproj.CRS:
-    """The projected CRS `text` names (EPSG:32633, a WKT or PROJ string), in metres."""
+    """The projected CRS `text` names (EPSG:32633, a WKT or PROJ string), in metres; errors
+    name it after `flag` (none: the text alone)."""
+    given = f"{flag} {text}" if flag else text
     try:
         crs = pyproj.CRS.from_user_input(text)
     except CRSError:
-        raise SlamError(f"{flag} {text}: not a CRS pyproj knows (e.g. EPSG:32633)") from None
+        raise SlamError(f"{given}: not a CRS pyproj knows (e.g. EPSG:32633)") from None
     if not crs.is_projected:
-        raise SlamError(f"{flag} {text}: {crs.name} is not a projected CRS (rasters need metres)")
+        raise SlamError(f"{given}: {crs.name} is not a projected CRS (rasters need metres)")
     unit = crs.axis_info[0].unit_name if crs.axis_info else ""
     if unit not in ("metre", "meter"):
-        raise SlamError(f"{flag} {text}: {crs.name} is in {unit or 'unknown units'}, not metres")
+        raise SlamError(f"{given}: {crs.name} is in {unit or 'unknown units'}, not metres")
     return crs
 
 

@@ -9,7 +9,7 @@ points, and has no place for the header's frame comment."""
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 import numpy as np
@@ -39,35 +39,49 @@ def write_map_ply(
 ) -> None:
     """Write `points` (N, 3) and, when given, one intensity and one stamp (s) per point."""
     points = np.asarray(points).reshape(-1, 3)
-    fields = [("x", "<f4"), ("y", "<f4"), ("z", "<f4")]
-    if intensity is not None:
-        intensity = np.asarray(intensity).ravel()
-        if intensity.size != len(points):
-            raise ValueError(f"{intensity.size} intensities for {len(points)} points")
-        fields.append(("intensity", "<f4"))
-    if time is not None:
-        time = np.asarray(time).ravel()
-        if time.size != len(points):
-            raise ValueError(f"{time.size} stamps for {len(points)} points")
-        fields.append(("time", "<f8"))
-    vertices = np.empty(len(points), dtype=fields)
+    columns = {"intensity": intensity, "time": time}
+    for name, values in columns.items():
+        if values is not None and np.asarray(values).size != len(points):
+            raise ValueError(f"{np.asarray(values).size} {name} values for {len(points)} points")
+    vertices = np.empty(len(points), dtype=map_ply_dtype(intensity is not None, time is not None))
     for d, name in enumerate("xyz"):
         vertices[name] = points[:, d]
-    if intensity is not None:
-        vertices["intensity"] = intensity
-    if time is not None:
-        vertices["time"] = time
+    for name, values in columns.items():
+        if values is not None:
+            vertices[name] = np.asarray(values).ravel()
+    write_map_ply_chunks(path, len(points), vertices.dtype, [vertices])
+
+
+def map_ply_dtype(intensity: bool, time: bool) -> np.dtype:
+    """The vertex record of a map: x, y, z, then intensity and time where the map has them."""
+    fields = [("x", "<f4"), ("y", "<f4"), ("z", "<f4")]
+    return np.dtype(fields + [("intensity", "<f4")] * intensity + [("time", "<f8")] * time)
+
+
+def write_map_ply_chunks(
+    path: Path, count: int, dtype: np.dtype, chunks: Iterable[np.ndarray]
+) -> None:
+    """Write `count` vertices of record `dtype` (`map_ply_dtype`), given in chunks, so that a map
+    larger than memory can be written."""
     header = [
         "ply",
         f"format {_FORMAT}",
         "comment solarslam map, local frame, metres",
-        f"element vertex {len(points)}",
-        *(f"property {'double' if kind == '<f8' else 'float'} {name}" for name, kind in fields),
+        f"element vertex {count}",
+        *(
+            f"property {'double' if dtype[name] == np.dtype('<f8') else 'float'} {name}"
+            for name in dtype.names
+        ),
         "end_header",
     ]
+    written = 0
     with atomic_path(path) as tmp, open(tmp, "wb") as f:
         f.write(("\n".join(header) + "\n").encode("ascii"))
-        vertices.tofile(f)
+        for chunk in chunks:
+            np.ascontiguousarray(chunk, dtype=dtype).tofile(f)
+            written += len(chunk)
+        if written != count:
+            raise ValueError(f"{written} vertices written, {count} announced")
 
 
 def read_map_ply(path: Path) -> tuple[np.ndarray, np.ndarray | None]:

@@ -1,6 +1,6 @@
 """Everything `slam run` writes, each file atomically, run.json last (its presence says the run
 finished): trajectories (TUM), the map (PLY + JSON + top-down picture), the graph (g2o), the
-effective config and the run report."""
+effective config, the run report and, with `output.export`, the GIS files in export/."""
 
 from __future__ import annotations
 
@@ -12,6 +12,8 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from slam.config import SlamConfig, write_config
+from slam.export.exporter import ExportOptions, export_map
+from slam.export.run_map import RunMap
 from slam.geometry.trajectory import Trajectory
 from slam.geometry.voxel_grid import voxel_downsample_stamped
 from slam.io.json_report import write_json
@@ -94,6 +96,14 @@ def write_outputs(
         extra={"submaps": len(result.submaps), "trajectory": "trajectory_tum.txt"},
     )
     seconds["map"] = time.perf_counter() - t0
+    if config.output.export:
+        t0 = time.perf_counter()
+        advanced = config.output.advanced
+        options = ExportOptions(
+            advanced.export_crs, advanced.export_cell, previews=config.output.plots
+        )
+        export_map(RunMap(out / "map.ply", result.frame, result.origin), out / "export", options)
+        seconds["export"] = time.perf_counter() - t0
     if config.output.plots:
         t0 = time.perf_counter()
         render_topdown(

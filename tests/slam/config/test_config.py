@@ -11,7 +11,7 @@ from slam.config import ConfigDeprecation, SlamConfig, load_config, write_config
 from slam.errors import SlamError
 
 DEFAULT_YAML = Path(__file__).resolve().parents[3] / "configs" / "default.yaml"
-MOST_USER_KEYS = 25  # what a newcomer reads in configs/default.yaml
+MOST_USER_KEYS = 26  # what a newcomer reads in configs/default.yaml
 
 
 def test_defaults_file_and_overrides_layer(tmp_path: Path) -> None:
@@ -97,7 +97,7 @@ def _user_leaves(tree: dict[str, Any], prefix: str = "") -> list[str]:
     return leaves
 
 
-def test_default_yaml_lists_every_user_key_at_its_default_and_no_more_than_25() -> None:
+def test_default_yaml_lists_every_user_key_at_its_default_and_no_more_than_26() -> None:
     listed = yaml.safe_load(DEFAULT_YAML.read_text())
     defaults = SlamConfig().model_dump(mode="json")
     user = {
