@@ -1,7 +1,8 @@
 """The point classes of the exported map, ASPRS LAS 1.4 codes, in one place.
 
 2-5 are the standard ASPRS classes; 64-66 lie in the user range (64-255). `NAMES` is what the
-LAZ's classification lookup VLR and the docs call each class.
+LAZ's classification lookup VLR and the docs call each class (15 ASCII characters at most, the
+VLR's limit).
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ NAMES: dict[int, str] = {
     UNCLASSIFIED: "unclassified",
     GROUND: "ground",
     LOW_VEGETATION: "low vegetation",
-    MEDIUM_VEGETATION: "medium vegetation",
+    MEDIUM_VEGETATION: "mid vegetation",
     HIGH_VEGETATION: "high vegetation",
     PANEL: "panel",
     POLE: "pole",

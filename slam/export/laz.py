@@ -8,12 +8,12 @@ so. The classes are named in the LAS 1.4 classification lookup VLR.
 
 from __future__ import annotations
 
-import struct
 from pathlib import Path
 from types import TracebackType
 
 import laspy
 import numpy as np
+from laspy.vlrs.known import ClassificationLookupVlr
 
 from slam import __version__
 from slam.export.classes import NAMES
@@ -44,12 +44,12 @@ def gps_time(stamps: np.ndarray, unix: bool) -> np.ndarray:
     )
 
 
-def classification_lookup() -> laspy.VLR:
-    """The LAS 1.4 classification lookup VLR: per class, its code and a 15-byte name."""
-    data = b"".join(
-        struct.pack("<B15s", code, name.encode("ascii")[:15]) for code, name in NAMES.items()
-    )
-    return laspy.VLR("LASF_Spec", 0, "Classification Lookup", data)
+def classification_lookup() -> ClassificationLookupVlr:
+    """The LAS 1.4 classification lookup VLR: per class, its code and name."""
+    lookup = ClassificationLookupVlr()
+    for code, name in NAMES.items():
+        lookup[code] = name
+    return lookup
 
 
 def las_header(georef: Georeference, lower: np.ndarray, unix_stamps: bool) -> laspy.LasHeader:
