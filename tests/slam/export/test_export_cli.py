@@ -50,7 +50,13 @@ def test_crs_for_a_run_without_gnss_is_refused(park: SyntheticMap, tmp_path: Pat
 
 def test_export_writes_every_file_in_the_chosen_crs(park_run: Path, tmp_path: Path) -> None:
     code, output = export(
-        str(park_run), "--out", str(tmp_path / "out"), "--crs", "EPSG:25833", "--cell", "0.5",
+        str(park_run),
+        "--out",
+        str(tmp_path / "out"),
+        "--crs",
+        "EPSG:25833",
+        "--cell",
+        "0.5",
         "--no-previews",
     )
     assert code == 0, output
