@@ -11,9 +11,9 @@ import open3d as o3d
 import pytest
 
 from slam.errors import SlamError
-from slam.geometry.voxel_grid import voxel_downsample
+from slam.geometry.voxel_grid import voxel_downsample, voxel_downsample_stamped
 from slam.outputs.map_json import write_map_json
-from slam.outputs.ply import read_map_ply, write_map_ply
+from slam.outputs.ply import read_map_ply, read_map_ply_chunks, write_map_ply
 from slam.outputs.topdown import render_topdown
 
 
@@ -211,3 +211,24 @@ def test_topdown_without_intensity_shows_height(tmp_path: Path) -> None:
     render_topdown(tmp_path / "h.png", points, None, track, title="height", cell=0.2)
     image = pixels(tmp_path / "h.png")
     assert np.any(np.mean(image[..., 0] > 0.9, axis=1) > 0.5)  # the 1 m high poles are white
+
+
+def test_ply_time_round_trips_in_chunks_and_open3d_still_reads_the_map(tmp_path: Path) -> None:
+    rng = np.random.default_rng(7)
+    points, intensity = rng.uniform(-50, 50, (1000, 3)), rng.uniform(0, 255, 1000)
+    stamps = 1.7e9 + np.sort(rng.uniform(0, 600, 1000))
+    write_map_ply(tmp_path / "map.ply", points, intensity, stamps)
+    chunks = list(read_map_ply_chunks(tmp_path / "map.ply", 300))
+    assert [len(c[0]) for c in chunks] == [300, 300, 300, 100]
+    np.testing.assert_array_equal(np.concatenate([c[2] for c in chunks]), stamps)  # float64
+    read, read_i = read_map_ply(tmp_path / "map.ply")
+    np.testing.assert_array_equal(read, points.astype(np.float32))
+    cloud = o3d.t.io.read_point_cloud(str(tmp_path / "map.ply"))
+    np.testing.assert_array_equal(cloud.point.positions.numpy(), points.astype(np.float32))
+
+
+def test_each_voxel_keeps_the_earliest_stamp_of_its_points() -> None:
+    points = np.array([[0.01, 0.01, 0.01], [0.02, 0.02, 0.02], [0.5, 0.5, 0.5]])
+    centroids, _, earliest = voxel_downsample_stamped(points, 0.1, None, np.array([5.0, 3.0, 9.0]))
+    order = np.argsort(centroids[:, 0])
+    np.testing.assert_array_equal(earliest[order], [3.0, 9.0])
