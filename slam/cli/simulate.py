@@ -57,7 +57,7 @@ def simulate(
     out_dir: Annotated[
         Path,
         typer.Argument(
-            help="Folder for run.bag (or run/), reference_tum.txt, labels.npz, gnss_truth.csv, meta.json, rows.geojson."
+            help="Folder for run.bag (or run/), reference_tum.txt, labels.npz, gnss_truth.csv, meta.json, rows.geojson, layout_truth.geojson, terrain_truth.npz."
         ),
     ],
     scenario: Annotated[

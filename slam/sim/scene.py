@@ -241,6 +241,14 @@ class Scene:
         )
         return self._grid_canopy[i, j] * sway
 
+    def calm_canopy(self, xy: np.ndarray) -> np.ndarray:
+        """Vegetation height above ground at points (..., 2) without the sway: the truth a
+        vegetation-height map is scored against."""
+        if self.veg_height == 0:
+            return np.zeros(xy.shape[:-1])
+        i, j = self._grid_index(xy)
+        return self._grid_canopy[i, j]
+
     def density(self, xy: np.ndarray) -> np.ndarray:
         """Vegetation density at the ground (1/m of path): denser in corridors than in the shade."""
         i, j = self._grid_index(xy)

@@ -18,6 +18,7 @@ from slam.io.tf_tree import FrameTransform
 from slam.sim.config import GnssConfig, ImuConfig, LidarConfig, SimConfig
 from slam.sim.gnss import QUALITIES, GnssEpoch, GnssReceiver
 from slam.sim.imu import Imu
+from slam.sim.layout_truth import write_layout_truth
 from slam.sim.lidar import Lidar
 from slam.sim.regions import write_rows_region
 from slam.sim.scene import CLASS_NAMES, Scene
@@ -283,7 +284,8 @@ def _write_truth(
     clock: _Clock,
     truth: _Truth,
 ) -> SimulationResult:
-    """The files beside the bag: reference, labels, GNSS truth, top-down map, meta.json, rows."""
+    """The files beside the bag: reference, labels, GNSS truth, top-down map, meta.json, rows,
+    the layout and terrain truth."""
     _write_reference(out_dir / "reference_tum.txt", trajectory, clock.duration)
     _write_labels(out_dir / "labels.npz", truth, config.lidar)
     _write_gnss_truth(out_dir / "gnss_truth.csv", truth.epochs)
@@ -305,6 +307,7 @@ def _write_truth(
     )
     _write_meta(out_dir / "meta.json", config, scene, trajectory, result)
     write_rows_region(out_dir / "meta.json", out_dir / "rows.geojson")
+    write_layout_truth(out_dir, scene)
     return result
 
 
