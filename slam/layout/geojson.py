@@ -149,8 +149,16 @@ def read_layout(path: Path) -> tuple[Layout, Frame]:
         if p["kind"] == "table":
             layout.tables.append(
                 Table(
-                    p["id"], p["row"], enu[:4], p["tilt_deg"], p["azimuth_deg"], p["length"],
-                    p["width"], p["low_edge_height"], p["high_edge_height"], p["quality"],
+                    p["id"],
+                    p["row"],
+                    enu[:4],
+                    p["tilt_deg"],
+                    p["azimuth_deg"],
+                    p["length"],
+                    p["width"],
+                    p["low_edge_height"],
+                    p["high_edge_height"],
+                    p["quality"],
                 )  # fmt: skip
             )
         elif p["kind"] == "pole":
