@@ -70,7 +70,7 @@ def synthetic_park(
                     py = yc + line
                     foot = float(ground(px, py))
                     top = float(panel_z(px, py)) - 0.05
-                    z = np.arange(foot + 0.3, top, 0.1)  # the bottom hidden in the grass
+                    z = np.linspace(foot + 0.3, top, 8)  # the bottom hidden in the grass
                     a = rng.uniform(0, 2 * np.pi, z.size)
                     p = np.c_[px + 0.025 * np.cos(a), py + 0.025 * np.sin(a), z]
                     p += rng.normal(0, noise / 2, p.shape)
@@ -83,6 +83,10 @@ def synthetic_park(
         rng.uniform(-3, 4.5 * rows, clutter),
         rng.uniform(0, 1.2, clutter),
     ]
-    pts.append(c), panel.append(np.arange(clutter) % 2 == 0), pole.append(np.arange(clutter) % 2 == 1)
+    (
+        pts.append(c),
+        panel.append(np.arange(clutter) % 2 == 0),
+        pole.append(np.arange(clutter) % 2 == 1),
+    )
     park.points, park.panel, park.pole = np.vstack(pts), np.concatenate(panel), np.concatenate(pole)
     return park
