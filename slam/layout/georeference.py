@@ -73,10 +73,12 @@ class Frame:
         enu = np.atleast_2d(np.asarray(enu, dtype=np.float64))
         if self.origin is None:
             return enu.copy()
-        lat, lon, h = pymap3d.enu2geodetic(enu[:, 0], enu[:, 1], enu[:, 2], *self.origin)
+        lat, lon, h = (
+            np.ravel(v) for v in pymap3d.enu2geodetic(enu[:, 0], enu[:, 1], enu[:, 2], *self.origin)
+        )
         if self.crs is None:
             return np.c_[lon, lat, h]
-        x, y = self._projector().transform(lon, lat)
+        x, y = _transform(self._projector(), lon, lat)
         return np.c_[x, y, h]
 
     def to_enu(self, coords: np.ndarray) -> np.ndarray:
@@ -85,7 +87,19 @@ class Frame:
             return coords.copy()
         lon, lat = coords[:, 0], coords[:, 1]
         if self.crs is not None:
-            lon, lat = self._projector(inverse=True).transform(coords[:, 0], coords[:, 1])
+            lon, lat = _transform(self._projector(inverse=True), coords[:, 0], coords[:, 1])
         h = coords[:, 2] if coords.shape[1] > 2 else np.full(len(coords), self.origin[2])
         e, n, u = pymap3d.geodetic2enu(lat, lon, h, *self.origin)
         return np.c_[e, n, u]
+
+
+def _transform(
+    transformer: Transformer, a: np.ndarray, b: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """pyproj on arrays; one point as scalars (pyproj takes a one-element array for a scalar)."""
+    a, b = np.ravel(a), np.ravel(b)
+    if a.size == 1:
+        x, y = transformer.transform(float(a[0]), float(b[0]))
+        return np.array([x]), np.array([y])
+    x, y = transformer.transform(a, b)
+    return np.asarray(x), np.asarray(y)
