@@ -41,6 +41,7 @@ from slam.layout.build import build_layout  # noqa: E402
 from slam.layout.geojson import read_layout  # noqa: E402
 from slam.layout.georeference import Frame  # noqa: E402
 from slam.layout.output import write_layout  # noqa: E402
+from slam.layout.table_fit import TableFitOptions  # noqa: E402
 from slam.outputs.ply import read_map_ply  # noqa: E402
 
 PRESET = ROOT / "configs" / "simulator" / "serpentine_high.yaml"
@@ -163,7 +164,9 @@ def main() -> None:
     exported = export(run_dir, export_dir)
     z_ground = lowest_ground(points)
     panel, pole = classify_map(points, z_ground)
-    layout = build_layout(points, panel, pole, z_ground)
+    # the design's table length, as the park's operator knows it: splits tables that touch
+    design = TableFitOptions(table_length=meta["config"]["park"]["table_length"])
+    layout = build_layout(points, panel, pole, z_ground, design)
     write_layout(out / "layout", layout, origin, points=points)
     truth, _ = read_layout(sim / "layout_truth.geojson")
     seen_poles = poles_in_view(truth.poles, points)
