@@ -43,6 +43,8 @@ def test_simulate_writes_everything_and_prints_stats(tmp_path: Path) -> None:
         "gnss_truth.csv",
         "meta.json",
         "rows.geojson",
+        "layout_truth.geojson",
+        "terrain_truth.npz",
         "topdown.png",
         ".solarslam.json",  # the mark of a `slam simulate` result
     }
