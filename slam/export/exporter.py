@@ -1,6 +1,6 @@
 """`slam export`'s work: a run's map streamed through the tiles once, each tile classified,
-georeferenced, appended to map.laz and added to the rasters; then the rasters, their previews
-and export.json. Memory is bounded by the chunk, one tile with its margin, and the raster grids.
+georeferenced, appended to map.laz and added to the rasters; then the rasters, their previews,
+the as-built layout and export.json. Memory is bounded by the chunk, one tile with its margin, and the raster grids.
 
 Every file is written under a temporary name and renamed when complete.
 """
@@ -18,6 +18,7 @@ import numpy as np
 
 from slam.export import classes as cls
 from slam.export.georef import Georeference
+from slam.export.layout_points import LayoutPoints
 from slam.export.laz import LazWriter, gps_time, is_unix_time, las_header
 from slam.export.preview import render_preview
 from slam.export.rasters import NODATA, RASTERS, RasterGrid, SurfaceRasters, write_cog
@@ -120,6 +121,7 @@ def export_map(
     c = options.segment
     header = las_header(georef, crs_lower, survey.unix_time)
     class_counts = dict.fromkeys(cls.NAMES, 0)
+    structure = LayoutPoints(survey.count)
     with tempfile.TemporaryDirectory(prefix=".export-", dir=out) as scratch:
         store = TileStore(Path(scratch) / "tiles.bin", c.tiling, survey.tiles)
         try:
@@ -146,6 +148,7 @@ def export_map(
                     stamps = gps_time(mine["time"], survey.unix_time) if survey.has_time else None
                     laz.write(placed, intensity, stamps, part.classes)
                     rasters.add(placed, part.height, part.classes, intensity)
+                    structure.add(local[:own], part.height, part.classes)
                     for code, k in zip(*np.unique(part.classes, return_counts=True), strict=True):
                         class_counts[int(code)] += int(k)
                     tiles(n + 1, len(store.keys))
@@ -154,7 +157,8 @@ def export_map(
     layers = rasters.layers()
     del rasters
     written = _write_rasters(out, layers, grid, georef, options.previews, bar("rasters", "files"))
-    summary = _summary(source, georef, options, survey, header, class_counts, written)
+    layout = [p.name for p in structure.write(out, source.origin, options.crs, options.previews)]
+    summary = _summary(source, georef, options, survey, header, class_counts, written, layout)
     with atomic_path(out / EXPORT_JSON) as tmp:
         tmp.write_text(json.dumps(summary, indent=2) + "\n")
     return summary
@@ -190,6 +194,7 @@ def _summary(
     header: Any,
     class_counts: dict[int, int],
     rasters: dict[str, dict[str, Any]],
+    layout: list[str],
 ) -> dict[str, Any]:
     notes = []
     if not georef.georeferenced:
@@ -224,6 +229,7 @@ def _summary(
             for code, name in cls.NAMES.items()
         },
         "rasters": rasters,
+        "layout": layout,
         "tile": options.segment.tile,
         "notes": notes,
     }

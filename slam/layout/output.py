@@ -24,9 +24,11 @@ def write_layout(
     origin: Origin | None,
     crs: str | None = None,
     points: np.ndarray | None = None,
+    picture: bool = True,
 ) -> list[Path]:
     """Write the layout's files (each atomically) and return their paths. `crs` names the
-    projected CRS (default: the origin's UTM zone); `points` are the map's, drawn under it."""
+    projected CRS (default: the origin's UTM zone); `points` are the map's, drawn under it in
+    layout.png unless `picture` is off."""
     out_dir = Path(out_dir)
     projected = Frame.projected(origin, crs)  # an unknown CRS fails before anything is written
     written = [out_dir / LAYOUT_FILE]
@@ -34,6 +36,7 @@ def write_layout(
     if projected.georeferenced:
         written.append(out_dir / PROJECTED_FILE)
         write_collection(written[-1], layout_collection(layout, projected))
-    written.append(out_dir / PICTURE_FILE)
-    draw_layout(written[-1], layout, points)
+    if picture:
+        written.append(out_dir / PICTURE_FILE)
+        draw_layout(written[-1], layout, points)
     return written

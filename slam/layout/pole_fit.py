@@ -70,7 +70,8 @@ def fit_poles(
     options: PoleFitOptions | None = None,
 ) -> list[Pole]:
     """Every pole the pole points (N, 3) support, each with the table whose outline (plus a
-    margin) it stands under; unnamed (see row_lines.name_poles)."""
+    margin) it stands under; unnamed (see row_lines.name_poles). Where tables were found, a
+    vertical cluster under none of them is a fence post or a stalk, not a table's pole."""
     o = options or PoleFitOptions()
     labels = grid_clusters(points[:, :2], o.cell)
     poles = []
@@ -82,4 +83,4 @@ def fit_poles(
     for pole in poles:
         foot = Point(pole.foot[:2])
         pole.table = next((tid for tid, outline in outlines if outline.contains(foot)), None)
-    return poles
+    return [pole for pole in poles if pole.table is not None] if outlines else poles

@@ -15,6 +15,7 @@ from slam.export.georef import Georeference
 from slam.export.laz import LazWriter
 from slam.export.run_map import run_map
 from slam.export.synthetic import SyntheticMap
+from slam.layout.geojson import read_layout
 from tests.slam.export.conftest import ORIGIN, START, write_run
 
 
@@ -130,3 +131,21 @@ def test_a_failed_export_leaves_no_final_file(
     with pytest.raises(OSError, match="disk full"):
         export_map(run_map(park_run), tmp_path)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_the_layout_of_the_exported_map_holds_its_tables_and_poles(
+    exported: Path, park: SyntheticMap
+) -> None:
+    """Two rows of one 12 m table tilted 25 deg, each on three pairs of poles: found from the
+    export's own classes, the feet on its ground, in WGS84 and in the UTM CRS."""
+    summary = json.loads((exported / "export.json").read_text())
+    assert {"layout.geojson", "layout_utm.geojson", "layout.png"} <= set(summary["layout"])
+    layout, frame = read_layout(exported / "layout_utm.geojson")
+    assert frame.georeferenced
+    assert len(layout.tables) == 2
+    for table in layout.tables:
+        assert abs(table.tilt_deg - 25.0) < 1.0
+        assert abs(table.length - 12.0) < 0.3
+    assert len(layout.poles) == 12
+    feet = np.array([pole.foot for pole in layout.poles])
+    np.testing.assert_allclose(feet[:, 2], park.ground_at(feet[:, 0], feet[:, 1]), atol=0.05)

@@ -62,6 +62,7 @@ def test_export_writes_every_file_in_the_chosen_crs(park_run: Path, tmp_path: Pa
     assert code == 0, output
     names = {p.name for p in (tmp_path / "out").iterdir()}
     assert {"map.laz", "dtm.tif", "dsm.tif", "vegetation_height.tif", "intensity.tif"} <= names
+    assert {"layout.geojson", "layout_utm.geojson"} <= names
     assert not any(n.endswith(".png") for n in names)
     summary = json.loads((tmp_path / "out" / "export.json").read_text())
     assert summary["crs_code"] == "EPSG:25833"
