@@ -44,6 +44,8 @@ GRAVITY_DEGREES = 10.0  # beyond any slope a vehicle drives on
 REPORTED_OFFSET = 0.005  # s: a time offset this large is worth setting
 ACCEL_RATIO = 2.0  # the accelerometer's best mounting explains the motion this many times
 # better than the configured one (and than the next best, or the drive did not tell them apart)
+ACCEL_TRUSTED = 0.5  # m/s per pair of spans: a mounting the accelerometer explains worse than
+# this was judged on a registration that a wrong rotation has broken (right ones: ~0.06)
 
 
 @dataclass
@@ -97,12 +99,16 @@ class GravityCheck:
     tilt: float | None = None  # degrees between the IMU's up and the ground's normal
     cells: int = 0  # ground cells the plane rests on
     fitting: Rotation | None = None  # the smallest change of the rotation that levels them
+    accel_misfit: float | None = None  # m/s: the best level mounting's, where one was ranked
+    turn_known: bool = True  # False: the turn about the vertical is left to a run with `fitting`
 
     def summary(self) -> dict[str, Any]:
         out: dict[str, Any] = {"verdict": self.verdict, "tilt_degrees": self.tilt}
         out["ground_cells"] = self.cells
         if self.fitting is not None:
             out["fitting"] = quaternion_list(self.fitting)
+            out["accel_misfit"] = self.accel_misfit
+            out["turn_about_vertical_known"] = self.turn_known
         return out
 
 
@@ -180,7 +186,9 @@ def check_gravity(
     """`gravity`: the unit gravity of the first scan as the configured rotation gives it. The
     rotation that fits is the axis-aligned mounting that levels the ground and that the
     accelerometer's fit likes best (gravity alone leaves the turn about the vertical open), else
-    the smallest change of the configured one that levels it."""
+    the smallest change of the configured one that levels it: also where the accelerometer
+    explains no level mounting within ACCEL_TRUSTED, since the wrong rotation then broke the
+    registration it is judged on."""
     if gravity is None:
         return GravityCheck("no gravity")
     normal, cells = ground_normal(points) if points is not None else (None, 0)
@@ -189,14 +197,18 @@ def check_gravity(
     tilt = tilt_degrees(gravity, normal)
     up_in_imu = configured.inv().apply(-gravity)
     fitting = _snapped(_aligned(configured, up_in_imu, normal))
+    misfit, known = None, accel is not None
     if accel is not None:
         ups = AXIS_ALIGNED.apply(up_in_imu)
         level = np.degrees(np.arccos(np.clip(ups @ normal, -1.0, 1.0))) <= GRAVITY_DEGREES
         if level.any():
             best = np.flatnonzero(level)[np.argmin(accel.residuals[level])]
-            fitting = AXIS_ALIGNED[int(best)]
+            misfit = float(accel.residuals[best])
+            known = misfit <= ACCEL_TRUSTED
+            if known:
+                fitting = AXIS_ALIGNED[int(best)]
     verdict = "does not fit" if tilt > GRAVITY_DEGREES else "fits"
-    return GravityCheck(verdict, tilt, cells, fitting)
+    return GravityCheck(verdict, tilt, cells, fitting, misfit, known)
 
 
 @dataclass
@@ -239,10 +251,17 @@ class SetupCheck:
             lines.append(f"{key}: the gyro fits {self._suggestion(fitting)}")
         elif self.gravity.verdict == "does not fit" and self.rotation.verdict != "fits":
             fitting = self.gravity.fitting
-            lines.append(
+            line = (
                 f"{key}: its gravity is {self.gravity.tilt:.0f}° off the ground under the first "
                 f"scan, which fits {self._suggestion(fitting)}"
             )
+            if not self.gravity.turn_known:
+                line += (
+                    ", then run again: the turn about the vertical is not known yet (gravity "
+                    "does not see it, and the accelerometer is judged on a registration this "
+                    "rotation broke)"
+                )
+            lines.append(line)
         elif self.accel.verdict == "does not fit" and self.rotation.verdict != "fits":
             fitting = self.accel.fit.rotation
             lines.append(

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from slam.geometry.axis_rotations import angle_between, format_quaternion
+from slam.geometry.axis_rotations import AXIS_ALIGNED, angle_between, format_quaternion
+from slam.imu.accel_fit import AccelFit
 from slam.imu.setup_check import check_gravity, check_setup
 from slam.imu.time_offset import apply_imu_time_offset
 from slam.io.records import ImuSample, Scan
@@ -209,7 +210,9 @@ def test_gravity_speaks_where_the_gyro_cannot(flat: Motion) -> None:
     assert check.warnings() == [
         "input.imu_rotation [0, 0, 0, 1] does not fit: its gravity is 90° off the ground under "
         "the first scan, which fits [0.7071, 0, 0, 0.7071] (90° about x); set "
-        "input.imu_rotation: [0.7071, 0, 0, 0.7071]"
+        "input.imu_rotation: [0.7071, 0, 0, 0.7071], then run again: the turn about the "
+        "vertical is not known yet (gravity does not see it, and the accelerometer is judged on "
+        "a registration this rotation broke)"
     ]
 
 
@@ -235,3 +238,25 @@ def test_the_configured_offset_moves_imu_stamps_only() -> None:
     moved = list(apply_imu_time_offset([imu, scan], -0.015))
     assert moved[0].stamp == pytest.approx(9.985) and moved[1].stamp == 10.0
     assert imu.stamp == 10.0  # the record read stays as it was
+
+
+@pytest.mark.parametrize("misfit", [0.05, 2.3], ids=["trusted", "broken registration"])
+def test_gravity_takes_the_accelerometers_turn_only_where_it_explains_the_motion(
+    misfit: float,
+) -> None:
+    """The IMU turned 90 deg about x, configured as the identity. Every level mounting turns
+    gravity onto the ground's normal; the accelerometer ranks them by the registered motion.
+    Where even its best explains the motion only to metres a second, the wrong rotation broke
+    that registration: gravity then names the smallest change and leaves the turn open."""
+    points = ground_scan(IDENTITY)
+    reading = QUARTER_TURN_X.inv().apply([0.0, 0.0, -1.0])
+    liked = Rotation.from_euler("z", 90, degrees=True) * QUARTER_TURN_X  # level, turned
+    residuals = np.full(len(AXIS_ALIGNED), misfit + 1.0)
+    residuals[int(np.argmin([angle_between(c, liked) for c in AXIS_ALIGNED]))] = misfit
+    accel = AccelFit(liked, misfit, misfit + 1.0, misfit + 1.0, 100, residuals)
+    check = check_gravity(reading, points, IDENTITY, accel)
+    assert check.verdict == "does not fit" and check.accel_misfit == pytest.approx(misfit)
+    if misfit < 1.0:
+        assert check.turn_known and angle_between(check.fitting, liked) < 1e-6
+    else:
+        assert not check.turn_known and angle_between(check.fitting, QUARTER_TURN_X) < 1e-6
