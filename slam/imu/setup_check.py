@@ -186,9 +186,9 @@ def check_gravity(
     """`gravity`: the unit gravity of the first scan as the configured rotation gives it. The
     rotation that fits is the axis-aligned mounting that levels the ground and that the
     accelerometer's fit likes best (gravity alone leaves the turn about the vertical open), else
-    the smallest change of the configured one that levels it: also where the accelerometer
-    explains no level mounting within ACCEL_TRUSTED, since the wrong rotation then broke the
-    registration it is judged on."""
+    the level one nearest the smallest change of the configured one that levels it: also where
+    the accelerometer explains no level mounting within ACCEL_TRUSTED, since the wrong rotation
+    then broke the registration it is judged on."""
     if gravity is None:
         return GravityCheck("no gravity")
     normal, cells = ground_normal(points) if points is not None else (None, 0)
@@ -196,17 +196,20 @@ def check_gravity(
         return GravityCheck("no ground", cells=cells)
     tilt = tilt_degrees(gravity, normal)
     up_in_imu = configured.inv().apply(-gravity)
-    fitting = _snapped(_aligned(configured, up_in_imu, normal))
-    misfit, known = None, accel is not None
-    if accel is not None:
-        ups = AXIS_ALIGNED.apply(up_in_imu)
-        level = np.degrees(np.arccos(np.clip(ups @ normal, -1.0, 1.0))) <= GRAVITY_DEGREES
-        if level.any():
-            best = np.flatnonzero(level)[np.argmin(accel.residuals[level])]
+    smallest = _aligned(configured, up_in_imu, normal)
+    ups = AXIS_ALIGNED.apply(up_in_imu)
+    level = np.flatnonzero(
+        np.degrees(np.arccos(np.clip(ups @ normal, -1.0, 1.0))) <= GRAVITY_DEGREES
+    )
+    fitting, misfit, known = _snapped(smallest), None, False
+    if level.size:
+        if accel is not None:
+            best = int(level[np.argmin(accel.residuals[level])])
             misfit = float(accel.residuals[best])
             known = misfit <= ACCEL_TRUSTED
-            if known:
-                fitting = AXIS_ALIGNED[int(best)]
+        if not known:  # the level mounting nearest the smallest change
+            best = int(level[np.argmin([angle_between(AXIS_ALIGNED[k], smallest) for k in level])])
+        fitting = AXIS_ALIGNED[best]
     verdict = "does not fit" if tilt > GRAVITY_DEGREES else "fits"
     return GravityCheck(verdict, tilt, cells, fitting, misfit, known)
 
