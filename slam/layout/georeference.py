@@ -8,18 +8,10 @@ from dataclasses import dataclass
 import numpy as np
 import pymap3d
 from pyproj import CRS, Transformer
-from pyproj.exceptions import CRSError
 
-from slam.errors import SlamError
+from slam.export.georef import parse_crs, utm_crs
 
 Origin = tuple[float, float, float]  # lat, lon (deg), ellipsoidal height (m) of ENU's (0, 0, 0)
-
-
-def utm_crs(origin: Origin) -> CRS:
-    """The UTM zone (WGS84) the origin lies in."""
-    lat, lon, _ = origin
-    zone = int(np.floor((lon + 180.0) / 6.0)) % 60 + 1
-    return CRS.from_epsg((32600 if lat >= 0 else 32700) + zone)
 
 
 @dataclass(frozen=True)
@@ -40,15 +32,7 @@ class Frame:
         """A projected CRS by name ('EPSG:32632', ...), or the origin's UTM zone."""
         if origin is None:
             return cls(None, None)
-        if crs is None:
-            return cls(origin, utm_crs(origin))
-        try:
-            parsed = CRS.from_user_input(crs)
-        except CRSError as exc:
-            raise SlamError(f"--crs {crs}: not a coordinate reference system pyproj knows") from exc
-        if not parsed.is_projected:
-            raise SlamError(f"--crs {crs}: not a projected CRS (easting and northing in metres)")
-        return cls(origin, parsed)
+        return cls(origin, utm_crs(origin[0], origin[1]) if crs is None else parse_crs(crs))
 
     @property
     def georeferenced(self) -> bool:

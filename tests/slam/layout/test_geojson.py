@@ -9,9 +9,10 @@ import numpy as np
 import pytest
 
 from slam.errors import SlamError
+from slam.export.georef import utm_crs
 from slam.layout.build import build_layout
 from slam.layout.geojson import read_layout
-from slam.layout.georeference import Frame, utm_crs
+from slam.layout.georeference import Frame
 from slam.layout.output import write_layout
 from tests.slam.layout.synthetic_park import ground, synthetic_park
 
@@ -63,7 +64,7 @@ def test_without_an_origin_the_local_frame_is_flagged(layout, tmp_path: Path) ->
 
 def test_a_crs_by_name_and_a_bad_one() -> None:
     assert Frame.projected(ORIGIN, "EPSG:25832").name == "EPSG:25832"
-    assert utm_crs((-33.9, 18.4, 0.0)).to_epsg() == 32734
+    assert utm_crs(-33.9, 18.4).to_epsg() == 32734
     with pytest.raises(SlamError, match="EPSG:999999"):
         Frame.projected(ORIGIN, "EPSG:999999")
     with pytest.raises(SlamError, match="not a projected CRS"):
