@@ -14,10 +14,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from slam.config import SlamConfig
-from slam.config.input import IDENTITY_ROTATION
 from slam.gnss.dropout import GnssDropout
 from slam.gnss.fixes import GnssSelection, select_fixes
 from slam.gnss.lever_check import LeverCheck
@@ -109,8 +107,7 @@ def solve(
     imu = add_imu(graph, front.imu, front.stamps, placed, config) if with_imu else None
     gravity = None
     if has_imu and not with_imu and config.imu.advanced.gravity_factors:
-        rotation = Rotation.from_quat(config.input.imu_rotation or IDENTITY_ROTATION)
-        gravity = add_gravity(graph, front.imu, front.stamps, placed, rotation, config)
+        gravity = add_gravity(graph, front.imu, front.stamps, placed, config)
     tilt_free = with_imu or gravity is not None
     graph.add_prior(0, placed[0], _prior_sigmas(config, frame, tilt_free))
     if frame == "enu":

@@ -23,12 +23,11 @@ from functools import partial
 import gtsam
 import numpy as np
 from gtsam.symbol_shorthand import A, X
-from scipy.spatial.transform import Rotation
 
 from slam.config import SlamConfig
 from slam.graph.pose_graph import PoseGraph, Solution
 from slam.imu.accel_fit import velocity_changes
-from slam.imu.preintegration import ImuTrack, local_gravity
+from slam.imu.preintegration import ImuTrack, configured_extrinsic, local_gravity
 
 
 @dataclass
@@ -75,7 +74,6 @@ def add_gravity(
     track: ImuTrack,
     stamps: np.ndarray,
     poses: np.ndarray,
-    imu_rotation: Rotation,
     config: SlamConfig,
 ) -> GravityInGraph | None:
     """A tilt factor per pair of one-second spans and a bias at its middle node; `poses` are the
@@ -85,7 +83,7 @@ def add_gravity(
     if len(changes.dv) < 2:
         return None
     gravity = local_gravity(track, float(stamps[0]), config)
-    r = imu_rotation.as_matrix()
+    r = configured_extrinsic(config)[:3, :3]  # input.imu_rotation
     kernel = gtsam.noiseModel.mEstimator.Huber.Create(3.0)
     noise = gtsam.noiseModel.Robust.Create(
         kernel, gtsam.noiseModel.Isotropic.Sigma(3, c.gravity_sigma)
