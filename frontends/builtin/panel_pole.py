@@ -266,6 +266,12 @@ class PanelPole(Filter):
 def panels_and_poles(p: np.ndarray, height: np.ndarray, c: PanelPoleConfig) -> np.ndarray:
     """Mask of the panel and pole points among `p` (levelled: z up), each `height` above the
     ground."""
+    panel = panel_points(p, height, c)
+    return panel | pole_points(p, height, panel, c)
+
+
+def panel_points(p: np.ndarray, height: np.ndarray, c: PanelPoleConfig) -> np.ndarray:
+    """Mask of the panel points among `p` (levelled: z up), each `height` above the ground."""
     rng = np.random.default_rng(c.seed)
     keep = np.zeros(len(p), bool)
     planes = _tilted_planes(p[height > c.height_gate], c, rng)
@@ -286,13 +292,21 @@ def panels_and_poles(p: np.ndarray, height: np.ndarray, c: PanelPoleConfig) -> n
         band = _dense_band(u[on_plane], u[hidden], 0.1)
         if band is not None:
             keep |= on_plane & (u >= band[0]) & (u <= band[1])
-    if not keep.any():
-        return keep
-    # Poles anywhere, not only under the panels found: the rows behind the nearest one hide
-    # their panels from a sensor in the corridor, not the poles beneath them.
-    candidates = np.flatnonzero(~keep & (height > c.min_pole_height))
-    xyh = np.c_[p[candidates, :2], height[candidates]]
-    ceiling = float(height[keep].max())
-    for shift in (0.0, 0.5 * c.block):  # a second, offset grid catches poles on block edges
-        keep[candidates[find_poles(xyh, c, ceiling, shift)]] = True
     return keep
+
+
+def pole_points(
+    p: np.ndarray, height: np.ndarray, panel: np.ndarray, c: PanelPoleConfig
+) -> np.ndarray:
+    """Mask of the pole points among `p` beside the `panel` points found (none without them):
+    anywhere, not only under those panels, since the rows behind the nearest one hide their
+    panels from a sensor in the corridor, not the poles beneath them."""
+    pole = np.zeros(len(p), bool)
+    if not panel.any():
+        return pole
+    candidates = np.flatnonzero(~panel & (height > c.min_pole_height))
+    xyh = np.c_[p[candidates, :2], height[candidates]]
+    ceiling = float(height[panel].max())
+    for shift in (0.0, 0.5 * c.block):  # a second, offset grid catches poles on block edges
+        pole[candidates[find_poles(xyh, c, ceiling, shift)]] = True
+    return pole

@@ -1,6 +1,6 @@
 """Classify the final map, tile by tile, with the pre-filters' own segmentation: the ground
 from the filters' local ground (`ground.tile_ground`), vegetation classes by height above it,
-panels and poles from `panel_pole`'s `panels_and_poles` run on the tile.
+panels and poles from `panel_pole`'s `panel_points` and `pole_points` run on the tile.
 
 API for other code (e.g. the as-built layout), on a cloud held in memory (local frame, z up):
 
@@ -19,23 +19,18 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from frontends.builtin.panel_pole import PanelPoleConfig, panels_and_poles
+from frontends.builtin.panel_pole import PanelPoleConfig, panel_points, pole_points
 from slam.export import classes as cls
 from slam.export.ground import GroundModel, tile_ground
 from slam.export.tiles import Tiling, group_by_tile
 
-VIEW_BELOW = 30.0  # m: panels_and_poles judges planes as seen from here under the tile's ground
+VIEW_BELOW = 30.0  # m: panel_pole judges planes as seen from here under the tile's ground
 
 
 def _map_panel_pole() -> PanelPoleConfig:
     """`panel_pole`'s settings for a map tile: more rows in view than a scan has, and pole
     points start above the ground band."""
     return PanelPoleConfig(reference="local", max_rows=16, min_pole_height=0.15)
-
-
-def _panels_only(c: PanelPoleConfig) -> PanelPoleConfig:
-    """`c` with no block ever holding enough points for a pole."""
-    return c.model_copy(update={"min_pole_points": np.iinfo(np.int64).max})
 
 
 @dataclass(frozen=True)
@@ -87,10 +82,9 @@ def segment_tile(
     classes = height_classes(height, c)
     if len(context):
         view = np.r_[(lower + upper) / 2, context[:, 2].min() - VIEW_BELOW]
-        # the same seeded search twice, once without poles: the panels alone
-        structure = panels_and_poles(context - view, height, c.panel_pole)
-        panel = panels_and_poles(context - view, height, _panels_only(c.panel_pole))
-        classes[structure & ~panel] = cls.POLE
+        seen = context - view
+        panel = panel_points(seen, height, c.panel_pole)
+        classes[pole_points(seen, height, panel, c.panel_pole)] = cls.POLE
         classes[panel] = cls.PANEL
     return Segmentation(classes[core], height[core], ground)
 
