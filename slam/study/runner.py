@@ -2,7 +2,9 @@
 shared by several GNSS scenarios is made once and the cells run wherever a worker is free.
 
 Finished cells are skipped on a re-run (their cell.json says what they were made from); a failed
-cell is recorded with its error and tried again on the next run; nothing is half-written.
+cell is recorded with its error and tried again on the next run; nothing is half-written. A
+worker lost mid-cell (killed, out of memory, its machine gone) costs only time: the scheduler
+gives the cell to another worker, which writes it afresh.
 """
 
 from __future__ import annotations
@@ -104,8 +106,7 @@ def run_study(
     cells_dir, bags_dir = out / "cells", out / "bags"
     for folder in (cells_dir, bags_dir):
         folder.mkdir(exist_ok=True)
-        for stale in folder.glob(".*.partial-*"):  # left by a killed run
-            remove_path(stale)
+    _remove_partials(cells_dir, bags_dir)  # left by a killed run
     _write_effective_spec(spec, base, out / "spec.yaml")
     rows: dict[str, dict[str, Any]] = {}
     for cell in grid:
@@ -118,10 +119,19 @@ def run_study(
         with study_client(scheduler, workers) as client:
             dirs = (cells_dir, cache or out / "cache", bags_dir)
             _run_cells(client, todo, plans, spec, base, dirs, identities, rows, console)
+        _remove_partials(cells_dir, bags_dir)  # left by a worker killed mid-cell (retried)
     result.rows = [rows[c.id] for c in grid]
     result.failed = [r["cell"] for r in result.rows if r["status"] != "ok"]
     result.seconds = time.perf_counter() - started
     return result
+
+
+def _remove_partials(*folders: Path) -> None:
+    """Remove what a killed writer left half-written in the study's own folders (never in a
+    cache that other studies may be writing to)."""
+    for folder in folders:
+        for stale in folder.glob(".*.partial-*"):
+            remove_path(stale)
 
 
 def cell_identity(cell: Cell, plan: BagPlan, spec: StudySpec, base: dict[str, Any]) -> str:

@@ -10,6 +10,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -245,3 +246,80 @@ def test_local_workers_start_with_glibc_malloc_defaults() -> None:
 
     with study_client(None, 1) as client:
         assert list(client.run(_worker_malloc_setting).values()) == [None]
+
+
+def _dask(tmp_path: Path, name: str, *args: str) -> subprocess.Popen:
+    """A `dask scheduler` or `dask worker` process, as a user starts one outside the command,
+    in its own session (killing the group takes the worker's nanny and its child)."""
+    module = {
+        "scheduler": "distributed.cli.dask_scheduler",
+        "worker": "distributed.cli.dask_worker",
+    }
+    log = (tmp_path / f"{name}.log").open("w")
+    kind = name.split("-")[0]
+    return subprocess.Popen(
+        [sys.executable, "-m", module[kind], *args, "--no-dashboard"],
+        stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
+    )  # fmt: skip
+
+
+def _wait_for(condition: Callable[[], object], what: str, seconds: float = 120) -> object:
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        value = condition()
+        if value:
+            return value
+        time.sleep(0.05)
+    raise AssertionError(f"gave up waiting for {what}")
+
+
+def test_a_worker_killed_mid_cell_on_an_outside_cluster_costs_only_time(
+    tiny_bag: Path, study: tuple[Path, Path], tmp_path: Path
+) -> None:
+    from distributed import Client
+
+    gnss = (
+        "gnss:\n  - none\n  - all\n  - {name: out, outages: [0.5, 1, 1.5, 2], outage_start: 0.5}\n"
+    )
+    spec = write_spec(tmp_path, tiny_bag, filters="[none]", gnss=gnss)
+    out, file = tmp_path / "out", tmp_path / "scheduler.json"
+    local = ["--host", "127.0.0.1"]
+    processes = [_dask(tmp_path, "scheduler", "--scheduler-file", str(file), *local, "--port", "0")]
+    try:
+        _wait_for(file.exists, "the scheduler's file")
+        address = json.loads(file.read_text())["address"]
+        worker = ["--scheduler-file", str(file), "--nthreads", "1", *local]
+        processes.append(_dask(tmp_path, "worker-first", *worker, "--name", "first"))
+        run = subprocess.Popen(
+            [sys.executable, "-m", "slam", "compare", str(spec), "--out", str(out),
+             "--scheduler", address, "--cache", str(study[1] / "cache")],
+            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+        )  # fmt: skip
+        with Client(address) as client:
+
+            def cells_on_first() -> list[str]:
+                assert run.poll() is None, "the study ended before a cell started"
+                return [
+                    str(k)
+                    for keys in client.processing().values()
+                    for k in keys
+                    if str(k).startswith("cell-")
+                ]
+
+            running = _wait_for(cells_on_first, "a cell on the first worker")
+            os.killpg(processes[1].pid, signal.SIGKILL)  # mid-cell: the cell and its worker gone
+            processes[1].wait()
+            processes.append(_dask(tmp_path, "worker-second", *worker, "--name", "second"))
+            output, _ = run.communicate(timeout=300)
+        assert run.returncode == 0, output
+        rows = read_rows(out)
+        assert len(rows) == 6 and all(r["status"] == "ok" for r in rows), rows
+        killed = {k.removeprefix("cell-").rsplit("-", 1)[0] for k in running}  # its cells' ids
+        finished = {p.parent.name for p in out.glob("cells/*/cell.json")}
+        assert killed and killed <= finished, (killed, finished)
+        assert not list(out.glob("cells/.*")) and not list(out.glob("bags/.*"))
+    finally:
+        for process in processes:
+            if process.poll() is None:
+                os.killpg(process.pid, signal.SIGKILL)
+                process.wait()
