@@ -1,6 +1,8 @@
 """`slam export`'s work: a run's map streamed through the tiles once, each tile classified,
 georeferenced, appended to map.laz and added to the rasters; then the rasters, their previews,
-the as-built layout and export.json. Memory is bounded by the chunk, one tile with its margin, and the raster grids.
+the as-built layout and export.json. The terrain model comes from the cells' lowest returns,
+gathered while the map is sorted into tiles. Memory is bounded by the chunk, one tile with its
+margin, the raster grids and the terrain grid.
 
 Every file is written under a temporary name and renamed when complete.
 """
@@ -24,6 +26,7 @@ from slam.export.preview import render_preview
 from slam.export.rasters import NODATA, RASTERS, RasterGrid, SurfaceRasters, write_cog
 from slam.export.run_map import RunMap
 from slam.export.segment import SegmentConfig, segment_tile
+from slam.export.terrain import LowGrid, terrain_model
 from slam.export.tile_store import TileStore, records, xyz
 from slam.io.atomic import atomic_path
 from slam.outputs.ply import map_ply_count, read_map_ply_chunks
@@ -124,6 +127,7 @@ def export_map(
     structure = LayoutPoints(survey.count)
     with tempfile.TemporaryDirectory(prefix=".export-", dir=out) as scratch:
         store = TileStore(Path(scratch) / "tiles.bin", c.tiling, survey.tiles)
+        lows = LowGrid(survey.lower, survey.upper, c.terrain.cell)
         try:
             sorting = bar("sorting into tiles", "chunks")
             chunks = max(1, -(-survey.count // options.chunk))
@@ -131,7 +135,10 @@ def export_map(
                 read_map_ply_chunks(source.ply, options.chunk)
             ):
                 store.add(records(points, intensity, time))
+                lows.add(points)
                 sorting(n + 1, chunks)
+            ground = terrain_model(lows, c.terrain)
+            del lows
             tiles = bar("classifying and writing", "tiles")
             with atomic_path(out / "map.laz") as tmp, LazWriter(tmp, header) as laz:
                 for n, key in enumerate(store.keys):
@@ -139,7 +146,7 @@ def export_map(
                     local = xyz(context)
                     core = np.zeros(len(context), bool)
                     core[:own] = True
-                    part = segment_tile(local, core, key, c)
+                    part = segment_tile(local, core, ground, c)
                     mine = context[:own]
                     placed = georef.to_crs(local[:own])
                     intensity = (

@@ -1,6 +1,7 @@
-"""Classify the final map, tile by tile, with the pre-filters' own segmentation: the ground
-from the filters' local ground (`ground.tile_ground`), vegetation classes by height above it,
-panels and poles from `panel_pole`'s `panels_and_poles` run on the tile.
+"""Classify the final map, tile by tile: the ground from the whole map's terrain model
+(`terrain.terrain_model`, the lowest returns under the grass), vegetation classes by height
+above it, panels as tilted sheets of points and poles as dense columns under them
+(`structure`).
 
 API for other code (e.g. the as-built layout), on a cloud held in memory (local frame, z up):
 
@@ -10,7 +11,8 @@ API for other code (e.g. the as-built layout), on a cloud held in memory (local 
         .classes (N,) uint8, .height (N,) float64 m above the ground,
         .ground: GroundModel (evaluate with .at(x, y); see `slam.export.ground`)
 
-The exporter streams a map larger than memory through `segment_tile`, one tile at a time.
+The exporter gathers the terrain model in one pass over the map, then streams the map through
+`segment_tile`, one tile at a time.
 """
 
 from __future__ import annotations
@@ -19,23 +21,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from frontends.builtin.panel_pole import PanelPoleConfig, panels_and_poles
 from slam.export import classes as cls
-from slam.export.ground import GroundModel, tile_ground
+from slam.export.ground import GroundModel
+from slam.export.structure import StructureConfig, panel_mask, pole_mask
+from slam.export.terrain import TerrainConfig, map_terrain
 from slam.export.tiles import Tiling, group_by_tile
-
-VIEW_BELOW = 30.0  # m: panels_and_poles judges planes as seen from here under the tile's ground
-
-
-def _map_panel_pole() -> PanelPoleConfig:
-    """`panel_pole`'s settings for a map tile: more rows in view than a scan has, and pole
-    points start above the ground band."""
-    return PanelPoleConfig(reference="local", max_rows=16, min_pole_height=0.15)
-
-
-def _panels_only(c: PanelPoleConfig) -> PanelPoleConfig:
-    """`c` with no block ever holding enough points for a pole."""
-    return c.model_copy(update={"min_pole_points": np.iinfo(np.int64).max})
 
 
 @dataclass(frozen=True)
@@ -43,13 +33,11 @@ class SegmentConfig:
     """How the map is cut into tiles and where the class boundaries lie."""
 
     tile: float = 25.0  # m, side of a tile
-    margin: float = 5.0  # m of neighbouring points each tile sees around it
-    ground_cell: float = 0.5  # m, cell of the ground model
-    seed_cell: float = 0.5  # m, cell whose lowest return seeds the ground
-    seed_band: float = 0.1  # m above that lowest return: ground seeds
+    margin: float = 1.0  # m of neighbouring points each tile sees around it
     ground_distance: float = 0.1  # m: points this close to the ground model are ground
     below_ground: float = 0.3  # m: points farther below the ground are unclassified
-    panel_pole: PanelPoleConfig = field(default_factory=_map_panel_pole)
+    terrain: TerrainConfig = field(default_factory=TerrainConfig)
+    structure: StructureConfig = field(default_factory=StructureConfig)
 
     @property
     def tiling(self) -> Tiling:
@@ -74,24 +62,15 @@ def height_classes(height: np.ndarray, c: SegmentConfig) -> np.ndarray:
 
 
 def segment_tile(
-    context: np.ndarray, core: np.ndarray, key: tuple[int, int], c: SegmentConfig
+    context: np.ndarray, core: np.ndarray, ground: GroundModel, c: SegmentConfig
 ) -> Segmentation:
-    """Classes and heights of the points `context[core]` of tile `key`, seen with the points
-    of its margin (`context`, local frame); the ground model covers the tile and its margin."""
-    tiling = c.tiling
-    lower, upper = tiling.box(key)
-    ground = tile_ground(
-        context, lower - c.margin, upper + c.margin, c.ground_cell, c.seed_band, c.seed_cell
-    )
+    """Classes and heights of the points `context[core]` of one tile, seen with the points
+    of its margin (`context`, local frame), over the map's `ground`."""
     height = ground.height_above(context)
     classes = height_classes(height, c)
-    if len(context):
-        view = np.r_[(lower + upper) / 2, context[:, 2].min() - VIEW_BELOW]
-        # the same seeded search twice, once without poles: the panels alone
-        structure = panels_and_poles(context - view, height, c.panel_pole)
-        panel = panels_and_poles(context - view, height, _panels_only(c.panel_pole))
-        classes[structure & ~panel] = cls.POLE
-        classes[panel] = cls.PANEL
+    panel = panel_mask(context, height, c.structure)
+    classes[pole_mask(context, height, panel, c.structure)] = cls.POLE
+    classes[panel] = cls.PANEL
     return Segmentation(classes[core], height[core], ground)
 
 
@@ -101,21 +80,16 @@ def segment(points: np.ndarray, config: SegmentConfig | None = None) -> Segmenta
     points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     classes = np.zeros(len(points), np.uint8)
     height = np.zeros(len(points))
-    if len(points) == 0:
-        return Segmentation(
-            classes, height, GroundModel.empty(np.zeros(2), np.zeros(2), c.ground_cell)
-        )
+    ground = map_terrain(points, c.terrain)
     tiling = c.tiling
-    ground = GroundModel.empty(points.min(axis=0), points.max(axis=0), c.ground_cell)
     by_tile = group_by_tile(tiling.keys(points))
     for key, members in by_tile.items():
         near = np.concatenate([by_tile[k] for k in tiling.neighbours(key) if k in by_tile])
         near = near[tiling.in_margin(points[near], key)]
         core = np.isin(near, members)
-        part = segment_tile(points[near], core, key, c)
+        part = segment_tile(points[near], core, ground, c)
         classes[near[core]] = part.classes
         height[near[core]] = part.height
-        ground.paste(part.ground, *tiling.box(key))
     return Segmentation(classes, height, ground)
 
 

@@ -1,0 +1,102 @@
+"""The ground under a whole map, from the lowest return of each cell: under tall grass the
+ground shows only through gaps near the sensor's path, so a cell's lowest return is the ground
+there or the grass above it. Grass-only cells stand out above a grey opening of the lows (which
+keeps planes and removes humps narrower than its window) at some window size; the cells left
+are the ground, and a smooth surface through them, wider where they are sparse, is the DTM.
+
+The lows are gathered chunk by chunk (`LowGrid.add`), so the whole map never sits in memory;
+the grid (one float a cell) is the only global state.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+from slam.export.ground import GroundModel
+
+
+@dataclass(frozen=True)
+class TerrainConfig:
+    cell: float = 0.5  # m, cell of the lows and of the ground model
+    windows: tuple[float, ...] = (1.0, 2.0, 4.0, 8.0, 16.0)  # m, openings, small to large
+    rise: float = 0.05  # m a ground cell's low may stand above an opening of any window
+    bend: float = 0.0005  # 1/m: the allowance grows by this times the window squared
+    smoothing: tuple[float, ...] = (0.5, 2.0, 8.0)  # m, surfaces tried, narrow first
+    support: float = 0.05  # share of a Gaussian's weight on ground cells to trust its surface
+
+
+class LowGrid:
+    """The lowest z of each `cell` cell over a box, updated as chunks of points stream past."""
+
+    def __init__(self, lower: np.ndarray, upper: np.ndarray, cell: float) -> None:
+        self.grid = GroundModel.empty(np.asarray(lower), np.asarray(upper), cell)
+        self.grid.heights[:] = np.inf
+
+    def add(self, points: np.ndarray) -> None:
+        g = self.grid
+        ij = np.floor((points[:, :2] - (g.x0, g.y0)) / g.cell).astype(np.int64)
+        shape = np.array(g.heights.shape)
+        ok = np.all((ij >= 0) & (ij < shape), axis=1)
+        np.minimum.at(g.heights, (ij[ok, 0], ij[ok, 1]), points[ok, 2])
+
+
+def _nearest_fill(values: np.ndarray, known: np.ndarray) -> np.ndarray:
+    _, (i, j) = ndimage.distance_transform_edt(~known, return_indices=True)
+    return values[i, j]
+
+
+def ground_cells(low: np.ndarray, c: TerrainConfig) -> np.ndarray:
+    """Mask of the cells whose low is the ground: within the allowance of the grey opening of
+    the ground lows at every window (the lows of rejected cells give way to their nearest
+    ground neighbour's before the next, wider opening)."""
+    seen = np.isfinite(low)
+    ground = seen.copy()
+    for window in c.windows:
+        if not ground.any():
+            break
+        size = max(3, int(round(window / c.cell)) | 1)
+        filled = _nearest_fill(np.where(ground, low, 0.0), ground)
+        opened = ndimage.grey_opening(filled, size=(size, size))
+        ground &= low - opened < c.rise + c.bend * window**2
+    return ground
+
+
+def smooth_surface(low: np.ndarray, ground: np.ndarray, c: TerrainConfig) -> np.ndarray:
+    """Heights everywhere: a normalised Gaussian average of the ground lows, the narrowest
+    with enough ground under it; beyond all of them the nearest value."""
+    surface = np.full(low.shape, np.nan)
+    values = np.where(ground, low, 0.0)
+    for sigma in c.smoothing:
+        s = sigma / c.cell
+        weight = ndimage.gaussian_filter(ground.astype(np.float64), s, mode="constant")
+        total = ndimage.gaussian_filter(values, s, mode="constant")
+        take = np.isnan(surface) & (weight > c.support)
+        surface[take] = total[take] / weight[take]
+    known = np.isfinite(surface)
+    if not known.any():
+        return surface
+    return surface if known.all() else _nearest_fill(surface, known)
+
+
+def terrain_model(lows: LowGrid, config: TerrainConfig | None = None) -> GroundModel:
+    """The DTM of the map whose lows were gathered."""
+    c = config or TerrainConfig()
+    g = lows.grid
+    heights = np.where(np.isfinite(g.heights), g.heights, np.nan)
+    if np.isfinite(heights).any():
+        heights = smooth_surface(heights, ground_cells(heights, c), c)
+    return GroundModel(g.x0, g.y0, g.cell, heights)
+
+
+def map_terrain(points: np.ndarray, config: TerrainConfig | None = None) -> GroundModel:
+    """The DTM of a cloud held in memory."""
+    c = config or TerrainConfig()
+    points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    if len(points) == 0:
+        return GroundModel.empty(np.zeros(2), np.zeros(2), c.cell)
+    lows = LowGrid(points.min(axis=0), points.max(axis=0), c.cell)
+    lows.add(points)
+    return terrain_model(lows, c)
