@@ -4,8 +4,9 @@ A panel point sits in a flat patch of points (its neighbours within `radius` spr
 `flatness` off their plane, more than `breadth` along it) tilted like a panel: grass is a
 volume of points, not a sheet, and the ground and the grass tops are level.
 
-A pole point stands under a panel in a column of points much denser than the columns around
-it: under a table the shaded grass is thin, while a pole's points run up to the panel.
+A pole point stands under a panel in a column of points that rises well over the columns
+around it (the shaded grass under a table) towards the panel; a rail under the panel rises as
+high but holds a point or two, not a run of them.
 """
 
 from __future__ import annotations
@@ -29,10 +30,10 @@ class StructureConfig:
     under_gap: float = 0.03  # m under the panel's lowest point: still under it
     column_cell: float = 0.1  # m, the grid of columns (the map's voxel)
     pole_floor: float = 0.15  # m above the ground where a pole's counted points start
-    min_column_points: int = 4
-    column_ratio: float = 3.0  # a pole's column holds this many times the columns around
-    column_spare: float = 2.0  # plus this many points
-    min_column_span: float = 0.3  # m of height a pole's column covers
+    ring_percentile: float = 80.0  # of the tops of the columns around: the grass there
+    clearance: float = 0.1  # m over that top: a pole's points
+    min_column_points: int = 4  # over the columns around, in a pole's column
+    min_column_span: float = 0.3  # m of height they cover
     pole_radius: float = 0.07  # m from the column's axis: its points
 
 
@@ -85,31 +86,30 @@ def pole_mask(
     shape = tuple(fp.max(axis=0) + 1)
     underside = np.full(shape, np.inf)
     np.minimum.at(underside, (fp[panel, 0], fp[panel, 1]), points[panel, 2])
-    underside = ndimage.minimum_filter(underside, size=3, mode="constant", cval=np.inf)
+    # holes in the panel points closed; a column stands a cell inside the panels' outline
+    covered = ndimage.binary_closing(np.isfinite(underside), np.ones((5, 5), bool))
+    inside = ndimage.binary_erosion(covered, np.ones((3, 3), bool))
+    underside = ndimage.minimum_filter(underside, size=5, mode="constant", cval=np.inf)
+    underside[~inside] = -np.inf
     below = underside[fp[:, 0], fp[:, 1]] - c.under_gap
     under = np.flatnonzero(~panel & (points[:, 2] < below) & (height > c.pole_floor))
     if under.size == 0:
         return mask
-    col = _cells(points[under, :2], origin, c.column_cell)
+    col = _cells(points[under, :2], origin, c.column_cell) + 2
     cshape = tuple(col.max(axis=0) + 3)
-    col += 1
+    cells = (col[:, 0], col[:, 1])
+    top = np.zeros(cshape)
+    np.maximum.at(top, cells, height[under])
+    ring = np.ones((5, 5), bool)
+    ring[1:4, 1:4] = False
+    around = ndimage.percentile_filter(top, c.ring_percentile, footprint=ring, mode="constant")
+    above = height[under] > around[cells] + c.clearance
     count = np.zeros(cshape)
-    np.add.at(count, (col[:, 0], col[:, 1]), 1.0)
-    ring = (
-        ndimage.uniform_filter(count, size=5, mode="constant") * 25
-        - ndimage.uniform_filter(count, size=3, mode="constant") * 9
-    ) / 16
+    np.add.at(count, (col[above, 0], col[above, 1]), 1.0)
+    low = np.full(cshape, np.inf)
+    np.minimum.at(low, (col[above, 0], col[above, 1]), height[under][above])
     peak = count == ndimage.maximum_filter(count, size=3, mode="constant")
-    lo = np.full(cshape, np.inf)
-    hi = np.full(cshape, -np.inf)
-    np.minimum.at(lo, (col[:, 0], col[:, 1]), points[under, 2])
-    np.maximum.at(hi, (col[:, 0], col[:, 1]), points[under, 2])
-    pole = (
-        peak
-        & (count >= c.min_column_points)
-        & (count >= c.column_ratio * ring + c.column_spare)
-        & (hi - lo >= c.min_column_span)
-    )
+    pole = peak & (count >= c.min_column_points) & (top - low >= c.min_column_span)
     if not pole.any():
         return mask
     # the column's axis, and the points near it in and around its cell
@@ -120,8 +120,6 @@ def pole_mask(
     for k in range(2):
         axis[1:, k] = ndimage.median(points[under, k], own, np.arange(1, pole.sum() + 1))
     near = ndimage.maximum_filter(label, size=3, mode="constant")[col[:, 0], col[:, 1]]
-    close = (near > 0) & (
-        np.linalg.norm(points[under, :2] - axis[near], axis=1) < c.pole_radius
-    )
+    close = (near > 0) & (np.linalg.norm(points[under, :2] - axis[near], axis=1) < c.pole_radius)
     mask[under[close]] = True
     return mask
