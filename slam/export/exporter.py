@@ -1,7 +1,8 @@
 """`slam export`'s work: a run's map streamed through the tiles once, each tile classified,
 georeferenced, appended to map.laz and added to the rasters; then the rasters, their previews,
 the as-built layout and export.json. The terrain model comes from the cells' lowest returns,
-gathered while the map is sorted into tiles. Memory is bounded by the chunk, one tile with its
+gathered while the map is sorted into tiles, and from the returns near them, gathered in a
+second pass over the tiles. Memory is bounded by the chunk, one tile with its
 margin, the raster grids and the terrain grid.
 
 Every file is written under a temporary name and renamed when complete.
@@ -26,7 +27,7 @@ from slam.export.preview import render_preview
 from slam.export.rasters import NODATA, RASTERS, RasterGrid, SurfaceRasters, write_cog
 from slam.export.run_map import RunMap
 from slam.export.segment import SegmentConfig, segment_tile
-from slam.export.terrain import LowGrid, terrain_model
+from slam.export.terrain import GroundBand, LowGrid
 from slam.export.tile_store import TileStore, records, xyz
 from slam.io.atomic import atomic_path
 from slam.outputs.ply import map_ply_count, read_map_ply_chunks
@@ -137,8 +138,12 @@ def export_map(
                 store.add(records(points, intensity, time))
                 lows.add(points)
                 sorting(n + 1, chunks)
-            ground = terrain_model(lows, c.terrain)
+            band = GroundBand(lows, c.terrain)
             del lows
+            for key in store.keys:
+                band.add(xyz(store.tile(key)))
+            ground = band.model()
+            del band
             tiles = bar("classifying and writing", "tiles")
             with atomic_path(out / "map.laz") as tmp, LazWriter(tmp, header) as laz:
                 for n, key in enumerate(store.keys):
@@ -146,12 +151,11 @@ def export_map(
                     local = xyz(context)
                     core = np.zeros(len(context), bool)
                     core[:own] = True
-                    part = segment_tile(local, core, ground, c)
+                    seen = context["intensity"].astype(np.float64) if survey.has_intensity else None
+                    part = segment_tile(local, seen, core, ground, c)
                     mine = context[:own]
                     placed = georef.to_crs(local[:own])
-                    intensity = (
-                        mine["intensity"].astype(np.float64) if survey.has_intensity else None
-                    )
+                    intensity = None if seen is None else seen[:own]
                     stamps = gps_time(mine["time"], survey.unix_time) if survey.has_time else None
                     laz.write(placed, intensity, stamps, part.classes)
                     rasters.add(placed, part.height, part.classes, intensity)

@@ -1,17 +1,19 @@
 """Classify the final map, tile by tile: the ground from the whole map's terrain model
-(`terrain.terrain_model`, the lowest returns under the grass), vegetation classes by height
-above it, panels as tilted sheets of points and poles as dense columns under them
-(`structure`).
+(`terrain.map_terrain`, from the lowest returns under the grass), vegetation classes by height
+above it, panels as patches of tilted sheet points and poles as columns of bright points under
+them (`structure`; a map without intensity has no pole points).
 
 API for other code (e.g. the as-built layout), on a cloud held in memory (local frame, z up):
 
-    classify(points: np.ndarray, config: SegmentConfig | None = None) -> np.ndarray
+    classify(points: np.ndarray, intensity: np.ndarray | None = None,
+             config: SegmentConfig | None = None) -> np.ndarray
         (N,) uint8 ASPRS class per point (codes in `slam.export.classes`)
-    segment(points: np.ndarray, config: SegmentConfig | None = None) -> Segmentation
+    segment(points: np.ndarray, intensity: np.ndarray | None = None,
+            config: SegmentConfig | None = None) -> Segmentation
         .classes (N,) uint8, .height (N,) float64 m above the ground,
         .ground: GroundModel (evaluate with .at(x, y); see `slam.export.ground`)
 
-The exporter gathers the terrain model in one pass over the map, then streams the map through
+The exporter gathers the terrain model in two passes over the map, then streams the map through
 `segment_tile`, one tile at a time.
 """
 
@@ -62,20 +64,27 @@ def height_classes(height: np.ndarray, c: SegmentConfig) -> np.ndarray:
 
 
 def segment_tile(
-    context: np.ndarray, core: np.ndarray, ground: GroundModel, c: SegmentConfig
+    context: np.ndarray,
+    intensity: np.ndarray | None,
+    core: np.ndarray,
+    ground: GroundModel,
+    c: SegmentConfig,
 ) -> Segmentation:
     """Classes and heights of the points `context[core]` of one tile, seen with the points
-    of its margin (`context`, local frame), over the map's `ground`."""
+    of its margin (`context`, local frame, and their `intensity`), over the map's `ground`."""
     height = ground.height_above(context)
     classes = height_classes(height, c)
     panel = panel_mask(context, height, c.structure)
-    classes[pole_mask(context, height, panel, c.structure)] = cls.POLE
+    classes[pole_mask(context, height, panel, intensity, c.structure)] = cls.POLE
     classes[panel] = cls.PANEL
     return Segmentation(classes[core], height[core], ground)
 
 
-def segment(points: np.ndarray, config: SegmentConfig | None = None) -> Segmentation:
-    """Classes, heights and the ground model of a cloud held in memory, tile by tile."""
+def segment(
+    points: np.ndarray, intensity: np.ndarray | None = None, config: SegmentConfig | None = None
+) -> Segmentation:
+    """Classes, heights and the ground model of a cloud held in memory (with its points'
+    intensity, where known), tile by tile."""
     c = config or SegmentConfig()
     points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     classes = np.zeros(len(points), np.uint8)
@@ -87,12 +96,15 @@ def segment(points: np.ndarray, config: SegmentConfig | None = None) -> Segmenta
         near = np.concatenate([by_tile[k] for k in tiling.neighbours(key) if k in by_tile])
         near = near[tiling.in_margin(points[near], key)]
         core = np.isin(near, members)
-        part = segment_tile(points[near], core, ground, c)
+        seen = None if intensity is None else intensity[near]
+        part = segment_tile(points[near], seen, core, ground, c)
         classes[near[core]] = part.classes
         height[near[core]] = part.height
     return Segmentation(classes, height, ground)
 
 
-def classify(points: np.ndarray, config: SegmentConfig | None = None) -> np.ndarray:
+def classify(
+    points: np.ndarray, intensity: np.ndarray | None = None, config: SegmentConfig | None = None
+) -> np.ndarray:
     """(N,) uint8 ASPRS class of each point of a cloud held in memory."""
-    return segment(points, config).classes
+    return segment(points, intensity, config).classes

@@ -69,5 +69,8 @@ def synthetic_park(
                 parts.append((pole + rng.normal(0, 0.005, pole.shape), cls.POLE))
     points = np.concatenate([p for p, _ in parts])
     truth = np.concatenate([np.full(len(p), k, np.uint8) for p, k in parts])
-    intensity = np.where(truth == cls.PANEL, 20.0, np.where(truth == cls.GROUND, 80.0, 50.0))
+    # as a sensor sees them: dark glass, bright galvanised poles
+    intensity = np.select(
+        [truth == cls.PANEL, truth == cls.POLE, truth == cls.GROUND], [20.0, 150.0, 80.0], 50.0
+    )
     return SyntheticMap(points, truth, intensity + rng.normal(0, 2, len(points)), slope)

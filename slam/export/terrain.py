@@ -2,10 +2,16 @@
 ground shows only through gaps near the sensor's path, so a cell's lowest return is the ground
 there or the grass above it. Grass-only cells stand out above a grey opening of the lows (which
 keeps planes and removes humps narrower than its window) at some window size; the cells left
-are the ground, and a smooth surface through them, wider where they are sparse, is the DTM.
+are the ground, and a smooth surface through them, wider where they are sparse, is a first
+DTM. The openings and the surface work on the lows less the plane that fits them best, so that a
+sloping park's edges are not cut off as humps nor pulled towards the inside.
 
-The lows are gathered chunk by chunk (`LowGrid.add`), so the whole map never sits in memory;
-the grid (one float a cell) is the only global state.
+A cell's lowest return lies below the ground by the map's noise; the DTM is the same smooth
+surface through the mean of each ground cell's returns within `band` of the first one
+(`GroundBand`, a second pass over the map).
+
+The lows and the band's sums are gathered chunk by chunk (`LowGrid.add`, `GroundBand.add`), so
+the whole map never sits in memory; the grids (a few floats a cell) are the only global state.
 """
 
 from __future__ import annotations
@@ -26,6 +32,7 @@ class TerrainConfig:
     bend: float = 0.0005  # 1/m: the allowance grows by this times the window squared
     smoothing: tuple[float, ...] = (0.5, 2.0, 8.0)  # m, surfaces tried, narrow first
     support: float = 0.05  # share of a Gaussian's weight on ground cells to trust its surface
+    band: float = 0.08  # m either side of the first surface: a ground cell's ground returns
 
 
 class LowGrid:
@@ -81,14 +88,59 @@ def smooth_surface(low: np.ndarray, ground: np.ndarray, c: TerrainConfig) -> np.
     return surface if known.all() else _nearest_fill(surface, known)
 
 
-def terrain_model(lows: LowGrid, config: TerrainConfig | None = None) -> GroundModel:
-    """The DTM of the map whose lows were gathered."""
-    c = config or TerrainConfig()
-    g = lows.grid
-    heights = np.where(np.isfinite(g.heights), g.heights, np.nan)
-    if np.isfinite(heights).any():
-        heights = smooth_surface(heights, ground_cells(heights, c), c)
-    return GroundModel(g.x0, g.y0, g.cell, heights)
+def _trend(values: np.ndarray) -> np.ndarray:
+    """The least-squares plane through the known `values` of a grid, over the whole grid."""
+    i, j = np.indices(values.shape)
+    known = np.isfinite(values)
+    design = np.c_[np.ones(known.sum()), i[known], j[known]]
+    a, b, c = np.linalg.lstsq(design, values[known], rcond=None)[0]
+    return a + b * i + c * j
+
+
+def _detrended_surface(heights: np.ndarray, ground: np.ndarray, c: TerrainConfig) -> np.ndarray:
+    """`smooth_surface` through the ground cells of `heights`, less their plane and back."""
+    trend = _trend(np.where(ground, heights, np.nan))
+    return smooth_surface(heights - trend, ground, c) + trend
+
+
+class GroundBand:
+    """The second pass: per ground cell, the sum and count of the returns within `band` of the
+    first surface, as chunks of points stream past."""
+
+    def __init__(self, lows: LowGrid, config: TerrainConfig | None = None) -> None:
+        self.config = c = config or TerrainConfig()
+        g = lows.grid
+        self.x0, self.y0, self.cell = g.x0, g.y0, g.cell
+        heights = np.where(np.isfinite(g.heights), g.heights, np.nan)
+        self.ground = np.zeros(heights.shape, bool)
+        self.first = GroundModel(g.x0, g.y0, g.cell, heights)
+        if np.isfinite(heights).any():
+            trend = _trend(heights)
+            self.ground = ground_cells(heights - trend, c)
+        if self.ground.any():
+            self.first.heights = _detrended_surface(heights, self.ground, c)
+        self.sum = np.zeros(heights.shape)
+        self.count = np.zeros(heights.shape)
+
+    def add(self, points: np.ndarray) -> None:
+        if not self.ground.any():
+            return
+        ij = np.floor((points[:, :2] - (self.x0, self.y0)) / self.cell).astype(np.int64)
+        shape = np.array(self.ground.shape)
+        inside = np.all((ij >= 0) & (ij < shape), axis=1)
+        ij, z = ij[inside], points[inside, 2]
+        near = np.abs(z - self.first.at(*points[inside, :2].T)) <= self.config.band
+        near &= self.ground[ij[:, 0], ij[:, 1]]
+        np.add.at(self.sum, (ij[near, 0], ij[near, 1]), z[near])
+        np.add.at(self.count, (ij[near, 0], ij[near, 1]), 1.0)
+
+    def model(self) -> GroundModel:
+        """The DTM: the smooth surface through the ground cells' mean returns."""
+        held = self.count > 0
+        if not held.any():
+            return self.first
+        mean = np.where(held, self.sum / np.maximum(self.count, 1.0), np.nan)
+        return GroundModel(self.x0, self.y0, self.cell, _detrended_surface(mean, held, self.config))
 
 
 def map_terrain(points: np.ndarray, config: TerrainConfig | None = None) -> GroundModel:
@@ -99,4 +151,6 @@ def map_terrain(points: np.ndarray, config: TerrainConfig | None = None) -> Grou
         return GroundModel.empty(np.zeros(2), np.zeros(2), c.cell)
     lows = LowGrid(points.min(axis=0), points.max(axis=0), c.cell)
     lows.add(points)
-    return terrain_model(lows, c)
+    band = GroundBand(lows, c)
+    band.add(points)
+    return band.model()

@@ -8,7 +8,7 @@ from slam.export.synthetic import SyntheticMap
 
 
 def test_classes_of_a_synthetic_park(park: SyntheticMap) -> None:
-    classes = classify(park.points)
+    classes = classify(park.points, park.intensity)
     assert classes.dtype == np.uint8
 
     def share(truth: int, found: int | tuple[int, ...]) -> float:
@@ -25,7 +25,7 @@ def test_classes_of_a_synthetic_park(park: SyntheticMap) -> None:
 
 
 def test_ground_model_follows_the_slope_across_tiles(park: SyntheticMap) -> None:
-    result = segment(park.points, SegmentConfig(tile=10.0, margin=3.0))
+    result = segment(park.points, config=SegmentConfig(tile=10.0, margin=3.0))
     x, y = np.meshgrid(np.linspace(1, 28, 30), np.linspace(1, 18, 20))
     error = result.ground.at(x, y) - park.ground_at(x, y)
     assert np.sqrt(np.mean(error**2)) < 0.02
