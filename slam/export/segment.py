@@ -74,7 +74,7 @@ def segment_tile(
     of its margin (`context`, local frame, and their `intensity`), over the map's `ground`."""
     height = ground.height_above(context)
     classes = height_classes(height, c)
-    panel = panel_mask(context, height, c.structure)
+    panel = panel_mask(context, height, intensity, c.structure)
     classes[pole_mask(context, height, panel, intensity, c.structure)] = cls.POLE
     classes[panel] = cls.PANEL
     return Segmentation(classes[core], height[core], ground)

@@ -1,11 +1,15 @@
 """Panels and poles among a tile's points above the ground.
 
-A panel is a patch of sheet points tilted like a panel: a sheet point's neighbours within
+A panel is a patch of dark sheet points tilted like a panel (glass returns little light, grass
+several times more; without intensity the geometry alone decides): a sheet point's neighbours within
 `radius` spread less than `flatness` off their plane and more than `breadth` along it (grass is
 a volume of points, not a sheet; the ground and the grass tops are level). Sheet points linked
-within `link` form a patch; a patch of at least `min_patch_points` is a panel, and every point
-within `grow_distance` of its plane over its footprint belongs to it (the edges, whose
-neighbourhoods hold half a sheet, and points beside the grass).
+within `link` form a patch; a patch of at least `min_patch_points` is a panel. Every point
+within `grow_distance` of its plane belongs to it, across the slope as far as the patch reaches
+(plus `margin`: the edges, whose neighbourhoods hold half a sheet) and along the row as far as
+such points cover the panel's breadth without a gap over `max_gap` (where the map holds too
+few points on the panel for a sheet, far from the sensor's path, the panel goes on all the
+same; grass reaching the plane between two tables covers its low edge only).
 
 A pole is a vertical column of bright points under a panel: poles are galvanised steel, which
 returns several times the light grass does, so within the grass as above it their points stand
@@ -36,6 +40,10 @@ class StructureConfig:
     link: float = 0.25  # m between sheet points of one patch
     min_patch_points: int = 50  # sheet points of a panel patch at least
     grow_distance: float = 0.04  # m off the patch's plane: still the panel
+    margin: float = 0.2  # m beyond the patch across the slope
+    slice: float = 0.2  # m, the slices along the row a panel's run is judged in
+    max_gap: float = 0.4  # m along the row without the panel's breadth covered: its end
+    dark: float = 40.0  # intensity a panel's points stay below (grass returns more)
     footprint_cell: float = 0.2  # m, the grid of a patch's footprint and of the panels' underside
     bright: float = 100.0  # intensity a pole's points reach (grass stays below)
     pole_floor: float = 0.1  # m above the ground where a pole's points start
@@ -77,23 +85,16 @@ def _patches(points: np.ndarray, link: float) -> np.ndarray:
     return connected_components(graph, directed=False)[1]
 
 
-def _cell_keys(xy: np.ndarray, cell: float) -> np.ndarray:
-    ij = np.floor(xy / cell).astype(np.int64)
-    return ij[:, 0] * 1_000_003 + ij[:, 1]
-
-
-def _footprint(xy: np.ndarray, cell: float) -> np.ndarray:
-    """Keys of the `cell` cells under `xy` and of their eight neighbours."""
-    ij = np.unique(np.floor(xy / cell).astype(np.int64), axis=0)
-    steps = np.array([(a, b) for a in (-1, 0, 1) for b in (-1, 0, 1)])
-    around = (ij[:, None, :] + steps[None]).reshape(-1, 2)
-    return np.unique(around[:, 0] * 1_000_003 + around[:, 1])
-
-
-def panel_mask(points: np.ndarray, height: np.ndarray, c: StructureConfig) -> np.ndarray:
-    """Mask of the points (N, 3) `height` above the ground that lie on a panel."""
+def panel_mask(
+    points: np.ndarray, height: np.ndarray, intensity: np.ndarray | None, c: StructureConfig
+) -> np.ndarray:
+    """Mask of the points (N, 3) `height` above the ground that lie on a panel (and, where
+    their `intensity` is known, are dark)."""
     mask = np.zeros(len(points), bool)
-    high = np.flatnonzero(height > c.min_height)
+    high = height > c.min_height
+    if intensity is not None:
+        high &= intensity < c.dark
+    high = np.flatnonzero(high)
     counts, thin, broad, tilt = _local_shape(points[high], c)
     sheet = (counts >= c.min_neighbours) & (thin < c.flatness) & (broad > c.breadth)
     seeds = high[sheet & (tilt >= c.tilt[0]) & (tilt <= c.tilt[1])]
@@ -101,18 +102,54 @@ def panel_mask(points: np.ndarray, height: np.ndarray, c: StructureConfig) -> np
         return mask
     labels = _patches(points[seeds], c.link)
     sizes = np.bincount(labels)
-    cells = _cell_keys(points[high, :2], c.footprint_cell)
     for k in np.flatnonzero(sizes >= c.min_patch_points):
         patch = points[seeds[labels == k]]
         centroid = patch.mean(axis=0)
         normal = np.linalg.svd(patch - centroid, full_matrices=False)[2][2]
-        patch_tilt = np.degrees(np.arccos(min(abs(normal[2]), 1.0)))
+        normal = normal if normal[2] > 0 else -normal
+        patch_tilt = np.degrees(np.arccos(min(normal[2], 1.0)))
         if not c.tilt[0] <= patch_tilt <= c.tilt[1]:
             continue
-        on_plane = np.abs((points[high] - centroid) @ normal) <= c.grow_distance
-        over = np.isin(cells, _footprint(patch[:, :2], c.footprint_cell))
-        mask[high[on_plane & over]] = True
+        across = np.r_[normal[:2], 0.0] / np.linalg.norm(normal[:2])  # level, down the slope
+        along = np.array([-across[1], across[0], 0.0])
+        on_plane = high[np.abs((points[high] - centroid) @ normal) <= c.grow_distance]
+        v = (points[on_plane] - centroid) @ across
+        v_patch = (patch - centroid) @ across
+        on_plane = on_plane[(v >= v_patch.min() - c.margin) & (v <= v_patch.max() + c.margin)]
+        v = (points[on_plane] - centroid) @ across
+        u = (points[on_plane] - centroid) @ along
+        core = (patch - centroid) @ along
+        mask[on_plane[_row_run(u, v, core, float(np.ptp(v_patch)), c)]] = True
     return mask
+
+
+def _row_run(
+    u: np.ndarray, v: np.ndarray, core: np.ndarray, breadth: float, c: StructureConfig
+) -> np.ndarray:
+    """Mask of the points (`u` along the row, `v` across the slope) in the run of `slice`-wide
+    slices along the row that spans the `core` u values: a slice counts where its points
+    cover half the patch's `breadth` (grass reaching the plane's extension between two tables
+    covers its low edge only); runs bridge up to `max_gap` of slices that do not."""
+    if u.size == 0:
+        return np.zeros(0, bool)
+    lo = min(u.min(), core.min())
+    bins = np.floor((u - lo) / c.slice).astype(np.int64)
+    n = int(bins.max()) + 1
+    top = np.full(n, -np.inf)
+    bottom = np.full(n, np.inf)
+    np.maximum.at(top, bins, v)
+    np.minimum.at(bottom, bins, v)
+    covered = np.flatnonzero(top - bottom >= 0.5 * breadth)
+    if covered.size == 0:
+        return np.zeros(u.size, bool)
+    breaks = np.flatnonzero(np.diff(covered) * c.slice > c.max_gap + 1e-9)
+    starts, ends = covered[np.r_[0, breaks + 1]], covered[np.r_[breaks, covered.size - 1]]
+    first = np.floor((core.min() - lo) / c.slice)
+    last = np.floor((core.max() - lo) / c.slice)
+    spans = (ends >= first) & (starts <= last)
+    if not spans.any():
+        return np.zeros(u.size, bool)
+    return (bins >= starts[spans].min()) & (bins <= ends[spans].max())
 
 
 def _underside(points: np.ndarray, panel: np.ndarray, c: StructureConfig) -> np.ndarray:

@@ -8,7 +8,9 @@ sloping park's edges are not cut off as humps nor pulled towards the inside.
 
 A cell's lowest return lies below the ground by the map's noise; the DTM is the same smooth
 surface through the mean of each ground cell's returns within `band` of the first one
-(`GroundBand`, a second pass over the map).
+(`GroundBand`, a second pass over the map). Where the ground shows, many returns lie in that
+band; a cell holding only a few is a plateau of grass lows wider than the openings (far from
+the sensor's path under high grass), and the surface passes it by.
 
 The lows and the band's sums are gathered chunk by chunk (`LowGrid.add`, `GroundBand.add`), so
 the whole map never sits in memory; the grids (a few floats a cell) are the only global state.
@@ -33,6 +35,7 @@ class TerrainConfig:
     smoothing: tuple[float, ...] = (0.5, 2.0, 8.0)  # m, surfaces tried, narrow first
     support: float = 0.05  # share of a Gaussian's weight on ground cells to trust its surface
     band: float = 0.08  # m either side of the first surface: a ground cell's ground returns
+    min_returns: int = 8  # in the band: fewer is a grass blade's low, not the ground seen
 
 
 class LowGrid:
@@ -135,8 +138,9 @@ class GroundBand:
         np.add.at(self.count, (ij[near, 0], ij[near, 1]), 1.0)
 
     def model(self) -> GroundModel:
-        """The DTM: the smooth surface through the ground cells' mean returns."""
-        held = self.count > 0
+        """The DTM: the smooth surface through the mean returns of the ground cells that hold
+        enough of them."""
+        held = self.count >= self.config.min_returns
         if not held.any():
             return self.first
         mean = np.where(held, self.sum / np.maximum(self.count, 1.0), np.nan)

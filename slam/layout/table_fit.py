@@ -15,8 +15,9 @@ from slam.layout.plane_fit import fit_plane
 
 @dataclass(frozen=True)
 class TableFitOptions:
-    cell: float = 0.2  # m, the grid that splits panel points into patches
-    min_per_cell: int = 2  # points in a grid cell for it to join a patch (strays bridge no gap)
+    cell: float = 0.25  # m, the grid that splits panel points into patches (a gap of twice
+    # this always splits; far from the sensor's path a panel holds a point or so a cell)
+    min_per_cell: int = 1  # points in a grid cell for it to join a patch
     plane_threshold: float = 0.06  # m from the plane: a panel point
     min_points: int = 150  # plane inliers: fewer is no table
     min_length: float = 1.0  # m along the table
