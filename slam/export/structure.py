@@ -11,11 +11,13 @@ such points cover the panel's breadth without a gap over `max_gap` (where the ma
 few points on the panel for a sheet, far from the sensor's path, the panel goes on all the
 same; grass reaching the plane between two tables covers its low edge only).
 
-A pole is a vertical column of bright points under a panel: poles are galvanised steel, which
+A pole is a vertical column of bright points standing alone: poles are galvanised steel, which
 returns several times the light grass does, so within the grass as above it their points stand
-out by intensity. The rails under the panels are as bright but run level along the rows, so a
-column counts only its points below the rail band; the pole's points are then the bright points
-around its axis up to the panel.
+out by intensity; a bright fence or wall holds bright points beside the column as well. Under a
+panel the rails are as bright but run level along the rows, so a column counts only its points
+below the rail band there; the pole's points are then the bright points around its axis up to
+the panel. Poles are found where no panel is seen too: the outer rows' panels face away from a
+sensor in the corridors, their poles do not.
 """
 
 from __future__ import annotations
@@ -51,8 +53,10 @@ class StructureConfig:
     column_cell: float = 0.1  # m, the grid the bright points are gathered in
     min_column_points: int = 3  # bright points below the rail band in a pole's column
     min_column_span: float = 0.3  # m of height they cover
-    max_column_width: float = 0.1  # m, their horizontal spread (RMS) at most
+    max_column_width: float = 0.05  # m, their horizontal spread (RMS) at most
     pole_radius: float = 0.08  # m from the column's axis: its points
+    ring: tuple[float, float] = (0.15, 0.4)  # m from the axis: the ring around a pole
+    max_ring_share: float = 0.5  # bright points in it over the height of the column, per own
 
 
 def _local_shape(points: np.ndarray, c: StructureConfig) -> tuple[np.ndarray, ...]:
@@ -172,31 +176,40 @@ def pole_mask(
     intensity: np.ndarray | None,
     c: StructureConfig,
 ) -> np.ndarray:
-    """Mask of the points (N, 3) of the poles under the `panel` points; none without the
-    points' `intensity`."""
+    """Mask of the points (N, 3) of the poles among them; none without the points'
+    `intensity`."""
     mask = np.zeros(len(points), bool)
-    if intensity is None or not panel.any():
+    if intensity is None or len(points) == 0:
         return mask
-    top = _underside(points, panel, c)
-    bright = np.flatnonzero(
-        ~panel & (intensity >= c.bright) & (height > c.pole_floor) & (points[:, 2] < top)
-    )
-    below_rails = bright[points[bright, 2] < top[bright] - c.rail_band]
-    if below_rails.size < c.min_column_points:
+    top = _underside(points, panel, c) if panel.any() else np.full(len(points), -np.inf)
+    covered = np.isfinite(top)
+    bright = ~panel & (intensity >= c.bright) & (height > c.pole_floor)
+    bright &= ~covered | (points[:, 2] < top)
+    counted = np.flatnonzero(bright & (~covered | (points[:, 2] < top - c.rail_band)))
+    bright = np.flatnonzero(bright)
+    if counted.size < c.min_column_points:
         return mask
-    ij = np.floor(points[below_rails, :2] / c.column_cell).astype(np.int64)
-    ij -= ij.min(axis=0)
-    occupied = np.zeros(tuple(ij.max(axis=0) + 1), bool)
-    occupied[ij[:, 0], ij[:, 1]] = True
-    cells, _ = ndimage.label(occupied, structure=np.ones((3, 3), bool))
-    column = cells[ij[:, 0], ij[:, 1]] - 1
-    tree = cKDTree(points[bright, :2])
-    for k in range(column.max() + 1):
-        own = points[below_rails[column == k]]
-        if len(own) < c.min_column_points or np.ptp(own[:, 2]) < c.min_column_span:
+    xy = points[counted, :2]
+    ij = np.floor((xy - xy.min(axis=0)) / c.column_cell).astype(np.int64)
+    count = np.zeros(tuple(ij.max(axis=0) + 1))
+    np.add.at(count, (ij[:, 0], ij[:, 1]), 1.0)
+    peak = (count >= c.min_column_points) & (count == ndimage.maximum_filter(count, size=3))
+    near_counted = cKDTree(xy)
+    near_bright = cKDTree(points[bright, :2])
+    for cell in np.argwhere(peak):
+        centre = xy.min(axis=0) + (cell + 0.5) * c.column_cell
+        block = counted[near_counted.query_ball_point(centre, 1.5 * c.column_cell)]
+        axis = np.median(points[block, :2], axis=0)
+        radial = np.linalg.norm(points[counted, :2] - axis, axis=1)
+        own = counted[radial < c.pole_radius]
+        z = points[own, 2]
+        if own.size < c.min_column_points or np.ptp(z) < c.min_column_span:
             continue
-        axis = np.median(own[:, :2], axis=0)
-        if np.sqrt(np.mean(np.sum((own[:, :2] - axis) ** 2, axis=1))) > c.max_column_width:
+        if np.sqrt(np.mean(np.sum((points[own, :2] - axis) ** 2, axis=1))) > c.max_column_width:
             continue
-        mask[bright[tree.query_ball_point(axis, c.pole_radius)]] = True
+        ring = (radial > c.ring[0]) & (radial < c.ring[1])
+        ring &= (points[counted, 2] >= z.min()) & (points[counted, 2] <= z.max())
+        if ring.sum() > c.max_ring_share * own.size:
+            continue  # a bright wall or fence, not a post standing alone
+        mask[bright[near_bright.query_ball_point(axis, c.pole_radius)]] = True
     return mask
