@@ -40,3 +40,35 @@ def test_points_below_the_ground_are_unclassified(park: SyntheticMap) -> None:
     hole = np.array([[20.0, 2.0, park.slope * 20.0 - 1.0]])
     classes = classify(np.concatenate([park.points, hole]))
     assert classes[-1] == cls.UNCLASSIFIED
+
+
+def test_poles_are_bright_columns_standing_alone(park: SyntheticMap) -> None:
+    """A bright post in the open is a pole without a panel over it; a bright fence beside the
+    park is not; without intensity nothing is a pole."""
+    rng = np.random.default_rng(1)
+    z = np.arange(0.2, 1.2, 0.05)
+    post = np.c_[np.full(z.size, 25.0), np.full(z.size, 15.0), park.slope * 25.0 + z]
+    fx, fz = np.meshgrid(np.arange(0.0, 30.0, 0.1), np.arange(0.2, 1.6, 0.1))
+    fence = np.c_[fx.ravel(), np.full(fx.size, 19.5), park.slope * fx.ravel() + fz.ravel()]
+    points = np.concatenate([park.points, post, fence])
+    bright = rng.uniform(110, 190, len(post) + len(fence))
+    classes = classify(points, np.r_[park.intensity, bright])
+    n = len(park.points)
+    assert (classes[n : n + len(post)] == cls.POLE).all()
+    assert not (classes[n + len(post) :] == cls.POLE).any()
+    assert (classes[:n][park.truth == cls.POLE] == cls.POLE).mean() > 0.9
+    assert not (classify(park.points) == cls.POLE).any()
+
+
+def test_grass_lows_far_from_the_path_are_not_taken_for_the_ground() -> None:
+    """Ground seen along a strip only; beyond it, 20 m of grass whose lowest returns are blades
+    at random heights: the DTM there continues the ground, not the blades."""
+    rng = np.random.default_rng(2)
+    gx, gy = np.meshgrid(np.arange(0, 40, 0.1), np.arange(0, 4, 0.1))
+    strip = np.c_[gx.ravel(), gy.ravel(), 0.02 * gx.ravel() + rng.normal(0, 0.01, gx.size)]
+    n = 40 * 20 * 40  # ten blades a 0.5 m cell
+    blades = np.c_[rng.uniform(0, 40, n), rng.uniform(4, 24, n), rng.uniform(0.3, 1.2, n)]
+    blades[:, 2] += 0.02 * blades[:, 0]
+    result = segment(np.concatenate([strip, blades]))
+    x, y = np.meshgrid(np.linspace(2, 38, 10), np.linspace(8, 20, 5))
+    assert np.abs(result.ground.at(x, y) - 0.02 * x).max() < 0.05

@@ -88,3 +88,29 @@ def test_clutter_alone_makes_no_layout() -> None:
     labels = rng.random(3000) < 0.5
     layout = build_layout(points, labels, ~labels, ground)
     assert layout.tables == [] and layout.poles == [] and layout.rows == []
+
+
+def test_poles_under_no_table_stand_among_others_and_a_lone_post_is_dropped() -> None:
+    park = synthetic_park(rows=1, tables=3, skip=(0, 1))  # the middle table's panel unseen
+    post = np.c_[np.full(8, 60.0), np.full(8, 5.0), np.linspace(0.3, 1.2, 8)]
+    points = np.vstack([park.points, post])
+    pole = np.r_[park.pole, np.ones(len(post), bool)]
+    layout = build_layout(points, np.r_[park.panel, np.zeros(len(post), bool)], pole, ground)
+    assert len(layout.tables) == 2
+    assert len(layout.poles) == len(park.feet)  # the post alone is a fence's, not a table's
+    unseen = [p for p in layout.poles if p.table is None]
+    assert len(unseen) == 8
+    assert all(12.6 < p.foot[0] < 24.6 for p in unseen)
+
+
+def test_a_pole_seen_only_below_its_table_gets_its_top_under_the_table() -> None:
+    park = synthetic_park(rows=1, tables=1, noise=0.01)
+    feet = np.array(park.feet)
+    hidden = np.linalg.norm(park.points[:, :2] - feet[0, :2], axis=1) < 0.1
+    cut = park.pole & hidden & (park.points[:, 2] > feet[0, 2] + 0.75)
+    keep = ~cut
+    layout = build_layout(park.points[keep], park.panel[keep], park.pole[keep], ground)
+    first = min(layout.poles, key=lambda p: np.linalg.norm(p.foot[:2] - feet[0, :2]))
+    assert first.quality["top_seen"] == 0.0
+    assert abs(first.height - park.heights[0]) < 0.05
+    assert sum(p.quality["top_seen"] for p in layout.poles) == len(feet) - 1
