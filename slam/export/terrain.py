@@ -7,8 +7,9 @@ DTM. The openings and the surface work on the lows less the plane that fits them
 sloping park's edges are not cut off as humps nor pulled towards the inside.
 
 A cell's lowest return lies below the ground by the map's noise; the DTM is the same smooth
-surface through the mean of each ground cell's returns within `band` of the first one
-(`GroundBand`, a second pass over the map). Where the ground shows, many returns lie in that
+surface through the mean of each ground cell's returns from `band` below the first one to
+`above` over it (`GroundBand`, a second pass over the map): higher returns are the grass at the
+ground's foot, densest there. Where the ground shows, many returns lie in that
 band; a cell holding only a few is a plateau of grass lows wider than the openings (far from
 the sensor's path under high grass), and the surface passes it by.
 
@@ -35,6 +36,7 @@ class TerrainConfig:
     smoothing: tuple[float, ...] = (0.5, 2.0, 8.0)  # m, surfaces tried, narrow first
     support: float = 0.05  # share of a Gaussian's weight on ground cells to trust its surface
     band: float = 0.08  # m either side of the first surface: a ground cell's ground returns
+    above: float = 0.03  # m over the first surface: higher returns are grass at its foot
     min_returns: int = 8  # in the band: fewer is a grass blade's low, not the ground seen
 
 
@@ -107,8 +109,9 @@ def _detrended_surface(heights: np.ndarray, ground: np.ndarray, c: TerrainConfig
 
 
 class GroundBand:
-    """The second pass: per ground cell, the sum and count of the returns within `band` of the
-    first surface, as chunks of points stream past."""
+    """The second pass: per ground cell, the count of the returns within `band` of the first
+    surface, and the sum and count of those no more than `above` over it, as chunks of points
+    stream past."""
 
     def __init__(self, lows: LowGrid, config: TerrainConfig | None = None) -> None:
         self.config = c = config or TerrainConfig()
@@ -122,8 +125,9 @@ class GroundBand:
             self.ground = ground_cells(heights - trend, c)
         if self.ground.any():
             self.first.heights = _detrended_surface(heights, self.ground, c)
-        self.sum = np.zeros(heights.shape)
         self.count = np.zeros(heights.shape)
+        self.sum = np.zeros(heights.shape)
+        self.low = np.zeros(heights.shape)
 
     def add(self, points: np.ndarray) -> None:
         if not self.ground.any():
@@ -132,18 +136,20 @@ class GroundBand:
         shape = np.array(self.ground.shape)
         inside = np.all((ij >= 0) & (ij < shape), axis=1)
         ij, z = ij[inside], points[inside, 2]
-        near = np.abs(z - self.first.at(*points[inside, :2].T)) <= self.config.band
-        near &= self.ground[ij[:, 0], ij[:, 1]]
-        np.add.at(self.sum, (ij[near, 0], ij[near, 1]), z[near])
+        dz = z - self.first.at(*points[inside, :2].T)
+        near = (np.abs(dz) <= self.config.band) & self.ground[ij[:, 0], ij[:, 1]]
         np.add.at(self.count, (ij[near, 0], ij[near, 1]), 1.0)
+        low = near & (dz <= self.config.above)
+        np.add.at(self.sum, (ij[low, 0], ij[low, 1]), z[low])
+        np.add.at(self.low, (ij[low, 0], ij[low, 1]), 1.0)
 
     def model(self) -> GroundModel:
         """The DTM: the smooth surface through the mean returns of the ground cells that hold
         enough of them."""
-        held = self.count >= self.config.min_returns
+        held = (self.count >= self.config.min_returns) & (self.low > 0)
         if not held.any():
             return self.first
-        mean = np.where(held, self.sum / np.maximum(self.count, 1.0), np.nan)
+        mean = np.where(held, self.sum / np.maximum(self.low, 1.0), np.nan)
         return GroundModel(self.x0, self.y0, self.cell, _detrended_surface(mean, held, self.config))
 
 
