@@ -200,15 +200,16 @@ def pole_mask(
         centre = xy.min(axis=0) + (cell + 0.5) * c.column_cell
         block = counted[near_counted.query_ball_point(centre, 1.5 * c.column_cell)]
         axis = np.median(points[block, :2], axis=0)
-        radial = np.linalg.norm(points[counted, :2] - axis, axis=1)
-        own = counted[radial < c.pole_radius]
+        around = counted[near_counted.query_ball_point(axis, c.ring[1])]
+        radial = np.linalg.norm(points[around, :2] - axis, axis=1)
+        own = around[radial < c.pole_radius]
         z = points[own, 2]
         if own.size < c.min_column_points or np.ptp(z) < c.min_column_span:
             continue
         if np.sqrt(np.mean(np.sum((points[own, :2] - axis) ** 2, axis=1))) > c.max_column_width:
             continue
-        ring = (radial > c.ring[0]) & (radial < c.ring[1])
-        ring &= (points[counted, 2] >= z.min()) & (points[counted, 2] <= z.max())
+        ring = radial > c.ring[0]
+        ring &= (points[around, 2] >= z.min()) & (points[around, 2] <= z.max())
         if ring.sum() > c.max_ring_share * own.size:
             continue  # a bright wall or fence, not a post standing alone
         mask[bright[near_bright.query_ball_point(axis, c.pole_radius)]] = True
