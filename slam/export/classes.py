@@ -1,6 +1,6 @@
 """The point classes of the exported map, ASPRS LAS 1.4 codes, in one place.
 
-2-5 are the standard ASPRS classes; 64-66 lie in the user range (64-255). `NAMES` is what the
+2-5 are the standard ASPRS classes; 64-67 lie in the user range (64-255). `NAMES` is what the
 LAZ's classification lookup VLR and the docs call each class (15 ASCII characters at most, the
 VLR's limit).
 """
@@ -15,6 +15,7 @@ HIGH_VEGETATION = 5  # higher
 PANEL = 64
 POLE = 65
 DYNAMIC = 66  # a moving object; the mapper's remove_moving takes them out of the map
+RAIL = 67  # the bright rails under the panels, on the poles' tops
 
 LOW_VEGETATION_TOP = 0.25  # m above the ground
 MEDIUM_VEGETATION_TOP = 1.0  # m above the ground
@@ -28,6 +29,7 @@ NAMES: dict[int, str] = {
     PANEL: "panel",
     POLE: "pole",
     DYNAMIC: "dynamic",
+    RAIL: "rail",
 }
 
 VEGETATION = (LOW_VEGETATION, MEDIUM_VEGETATION, HIGH_VEGETATION)

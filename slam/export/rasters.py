@@ -4,7 +4,7 @@ cloud-optimised GeoTIFFs (tiled, with overviews) with a nodata value.
 - dtm: the ground height under the cell's points (mean of the ground model at them)
 - dsm: the highest point in the cell
 - vegetation_height: the highest vegetation above the ground (0 where only ground is seen);
-  panels and poles do not count
+  panels, poles and rails do not count
 - intensity: the mean intensity of the cell's points
 """
 

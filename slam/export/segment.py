@@ -1,7 +1,8 @@
 """Classify the final map, tile by tile: the ground from the whole map's terrain model
 (`terrain.map_terrain`, from the lowest returns under the grass), vegetation classes by height
-above it, panels as patches of tilted sheet points and poles as columns of bright points under
-them (`structure`; a map without intensity has no pole points).
+above it, panels as patches of tilted sheet points, poles as columns of bright points and rails
+as the other bright points just under the panels (`structure`; a map without intensity has no
+pole or rail points).
 
 API for other code (e.g. the as-built layout), on a cloud held in memory (local frame, z up):
 
@@ -25,7 +26,7 @@ import numpy as np
 
 from slam.export import classes as cls
 from slam.export.ground import GroundModel
-from slam.export.structure import StructureConfig, panel_mask, pole_mask
+from slam.export.structure import StructureConfig, panel_mask, pole_mask, rail_mask
 from slam.export.terrain import TerrainConfig, map_terrain
 from slam.export.tiles import Tiling, group_by_tile
 
@@ -75,7 +76,9 @@ def segment_tile(
     height = ground.height_above(context)
     classes = height_classes(height, c)
     panel = panel_mask(context, height, intensity, c.structure)
-    classes[pole_mask(context, height, panel, intensity, c.structure)] = cls.POLE
+    pole = pole_mask(context, height, panel, intensity, c.structure)
+    classes[rail_mask(context, height, panel, pole, intensity, c.structure)] = cls.RAIL
+    classes[pole] = cls.POLE
     classes[panel] = cls.PANEL
     return Segmentation(classes[core], height[core], ground)
 

@@ -16,7 +16,8 @@ returns several times the light grass does, so within the grass as above it thei
 out by intensity; a bright fence or wall holds bright points beside the column as well. Under a
 panel the rails are as bright but run level along the rows, so a column counts only its points
 below the rail band there; the pole's points are then the bright points around its axis up to
-the panel. Poles are found where no panel is seen too: the outer rows' panels face away from a
+the panel, and the other bright points of the rail band are the rails. Poles are found where
+no panel is seen too: the outer rows' panels face away from a
 sensor in the corridors, their poles do not.
 """
 
@@ -214,3 +215,20 @@ def pole_mask(
             continue  # a bright wall or fence, not a post standing alone
         mask[bright[near_bright.query_ball_point(axis, c.pole_radius)]] = True
     return mask
+
+
+def rail_mask(
+    points: np.ndarray,
+    height: np.ndarray,
+    panel: np.ndarray,
+    pole: np.ndarray,
+    intensity: np.ndarray | None,
+    c: StructureConfig,
+) -> np.ndarray:
+    """Mask of the bright points in the rail band under the `panel` points that are no `pole`
+    points; none without intensity."""
+    if intensity is None or not panel.any():
+        return np.zeros(len(points), bool)
+    top = _underside(points, panel, c)
+    band = (points[:, 2] < top) & (points[:, 2] >= top - c.rail_band)
+    return band & ~panel & ~pole & (intensity >= c.bright) & (height > c.pole_floor)

@@ -72,3 +72,16 @@ def test_grass_lows_far_from_the_path_are_not_taken_for_the_ground() -> None:
     result = segment(np.concatenate([strip, blades]))
     x, y = np.meshgrid(np.linspace(2, 38, 10), np.linspace(8, 20, 5))
     assert np.abs(result.ground.at(x, y) - 0.02 * x).max() < 0.05
+
+
+def test_a_bright_rail_under_a_panel_is_a_rail_and_its_poles_stay_poles(park: SyntheticMap) -> None:
+    s = 0.3  # m up the panel's slope: over the front poles of the first row
+    x = np.arange(5.0, 17.0, 0.1)
+    y = np.full(x.size, 4.0 + s * np.cos(np.deg2rad(25.0)))
+    z = park.slope * x + 0.8 + s * np.sin(np.deg2rad(25.0)) - 0.08
+    rail = np.c_[x, y, z]
+    classes = classify(
+        np.concatenate([park.points, rail]), np.r_[park.intensity, np.full(x.size, 130.0)]
+    )
+    assert (classes[len(park.points) :] == cls.RAIL).mean() > 0.9
+    assert (classes[: len(park.points)][park.truth == cls.POLE] == cls.POLE).mean() > 0.9
