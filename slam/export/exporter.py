@@ -1,6 +1,9 @@
 """`slam export`'s work: a run's map streamed through the tiles once, each tile classified,
 georeferenced, appended to map.laz and added to the rasters; then the rasters, their previews,
-the as-built layout and export.json. Memory is bounded by the chunk, one tile with its margin, and the raster grids.
+the as-built layout and export.json. The terrain model comes from the cells' lowest returns,
+gathered while the map is sorted into tiles, and from the returns near them, gathered in a
+second pass over the tiles. Memory is bounded by the chunk, one tile with its
+margin, the raster grids and the terrain grid.
 
 Every file is written under a temporary name and renamed when complete.
 """
@@ -24,6 +27,7 @@ from slam.export.preview import render_preview
 from slam.export.rasters import NODATA, RASTERS, RasterGrid, SurfaceRasters, write_cog
 from slam.export.run_map import RunMap
 from slam.export.segment import SegmentConfig, segment_tile
+from slam.export.terrain import GroundBand, LowGrid
 from slam.export.tile_store import TileStore, records, xyz
 from slam.io.atomic import atomic_path
 from slam.outputs.ply import map_ply_count, read_map_ply_chunks
@@ -124,6 +128,7 @@ def export_map(
     structure = LayoutPoints(survey.count)
     with tempfile.TemporaryDirectory(prefix=".export-", dir=out) as scratch:
         store = TileStore(Path(scratch) / "tiles.bin", c.tiling, survey.tiles)
+        lows = LowGrid(survey.lower, survey.upper, c.terrain.cell)
         try:
             sorting = bar("sorting into tiles", "chunks")
             chunks = max(1, -(-survey.count // options.chunk))
@@ -131,7 +136,14 @@ def export_map(
                 read_map_ply_chunks(source.ply, options.chunk)
             ):
                 store.add(records(points, intensity, time))
+                lows.add(points)
                 sorting(n + 1, chunks)
+            band = GroundBand(lows, c.terrain)
+            del lows
+            for key in store.keys:
+                band.add(xyz(store.tile(key)))
+            ground = band.model()
+            del band
             tiles = bar("classifying and writing", "tiles")
             with atomic_path(out / "map.laz") as tmp, LazWriter(tmp, header) as laz:
                 for n, key in enumerate(store.keys):
@@ -139,12 +151,11 @@ def export_map(
                     local = xyz(context)
                     core = np.zeros(len(context), bool)
                     core[:own] = True
-                    part = segment_tile(local, core, key, c)
+                    seen = context["intensity"].astype(np.float64) if survey.has_intensity else None
+                    part = segment_tile(local, seen, core, ground, c)
                     mine = context[:own]
                     placed = georef.to_crs(local[:own])
-                    intensity = (
-                        mine["intensity"].astype(np.float64) if survey.has_intensity else None
-                    )
+                    intensity = None if seen is None else seen[:own]
                     stamps = gps_time(mine["time"], survey.unix_time) if survey.has_time else None
                     laz.write(placed, intensity, stamps, part.classes)
                     rasters.add(placed, part.height, part.classes, intensity)

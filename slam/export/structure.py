@@ -1,0 +1,234 @@
+"""Panels and poles among a tile's points above the ground.
+
+A panel is a patch of dark sheet points tilted like a panel (glass returns little light, grass
+several times more; without intensity the geometry alone decides): a sheet point's neighbours within
+`radius` spread less than `flatness` off their plane and more than `breadth` along it (grass is
+a volume of points, not a sheet; the ground and the grass tops are level). Sheet points linked
+within `link` form a patch; a patch of at least `min_patch_points` is a panel. Every point
+within `grow_distance` of its plane belongs to it, across the slope as far as the patch reaches
+(plus `margin`: the edges, whose neighbourhoods hold half a sheet) and along the row as far as
+such points cover the panel's breadth without a gap over `max_gap` (where the map holds too
+few points on the panel for a sheet, far from the sensor's path, the panel goes on all the
+same; grass reaching the plane between two tables covers its low edge only).
+
+A pole is a vertical column of bright points standing alone: poles are galvanised steel, which
+returns several times the light grass does, so within the grass as above it their points stand
+out by intensity; a bright fence or wall holds bright points beside the column as well. Under a
+panel the rails are as bright but run level along the rows, so a column counts only its points
+below the rail band there; the pole's points are then the bright points around its axis up to
+the panel, and the other bright points of the rail band are the rails. Poles are found where
+no panel is seen too: the outer rows' panels face away from a
+sensor in the corridors, their poles do not.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
+
+
+@dataclass(frozen=True)
+class StructureConfig:
+    min_height: float = 0.3  # m above the ground: lower points are no panel
+    radius: float = 0.2  # m, the neighbourhood a point's flatness is judged over
+    min_neighbours: int = 6
+    flatness: float = 0.03  # m, the neighbours' spread off their plane at most
+    breadth: float = 0.05  # m, their spread along the plane's narrower axis at least
+    tilt: tuple[float, float] = (10.0, 50.0)  # deg from level, a panel plane's
+    link: float = 0.25  # m between sheet points of one patch
+    min_patch_points: int = 50  # sheet points of a panel patch at least
+    grow_distance: float = 0.04  # m off the patch's plane: still the panel
+    margin: float = 0.2  # m beyond the patch across the slope
+    slice: float = 0.2  # m, the slices along the row a panel's run is judged in
+    max_gap: float = 0.4  # m along the row without the panel's breadth covered: its end
+    dark: float = 40.0  # intensity a panel's points stay below (grass returns more)
+    footprint_cell: float = 0.2  # m, the grid of a patch's footprint and of the panels' underside
+    bright: float = 100.0  # intensity a pole's points reach (grass stays below)
+    pole_floor: float = 0.1  # m above the ground where a pole's points start
+    rail_band: float = 0.15  # m under the panel's underside: rails, not counted in a column
+    column_cell: float = 0.1  # m, the grid the bright points are gathered in
+    min_column_points: int = 3  # bright points below the rail band in a pole's column
+    min_column_span: float = 0.3  # m of height they cover
+    max_column_width: float = 0.05  # m, their horizontal spread (RMS) at most
+    pole_radius: float = 0.08  # m from the column's axis: its points
+    ring: tuple[float, float] = (0.15, 0.4)  # m from the axis: the ring around a pole
+    max_ring_share: float = 0.5  # bright points in it over the height of the column, per own
+
+
+def _local_shape(points: np.ndarray, c: StructureConfig) -> tuple[np.ndarray, ...]:
+    """Per point: neighbour count, the square roots of the neighbourhood covariance's two
+    smaller eigenvalues, and the tilt (deg) of its normal from vertical."""
+    n = len(points)
+    if n == 0:
+        return np.zeros(0, np.int64), np.zeros(0), np.zeros(0), np.zeros(0)
+    tree = cKDTree(points)
+    lists = tree.query_ball_point(points, c.radius)
+    counts = np.fromiter((len(x) for x in lists), np.int64, n)
+    flat = np.fromiter((i for x in lists for i in x), np.int64, int(counts.sum()))
+    owner = np.repeat(np.arange(n), counts)
+    d = points[flat] - points[owner]
+    starts = np.r_[0, np.cumsum(counts)[:-1]]
+    mean = np.add.reduceat(d, starts, axis=0) / counts[:, None]
+    outer = np.add.reduceat(d[:, :, None] * d[:, None, :], starts, axis=0) / counts[:, None, None]
+    cov = outer - mean[:, :, None] * mean[:, None, :]
+    values, vectors = np.linalg.eigh(cov)
+    values = np.sqrt(np.clip(values, 0.0, None))
+    tilt = np.degrees(np.arccos(np.clip(np.abs(vectors[:, 2, 0]), 0.0, 1.0)))
+    return counts, values[:, 0], values[:, 1], tilt
+
+
+def _patches(points: np.ndarray, link: float) -> np.ndarray:
+    """Patch label per point: points linked by chains of steps shorter than `link`."""
+    pairs = cKDTree(points).query_pairs(link, output_type="ndarray")
+    n = len(points)
+    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+    return connected_components(graph, directed=False)[1]
+
+
+def panel_mask(
+    points: np.ndarray, height: np.ndarray, intensity: np.ndarray | None, c: StructureConfig
+) -> np.ndarray:
+    """Mask of the points (N, 3) `height` above the ground that lie on a panel (and, where
+    their `intensity` is known, are dark)."""
+    mask = np.zeros(len(points), bool)
+    high = height > c.min_height
+    if intensity is not None:
+        high &= intensity < c.dark
+    high = np.flatnonzero(high)
+    counts, thin, broad, tilt = _local_shape(points[high], c)
+    sheet = (counts >= c.min_neighbours) & (thin < c.flatness) & (broad > c.breadth)
+    seeds = high[sheet & (tilt >= c.tilt[0]) & (tilt <= c.tilt[1])]
+    if seeds.size < c.min_patch_points:
+        return mask
+    labels = _patches(points[seeds], c.link)
+    sizes = np.bincount(labels)
+    for k in np.flatnonzero(sizes >= c.min_patch_points):
+        patch = points[seeds[labels == k]]
+        centroid = patch.mean(axis=0)
+        normal = np.linalg.svd(patch - centroid, full_matrices=False)[2][2]
+        normal = normal if normal[2] > 0 else -normal
+        patch_tilt = np.degrees(np.arccos(min(normal[2], 1.0)))
+        if not c.tilt[0] <= patch_tilt <= c.tilt[1]:
+            continue
+        across = np.r_[normal[:2], 0.0] / np.linalg.norm(normal[:2])  # level, down the slope
+        along = np.array([-across[1], across[0], 0.0])
+        on_plane = high[np.abs((points[high] - centroid) @ normal) <= c.grow_distance]
+        v = (points[on_plane] - centroid) @ across
+        v_patch = (patch - centroid) @ across
+        on_plane = on_plane[(v >= v_patch.min() - c.margin) & (v <= v_patch.max() + c.margin)]
+        v = (points[on_plane] - centroid) @ across
+        u = (points[on_plane] - centroid) @ along
+        core = (patch - centroid) @ along
+        mask[on_plane[_row_run(u, v, core, float(np.ptp(v_patch)), c)]] = True
+    return mask
+
+
+def _row_run(
+    u: np.ndarray, v: np.ndarray, core: np.ndarray, breadth: float, c: StructureConfig
+) -> np.ndarray:
+    """Mask of the points (`u` along the row, `v` across the slope) in the run of `slice`-wide
+    slices along the row that spans the `core` u values: a slice counts where its points
+    cover half the patch's `breadth` (grass reaching the plane's extension between two tables
+    covers its low edge only); runs bridge up to `max_gap` of slices that do not."""
+    if u.size == 0:
+        return np.zeros(0, bool)
+    lo = min(u.min(), core.min())
+    bins = np.floor((u - lo) / c.slice).astype(np.int64)
+    n = int(bins.max()) + 1
+    top = np.full(n, -np.inf)
+    bottom = np.full(n, np.inf)
+    np.maximum.at(top, bins, v)
+    np.minimum.at(bottom, bins, v)
+    covered = np.flatnonzero(top - bottom >= 0.5 * breadth)
+    if covered.size == 0:
+        return np.zeros(u.size, bool)
+    breaks = np.flatnonzero(np.diff(covered) * c.slice > c.max_gap + 1e-9)
+    starts, ends = covered[np.r_[0, breaks + 1]], covered[np.r_[breaks, covered.size - 1]]
+    first = np.floor((core.min() - lo) / c.slice)
+    last = np.floor((core.max() - lo) / c.slice)
+    spans = (ends >= first) & (starts <= last)
+    if not spans.any():
+        return np.zeros(u.size, bool)
+    return (bins >= starts[spans].min()) & (bins <= ends[spans].max())
+
+
+def _underside(points: np.ndarray, panel: np.ndarray, c: StructureConfig) -> np.ndarray:
+    """Per point: the height of the lowest panel point in its footprint cell (in a cell
+    without one, of the eight around it; -inf where no panel is over it)."""
+    origin = points[:, :2].min(axis=0)
+    fp = np.floor((points[:, :2] - origin) / c.footprint_cell).astype(np.int64)
+    grid = np.full(tuple(fp.max(axis=0) + 1), np.inf)
+    np.minimum.at(grid, (fp[panel, 0], fp[panel, 1]), points[panel, 2])
+    around = ndimage.minimum_filter(grid, size=3, mode="constant", cval=np.inf)
+    grid = np.where(np.isfinite(grid), grid, around)
+    grid[~np.isfinite(grid)] = -np.inf
+    return grid[fp[:, 0], fp[:, 1]]
+
+
+def pole_mask(
+    points: np.ndarray,
+    height: np.ndarray,
+    panel: np.ndarray,
+    intensity: np.ndarray | None,
+    c: StructureConfig,
+) -> np.ndarray:
+    """Mask of the points (N, 3) of the poles among them; none without the points'
+    `intensity`."""
+    mask = np.zeros(len(points), bool)
+    if intensity is None or len(points) == 0:
+        return mask
+    top = _underside(points, panel, c) if panel.any() else np.full(len(points), -np.inf)
+    covered = np.isfinite(top)
+    bright = ~panel & (intensity >= c.bright) & (height > c.pole_floor)
+    bright &= ~covered | (points[:, 2] < top)
+    counted = np.flatnonzero(bright & (~covered | (points[:, 2] < top - c.rail_band)))
+    bright = np.flatnonzero(bright)
+    if counted.size < c.min_column_points:
+        return mask
+    xy = points[counted, :2]
+    ij = np.floor((xy - xy.min(axis=0)) / c.column_cell).astype(np.int64)
+    count = np.zeros(tuple(ij.max(axis=0) + 1))
+    np.add.at(count, (ij[:, 0], ij[:, 1]), 1.0)
+    peak = (count >= c.min_column_points) & (count == ndimage.maximum_filter(count, size=3))
+    near_counted = cKDTree(xy)
+    near_bright = cKDTree(points[bright, :2])
+    for cell in np.argwhere(peak):
+        centre = xy.min(axis=0) + (cell + 0.5) * c.column_cell
+        block = counted[near_counted.query_ball_point(centre, 1.5 * c.column_cell)]
+        axis = np.median(points[block, :2], axis=0)
+        around = counted[near_counted.query_ball_point(axis, c.ring[1])]
+        radial = np.linalg.norm(points[around, :2] - axis, axis=1)
+        own = around[radial < c.pole_radius]
+        z = points[own, 2]
+        if own.size < c.min_column_points or np.ptp(z) < c.min_column_span:
+            continue
+        if np.sqrt(np.mean(np.sum((points[own, :2] - axis) ** 2, axis=1))) > c.max_column_width:
+            continue
+        ring = radial > c.ring[0]
+        ring &= (points[around, 2] >= z.min()) & (points[around, 2] <= z.max())
+        if ring.sum() > c.max_ring_share * own.size:
+            continue  # a bright wall or fence, not a post standing alone
+        mask[bright[near_bright.query_ball_point(axis, c.pole_radius)]] = True
+    return mask
+
+
+def rail_mask(
+    points: np.ndarray,
+    height: np.ndarray,
+    panel: np.ndarray,
+    pole: np.ndarray,
+    intensity: np.ndarray | None,
+    c: StructureConfig,
+) -> np.ndarray:
+    """Mask of the bright points in the rail band under the `panel` points that are no `pole`
+    points; none without intensity."""
+    if intensity is None or not panel.any():
+        return np.zeros(len(points), bool)
+    top = _underside(points, panel, c)
+    band = (points[:, 2] < top) & (points[:, 2] >= top - c.rail_band)
+    return band & ~panel & ~pole & (intensity >= c.bright) & (height > c.pole_floor)
