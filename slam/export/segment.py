@@ -26,7 +26,7 @@ import numpy as np
 
 from slam.export import classes as cls
 from slam.export.ground import GroundModel
-from slam.export.structure import StructureConfig, panel_mask, pole_mask, rail_mask
+from slam.export.structure import StructureConfig, find_structure
 from slam.export.terrain import TerrainConfig, map_terrain
 from slam.export.tiles import Tiling, group_by_tile
 
@@ -75,11 +75,10 @@ def segment_tile(
     of its margin (`context`, local frame, and their `intensity`), over the map's `ground`."""
     height = ground.height_above(context)
     classes = height_classes(height, c)
-    panel = panel_mask(context, height, intensity, c.structure)
-    pole = pole_mask(context, height, panel, intensity, c.structure)
-    classes[rail_mask(context, height, panel, pole, intensity, c.structure)] = cls.RAIL
-    classes[pole] = cls.POLE
-    classes[panel] = cls.PANEL
+    found = find_structure(context, height, intensity, c.structure)
+    classes[found.rail] = cls.RAIL
+    classes[found.pole] = cls.POLE
+    classes[found.panel] = cls.PANEL
     return Segmentation(classes[core], height[core], ground)
 
 

@@ -31,6 +31,8 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
+from slam.export.intensity_cue import split_between
+
 
 @dataclass(frozen=True)
 class StructureConfig:
@@ -46,9 +48,7 @@ class StructureConfig:
     margin: float = 0.2  # m beyond the patch across the slope
     slice: float = 0.2  # m, the slices along the row a panel's run is judged in
     max_gap: float = 0.4  # m along the row without the panel's breadth covered: its end
-    dark: float = 40.0  # intensity a panel's points stay below (grass returns more)
     footprint_cell: float = 0.2  # m, the grid of a patch's footprint and of the panels' underside
-    bright: float = 100.0  # intensity a pole's points reach (grass stays below)
     pole_floor: float = 0.1  # m above the ground where a pole's points start
     rail_band: float = 0.15  # m under the panel's underside: rails, not counted in a column
     column_cell: float = 0.1  # m, the grid the bright points are gathered in
@@ -90,19 +90,35 @@ def _patches(points: np.ndarray, link: float) -> np.ndarray:
     return connected_components(graph, directed=False)[1]
 
 
+def _sheet_seeds(points: np.ndarray, among: np.ndarray, c: StructureConfig) -> np.ndarray:
+    """The indices `among` whose neighbours (among them) form a flat sheet tilted like a panel."""
+    counts, thin, broad, tilt = _local_shape(points[among], c)
+    sheet = (counts >= c.min_neighbours) & (thin < c.flatness) & (broad > c.breadth)
+    return among[sheet & (tilt >= c.tilt[0]) & (tilt <= c.tilt[1])]
+
+
 def panel_mask(
     points: np.ndarray, height: np.ndarray, intensity: np.ndarray | None, c: StructureConfig
 ) -> np.ndarray:
-    """Mask of the points (N, 3) `height` above the ground that lie on a panel (and, where
-    their `intensity` is known, are dark)."""
-    mask = np.zeros(len(points), bool)
-    high = height > c.min_height
+    """Mask of the points (N, 3) `height` above the ground that lie on a panel. Where their
+    `intensity` shows the sheets darker than the other points above the ground, a panel holds
+    only points darker than the split between them (`intensity_cue`)."""
+    high = np.flatnonzero(height > c.min_height)
+    seeds = _sheet_seeds(points, high, c)
     if intensity is not None:
-        high &= intensity < c.dark
-    high = np.flatnonzero(high)
-    counts, thin, broad, tilt = _local_shape(points[high], c)
-    sheet = (counts >= c.min_neighbours) & (thin < c.flatness) & (broad > c.breadth)
-    seeds = high[sheet & (tilt >= c.tilt[0]) & (tilt <= c.tilt[1])]
+        rest = np.setdiff1d(high, seeds, assume_unique=True)
+        dark = split_between(intensity[seeds], intensity[rest])
+        if dark is not None:
+            high = high[intensity[high] < dark]
+            seeds = _sheet_seeds(points, high, c)
+    return _grown_panels(points, high, seeds, c)
+
+
+def _grown_panels(
+    points: np.ndarray, high: np.ndarray, seeds: np.ndarray, c: StructureConfig
+) -> np.ndarray:
+    """Mask of the points `high` on the panels that the patches of sheet points `seeds` span."""
+    mask = np.zeros(len(points), bool)
     if seeds.size < c.min_patch_points:
         return mask
     labels = _patches(points[seeds], c.link)
@@ -170,23 +186,107 @@ def _underside(points: np.ndarray, panel: np.ndarray, c: StructureConfig) -> np.
     return grid[fp[:, 0], fp[:, 1]]
 
 
-def pole_mask(
-    points: np.ndarray,
-    height: np.ndarray,
-    panel: np.ndarray,
-    intensity: np.ndarray | None,
-    c: StructureConfig,
-) -> np.ndarray:
-    """Mask of the points (N, 3) of the poles among them; none without the points'
-    `intensity`."""
-    mask = np.zeros(len(points), bool)
-    if intensity is None or len(points) == 0:
-        return mask
+@dataclass
+class Structure:
+    """Per point of a tile: on a panel, a pole, a rail."""
+
+    panel: np.ndarray
+    pole: np.ndarray
+    rail: np.ndarray
+
+
+def find_structure(
+    points: np.ndarray, height: np.ndarray, intensity: np.ndarray | None, c: StructureConfig
+) -> Structure:
+    """Panels, poles and rails among the points (N, 3) `height` above the ground, with their
+    `intensity` where known. Poles come from the bright columns where the columns standing
+    alone are brighter than the points around them (`intensity_cue`), else from those
+    standing columns alone; rails need that brightness."""
+    panel = panel_mask(points, height, intensity, c)
     top = _underside(points, panel, c) if panel.any() else np.full(len(points), -np.inf)
     covered = np.isfinite(top)
-    bright = ~panel & (intensity >= c.bright) & (height > c.pole_floor)
-    bright &= ~covered | (points[:, 2] < top)
-    counted = np.flatnonzero(bright & (~covered | (points[:, 2] < top - c.rail_band)))
+    eligible = ~panel & (height > c.pole_floor) & (~covered | (points[:, 2] < top))
+    counted = eligible & (~covered | (points[:, 2] < top - c.rail_band))
+    pole, standing = _standing_columns(points, counted, eligible, c)
+    none = np.zeros(len(points), bool)
+    if intensity is None:
+        return Structure(panel, pole, none)
+    bright = split_between(intensity[counted & ~pole], intensity[standing])
+    if bright is None:
+        return Structure(panel, pole, none)
+    lit = intensity >= bright
+    pole = _bright_columns(points, counted & lit, eligible & lit, c)
+    return Structure(panel, pole, eligible & ~counted & lit & ~pole)
+
+
+def _thin_column(points: np.ndarray, own: np.ndarray, axis: np.ndarray, c: StructureConfig) -> bool:
+    """Whether the points `own` around `axis` form a column: enough of them, over
+    `min_column_span` of height, within `max_column_width` (RMS) of the axis."""
+    if own.size < c.min_column_points or np.ptp(points[own, 2]) < c.min_column_span:
+        return False
+    spread = np.sqrt(np.mean(np.sum((points[own, :2] - axis) ** 2, axis=1)))
+    return bool(spread <= c.max_column_width)
+
+
+def _ring_footprint(c: StructureConfig) -> np.ndarray:
+    """The cells of the `column_cell` grid within the `ring` around a cell's centre."""
+    reach = int(np.ceil(c.ring[1] / c.column_cell))
+    i, j = np.mgrid[-reach : reach + 1, -reach : reach + 1] * c.column_cell
+    distance = np.hypot(i, j)
+    return (distance >= c.ring[0]) & (distance <= c.ring[1])
+
+
+def _standing_columns(
+    points: np.ndarray, counted: np.ndarray, eligible: np.ndarray, c: StructureConfig
+) -> tuple[np.ndarray, np.ndarray]:
+    """Masks of the pole points of the columns that stand alone by geometry, and of their
+    standing parts: a pole rises `min_column_span` above the ring around it (a fence, a wall or
+    grass fills the ring to its own top), thin, among the `counted` points (those below the
+    rail band); its points are the `eligible` ones near its axis, down into the grass."""
+    pole = np.zeros(len(points), bool)
+    standing = np.zeros(len(points), bool)
+    idx = np.flatnonzero(counted)
+    if idx.size < c.min_column_points:
+        return pole, standing
+    xy = points[idx, :2]
+    origin = xy.min(axis=0)
+    ij = np.floor((xy - origin) / c.column_cell).astype(np.int64)
+    top = np.full(tuple(ij.max(axis=0) + 1), -np.inf)
+    np.maximum.at(top, (ij[:, 0], ij[:, 1]), points[idx, 2])
+    ring_top = ndimage.percentile_filter(
+        top, 90, footprint=_ring_footprint(c), mode="constant", cval=-np.inf
+    )
+    rises = (top - ring_top >= c.min_column_span) & (top == ndimage.maximum_filter(top, size=3))
+    near_counted = cKDTree(xy)
+    near_eligible = cKDTree(points[eligible, :2])
+    eligible_idx = np.flatnonzero(eligible)
+    for cell in np.argwhere(rises):
+        floor = ring_top[cell[0], cell[1]]
+        centre = origin + (cell + 0.5) * c.column_cell
+        block = idx[near_counted.query_ball_point(centre, 1.5 * c.column_cell)]
+        block = block[points[block, 2] > floor]
+        if block.size == 0:
+            continue
+        axis = np.median(points[block, :2], axis=0)
+        around = idx[near_counted.query_ball_point(axis, c.ring[1])]
+        radial = np.linalg.norm(points[around, :2] - axis, axis=1)
+        ring = around[radial > c.ring[0]]
+        floor = np.percentile(points[ring, 2], 90) if ring.size else -np.inf
+        own = around[(radial < c.pole_radius) & (points[around, 2] > floor)]
+        if not _thin_column(points, own, axis, c):
+            continue
+        standing[own] = True
+        pole[eligible_idx[near_eligible.query_ball_point(axis, c.pole_radius)]] = True
+    return pole, standing
+
+
+def _bright_columns(
+    points: np.ndarray, counted: np.ndarray, bright: np.ndarray, c: StructureConfig
+) -> np.ndarray:
+    """Mask of the pole points among the `bright` ones: columns of bright points standing
+    alone, within the grass as above it, judged on the `counted` ones (below the rail band)."""
+    mask = np.zeros(len(points), bool)
+    counted = np.flatnonzero(counted)
     bright = np.flatnonzero(bright)
     if counted.size < c.min_column_points:
         return mask
@@ -204,31 +304,12 @@ def pole_mask(
         around = counted[near_counted.query_ball_point(axis, c.ring[1])]
         radial = np.linalg.norm(points[around, :2] - axis, axis=1)
         own = around[radial < c.pole_radius]
+        if not _thin_column(points, own, axis, c):
+            continue
         z = points[own, 2]
-        if own.size < c.min_column_points or np.ptp(z) < c.min_column_span:
-            continue
-        if np.sqrt(np.mean(np.sum((points[own, :2] - axis) ** 2, axis=1))) > c.max_column_width:
-            continue
         ring = radial > c.ring[0]
         ring &= (points[around, 2] >= z.min()) & (points[around, 2] <= z.max())
         if ring.sum() > c.max_ring_share * own.size:
             continue  # a bright wall or fence, not a post standing alone
         mask[bright[near_bright.query_ball_point(axis, c.pole_radius)]] = True
     return mask
-
-
-def rail_mask(
-    points: np.ndarray,
-    height: np.ndarray,
-    panel: np.ndarray,
-    pole: np.ndarray,
-    intensity: np.ndarray | None,
-    c: StructureConfig,
-) -> np.ndarray:
-    """Mask of the bright points in the rail band under the `panel` points that are no `pole`
-    points; none without intensity."""
-    if intensity is None or not panel.any():
-        return np.zeros(len(points), bool)
-    top = _underside(points, panel, c)
-    band = (points[:, 2] < top) & (points[:, 2] >= top - c.rail_band)
-    return band & ~panel & ~pole & (intensity >= c.bright) & (height > c.pole_floor)
