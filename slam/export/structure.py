@@ -251,10 +251,11 @@ def _standing_columns(
     xy = points[idx, :2]
     origin = xy.min(axis=0)
     ij = np.floor((xy - origin) / c.column_cell).astype(np.int64)
-    top = np.full(tuple(ij.max(axis=0) + 1), -np.inf)
+    empty = points[idx, 2].min() - 1.0  # a cell without points: lower than any
+    top = np.full(tuple(ij.max(axis=0) + 1), empty)
     np.maximum.at(top, (ij[:, 0], ij[:, 1]), points[idx, 2])
     ring_top = ndimage.percentile_filter(
-        top, 90, footprint=_ring_footprint(c), mode="constant", cval=-np.inf
+        top, 90, footprint=_ring_footprint(c), mode="constant", cval=empty
     )
     rises = (top - ring_top >= c.min_column_span) & (top == ndimage.maximum_filter(top, size=3))
     near_counted = cKDTree(xy)

@@ -1,10 +1,12 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
+from scipy.spatial import cKDTree
 
 from slam.export import classes as cls
 from slam.export.segment import SegmentConfig, classify, segment
-from slam.export.synthetic import SyntheticMap
+from slam.export.synthetic import SyntheticMap, synthetic_park
 
 
 def test_classes_of_a_synthetic_park(park: SyntheticMap) -> None:
@@ -42,9 +44,12 @@ def test_points_below_the_ground_are_unclassified(park: SyntheticMap) -> None:
     assert classes[-1] == cls.UNCLASSIFIED
 
 
-def test_poles_are_bright_columns_standing_alone(park: SyntheticMap) -> None:
+@pytest.mark.parametrize("with_intensity", [True, False])
+def test_a_post_standing_alone_is_a_pole_and_a_fence_is_not(
+    park: SyntheticMap, with_intensity: bool
+) -> None:
     """A bright post in the open is a pole without a panel over it; a bright fence beside the
-    park is not; without intensity nothing is a pole."""
+    park is not; by intensity as by geometry alone."""
     rng = np.random.default_rng(1)
     z = np.arange(0.2, 1.2, 0.05)
     post = np.c_[np.full(z.size, 25.0), np.full(z.size, 15.0), park.slope * 25.0 + z]
@@ -52,12 +57,47 @@ def test_poles_are_bright_columns_standing_alone(park: SyntheticMap) -> None:
     fence = np.c_[fx.ravel(), np.full(fx.size, 19.5), park.slope * fx.ravel() + fz.ravel()]
     points = np.concatenate([park.points, post, fence])
     bright = rng.uniform(110, 190, len(post) + len(fence))
-    classes = classify(points, np.r_[park.intensity, bright])
+    classes = classify(points, np.r_[park.intensity, bright] if with_intensity else None)
     n = len(park.points)
     assert (classes[n : n + len(post)] == cls.POLE).all()
     assert not (classes[n + len(post) :] == cls.POLE).any()
-    assert (classes[:n][park.truth == cls.POLE] == cls.POLE).mean() > 0.9
-    assert not (classify(park.points) == cls.POLE).any()
+    # the front poles stand in the grass, lower than it reaches around the back poles
+    share = (classes[:n][park.truth == cls.POLE] == cls.POLE).mean()
+    assert share > (0.9 if with_intensity else 0.5)
+
+
+def _poles_and_tables_found(park: SyntheticMap, intensity: np.ndarray | None) -> None:
+    """Every pole of `park` is found where it stands, and nothing else; its tables are whole."""
+    classes = classify(park.points, intensity)
+    assert (classes[park.truth == cls.PANEL] == cls.PANEL).mean() > 0.98
+    grows = np.isin(park.truth, (*cls.VEGETATION, cls.GROUND))
+    assert (classes[grows] == cls.PANEL).mean() < 0.002
+    truth = park.points[park.truth == cls.POLE, :2]
+    groups = np.unique(np.round(truth * 2), axis=0, return_inverse=True)[1].ravel()
+    axes = np.array([truth[groups == k].mean(axis=0) for k in range(groups.max() + 1)])
+    assert len(axes) == 12
+    found = park.points[classes == cls.POLE, :2]
+    to_axis = cKDTree(axes).query(found)[0]
+    assert to_axis.max() < 0.1  # no pole point away from a pole
+    hits = np.bincount(cKDTree(axes).query(found)[1], minlength=len(axes))
+    assert (hits >= 8).all()  # each pole found
+
+
+@pytest.mark.parametrize("variant", ["none", "x0.01", "x2.5", "range falloff"])
+def test_poles_and_tables_without_a_calibrated_intensity(variant: str) -> None:
+    """Poles and tables from a map without intensity, with another sensor's scale, and with a
+    signal that falls with the square of the range from a path along the corridor (which
+    does not separate the sheets from the grass: the geometry decides)."""
+    park = synthetic_park(grass_height=0.3)
+    scale = {"x0.01": 0.01, "x2.5": 2.5}
+    if variant == "none":
+        intensity = None
+    elif variant in scale:
+        intensity = park.intensity * scale[variant]
+    else:
+        reach = np.hypot(park.points[:, 1] - 9.0, park.points[:, 2] - 1.5)
+        intensity = park.intensity * (3.0 / np.maximum(reach, 0.5)) ** 2
+    _poles_and_tables_found(park, intensity)
 
 
 def test_grass_lows_far_from_the_path_are_not_taken_for_the_ground() -> None:
