@@ -40,6 +40,7 @@ class StructureConfig:
     radius: float = 0.2  # m, the neighbourhood a point's flatness is judged over
     min_neighbours: int = 6
     flatness: float = 0.03  # m, the neighbours' spread off their plane at most
+    volume: float = 0.06  # m, their spread off it at least where they fill a volume (grass)
     breadth: float = 0.05  # m, their spread along the plane's narrower axis at least
     tilt: tuple[float, float] = (10.0, 50.0)  # deg from level, a panel plane's
     link: float = 0.25  # m between sheet points of one patch
@@ -48,6 +49,8 @@ class StructureConfig:
     margin: float = 0.2  # m beyond the patch across the slope
     slice: float = 0.2  # m, the slices along the row a panel's run is judged in
     max_gap: float = 0.4  # m along the row without the panel's breadth covered: its end
+    dip_share: float = 0.25  # a slice holding less of the most of the slices near it: a gap
+    dip_reach: int = 5  # slices each side that are near
     footprint_cell: float = 0.2  # m, the grid of a patch's footprint and of the panels' underside
     pole_floor: float = 0.1  # m above the ground where a pole's points start
     rail_band: float = 0.15  # m under the panel's underside: rails, not counted in a column
@@ -90,11 +93,15 @@ def _patches(points: np.ndarray, link: float) -> np.ndarray:
     return connected_components(graph, directed=False)[1]
 
 
-def _sheet_seeds(points: np.ndarray, among: np.ndarray, c: StructureConfig) -> np.ndarray:
-    """The indices `among` whose neighbours (among them) form a flat sheet tilted like a panel."""
+def _sheet_seeds(
+    points: np.ndarray, among: np.ndarray, c: StructureConfig
+) -> tuple[np.ndarray, np.ndarray]:
+    """The indices `among` whose neighbours (among them) form a flat sheet tilted like a panel,
+    and those whose neighbours fill a volume (grass)."""
     counts, thin, broad, tilt = _local_shape(points[among], c)
     sheet = (counts >= c.min_neighbours) & (thin < c.flatness) & (broad > c.breadth)
-    return among[sheet & (tilt >= c.tilt[0]) & (tilt <= c.tilt[1])]
+    volume = (counts >= c.min_neighbours) & (thin >= c.volume)
+    return among[sheet & (tilt >= c.tilt[0]) & (tilt <= c.tilt[1])], among[volume]
 
 
 def panel_mask(
@@ -104,14 +111,15 @@ def panel_mask(
     `intensity` shows the sheets darker than the other points above the ground, a panel holds
     only points darker than the split between them (`intensity_cue`)."""
     high = np.flatnonzero(height > c.min_height)
-    seeds = _sheet_seeds(points, high, c)
+    seeds, volume = _sheet_seeds(points, high, c)
     if intensity is not None:
         rest = np.setdiff1d(high, seeds, assume_unique=True)
         dark = split_between(intensity[seeds], intensity[rest])
         if dark is not None:
             high = high[intensity[high] < dark]
-            seeds = _sheet_seeds(points, high, c)
-    return _grown_panels(points, high, seeds, c)
+            seeds = _sheet_seeds(points, high, c)[0]
+            return _grown_panels(points, high, seeds, c)
+    return _grown_panels(points, np.setdiff1d(high, volume, assume_unique=True), seeds, c)
 
 
 def _grown_panels(
@@ -160,7 +168,9 @@ def _row_run(
     bottom = np.full(n, np.inf)
     np.maximum.at(top, bins, v)
     np.minimum.at(bottom, bins, v)
-    covered = np.flatnonzero(top - bottom >= 0.5 * breadth)
+    held = np.bincount(bins, minlength=n)
+    nearby = ndimage.maximum_filter1d(held, size=2 * c.dip_reach + 1, mode="constant")
+    covered = np.flatnonzero((top - bottom >= 0.5 * breadth) & (held >= c.dip_share * nearby))
     if covered.size == 0:
         return np.zeros(u.size, bool)
     breaks = np.flatnonzero(np.diff(covered) * c.slice > c.max_gap + 1e-9)
