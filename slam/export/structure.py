@@ -58,6 +58,7 @@ class StructureConfig:
     min_column_points: int = 3  # bright points below the rail band in a pole's column
     min_column_span: float = 0.3  # m of height they cover
     max_column_width: float = 0.05  # m, their horizontal spread (RMS) at most
+    max_column_gap: float = 0.2  # m up a standing column without a point at most
     pole_radius: float = 0.08  # m from the column's axis: its points
     ring: tuple[float, float] = (0.15, 0.4)  # m from the axis: the ring around a pole
     max_ring_share: float = 0.5  # bright points in it over the height of the column, per own
@@ -282,10 +283,12 @@ def _standing_columns(
         around = idx[near_counted.query_ball_point(axis, c.ring[1])]
         radial = np.linalg.norm(points[around, :2] - axis, axis=1)
         ring = around[radial > c.ring[0]]
-        floor = np.percentile(points[ring, 2], 90) if ring.size else -np.inf
+        floor = np.percentile(points[ring, 2], 98) if ring.size else -np.inf
         own = around[(radial < c.pole_radius) & (points[around, 2] > floor)]
         if not _thin_column(points, own, axis, c):
             continue
+        if np.diff(np.sort(points[own, 2])).max() > c.max_column_gap:
+            continue  # the tallest blades of a tuft, not a post
         standing[own] = True
         pole[eligible_idx[near_eligible.query_ball_point(axis, c.pole_radius)]] = True
     return pole, standing
