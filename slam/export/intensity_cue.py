@@ -1,15 +1,24 @@
 """Intensity thresholds judged from a tile's own points, not from one sensor's scale.
 
-A LiDAR's intensity is a sensor's own number: a calibrated reflectivity on some, a signal
-strength that falls with range on others, scaled 0-255, 0-65535 or 0-1, or missing. What holds
-across sensors is the order of the materials seen side by side: panel glass reflects the beam
-away and returns little, grass returns a diffuse share, galvanised steel more. So a threshold is
-set between two samples of one tile that the geometry picks out (flat tilted sheets against the
-other points above the ground; columns standing alone against the points around them), at the
-geometric mean of their medians (kept between the two bulks): halfway in ratio, so a sensor's scale factor cancels, and a
-range falloff does too where both samples lie at like ranges, as within a tile they do. The cue
-counts only where it separates the samples: the darker sample's upper decile lies below the
-brighter one's lower decile. Where it does not, the caller goes by geometry alone.
+A LiDAR's intensity is each sensor's own number: a calibrated reflectivity on some, a signal
+strength that falls with range on others, scaled 0-255, 0-65535 or 0-1, or missing.
+What holds across sensors is the order of the materials seen side by side: panel glass mirrors
+the beam away and returns little, grass returns a diffuse share, galvanised steel more.
+So a threshold is a two-class split between the grass of a tile and a sample of structure
+points that the geometry picks out there (flat tilted sheets for the glass, columns standing
+alone for the steel).
+The split is made on the logarithm of the intensity, so that a sensor's scale factor only
+shifts the values and the split with them; within a tile the points lie at like ranges, so a
+range falloff mostly does the same.
+Each sample weighs as much as the other, so a tile with much grass and a little glass splits
+between the two materials, not within the grass.
+The two classes of that split (Otsu's: the cut that parts them most) give the threshold, halfway
+in ratio between their median intensities.
+The cue counts only where it separates: the two classes' medians lie three of their robust
+standard deviations apart, nine in ten grass points lie on the grass's side of the threshold, and a
+quarter of the structure sample lies on the other (the sample may hold grass as well, e.g. its
+top seen as a sheet far from the path).
+Where it does not separate, the caller goes by geometry alone.
 """
 
 from __future__ import annotations
@@ -17,15 +26,63 @@ from __future__ import annotations
 import numpy as np
 
 MIN_SAMPLE = 10  # points in each sample at least
+BINS = 128  # of the log-intensity histogram the split is sought in
+GRASS_SIDE = 0.9  # share of the grass on its side of the split at least
+STRUCTURE_SIDE = 0.25  # share of the structure sample on the other side at least
+SEPARATION = 3.0  # robust standard deviations between the two classes' medians at least
 
 
-def split_between(darker: np.ndarray, brighter: np.ndarray) -> float | None:
-    """The intensity between the samples `darker` and `brighter` (1-D), or None where they
-    are too small or their bulks overlap (the cue does not tell them apart)."""
-    if darker.size < MIN_SAMPLE or brighter.size < MIN_SAMPLE:
+def _weighted_median(values: np.ndarray, weights: np.ndarray) -> float:
+    order = np.argsort(values)
+    held = np.cumsum(weights[order])
+    return float(values[order][np.searchsorted(held, 0.5 * held[-1])])
+
+
+def _median_and_spread(values: np.ndarray, weights: np.ndarray) -> tuple[float, float]:
+    """A class's weighted median and its robust standard deviation (1.4826 median absolute
+    deviations): a few bright outliers in the grass do not widen it."""
+    centre = _weighted_median(values, weights)
+    return centre, 1.4826 * _weighted_median(np.abs(values - centre), weights)
+
+
+def split_from_grass(grass: np.ndarray, structure: np.ndarray, darker: bool) -> float | None:
+    """The intensity that parts the `structure` sample's material from the `grass` (1-D
+    samples), the structure being `darker` or brighter; None where the samples are too small or
+    the intensity does not tell them apart."""
+    if grass.size < MIN_SAMPLE or structure.size < MIN_SAMPLE:
         return None
-    top, bottom = float(np.percentile(darker, 90)), float(np.percentile(brighter, 10))
-    if top >= bottom:
+    both = np.r_[grass, structure].astype(np.float64)
+    tiny = 1e-6 * float(np.abs(both).max())
+    if tiny == 0.0:
         return None
-    middle = np.sqrt(max(float(np.median(darker)), 0.0) * float(np.median(brighter)))
-    return float(np.clip(middle, top, bottom))
+    logs = np.log(np.maximum(both, tiny))
+    weights = np.r_[
+        np.full(grass.size, 0.5 / grass.size), np.full(structure.size, 0.5 / structure.size)
+    ]
+    edges = np.linspace(logs.min(), logs.max(), BINS + 1)
+    if edges[-1] <= edges[0]:
+        return None
+    mass = np.histogram(logs, edges, weights=weights)[0]
+    centres = 0.5 * (edges[1:] + edges[:-1])
+    low = np.cumsum(mass)[:-1]  # the weight below each cut between two bins
+    low_sum = np.cumsum(mass * centres)[:-1]
+    total = float((mass * centres).sum())
+    with np.errstate(divide="ignore", invalid="ignore"):
+        gap = low_sum / low - (total - low_sum) / (1.0 - low)
+        spread = low * (1.0 - low) * gap**2  # the between-class variance (Otsu)
+    if not np.isfinite(spread).any():
+        return None
+    below = logs < edges[int(np.nanargmax(spread)) + 1]
+    centre_lower, spread_lower = _median_and_spread(logs[below], weights[below])
+    centre_upper, spread_upper = _median_and_spread(logs[~below], weights[~below])
+    pooled = np.sqrt(0.5 * (spread_lower**2 + spread_upper**2))
+    if centre_upper - centre_lower < SEPARATION * pooled:
+        return None
+    split = 0.5 * (centre_lower + centre_upper)  # halfway in ratio between the two materials
+    grass_below = np.mean(np.log(np.maximum(grass, tiny)) < split)
+    structure_below = np.mean(np.log(np.maximum(structure, tiny)) < split)
+    grass_side = 1.0 - grass_below if darker else grass_below
+    structure_side = structure_below if darker else 1.0 - structure_below
+    if grass_side < GRASS_SIDE or structure_side < STRUCTURE_SIDE:
+        return None
+    return float(np.exp(split))

@@ -31,7 +31,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from slam.export.intensity_cue import split_between
+from slam.export.intensity_cue import split_from_grass
 
 
 @dataclass(frozen=True)
@@ -114,8 +114,7 @@ def panel_mask(
     high = np.flatnonzero(height > c.min_height)
     seeds, volume = _sheet_seeds(points, high, c)
     if intensity is not None:
-        rest = np.setdiff1d(high, seeds, assume_unique=True)
-        dark = split_between(intensity[seeds], intensity[rest])
+        dark = split_from_grass(intensity[volume], intensity[seeds], darker=True)
         if dark is not None:
             high = high[intensity[high] < dark]
             seeds = _sheet_seeds(points, high, c)[0]
@@ -222,7 +221,7 @@ def find_structure(
     none = np.zeros(len(points), bool)
     if intensity is None:
         return Structure(panel, pole, none)
-    bright = split_between(intensity[counted & ~pole], intensity[standing])
+    bright = split_from_grass(intensity[counted & ~pole], intensity[standing], darker=False)
     if bright is None:
         return Structure(panel, pole, none)
     lit = intensity >= bright
