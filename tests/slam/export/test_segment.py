@@ -66,6 +66,14 @@ def test_a_post_standing_alone_is_a_pole_and_a_fence_is_not(
     assert share > (0.9 if with_intensity else 0.5)
 
 
+def test_the_tallest_blades_of_a_tuft_are_no_pole(park: SyntheticMap) -> None:
+    """Three blades over the grass, spread up 0.4 m with gaps no post's points leave."""
+    z = park.slope * 2.0 + np.array([0.75, 0.98, 1.12])
+    tuft = np.c_[np.full(3, 2.0), np.full(3, 10.0), z]
+    classes = classify(np.concatenate([park.points, tuft]))
+    assert not (classes[-3:] == cls.POLE).any()
+
+
 def _poles_and_tables_found(park: SyntheticMap, intensity: np.ndarray | None) -> None:
     """Every pole of `park` is found where it stands, and nothing else; its tables are whole."""
     classes = classify(park.points, intensity)
