@@ -8,8 +8,9 @@ So a threshold is a two-class split between the grass of a tile and a sample of 
 points that the geometry picks out there (flat tilted sheets for the glass, columns standing
 alone for the steel).
 The split is made on the logarithm of the intensity, so that a sensor's scale factor only
-shifts the values and the split with them; within a tile the points lie at like ranges, so a
-range falloff mostly does the same.
+shifts the values and the split with them; where a tile's points lie at like ranges from the
+path, a range falloff does much the same, and where it spreads the materials into each other
+the check below turns the cue off.
 Each sample weighs as much as the other, so a tile with much grass and a little glass splits
 between the two materials, not within the grass.
 The two classes of that split (Otsu's: the cut that parts them most) give the threshold, halfway

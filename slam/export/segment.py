@@ -1,8 +1,8 @@
 """Classify the final map, tile by tile: the ground from the whole map's terrain model
 (`terrain.map_terrain`, from the lowest returns under the grass), vegetation classes by height
-above it, panels as patches of tilted sheet points, poles as columns of bright points and rails
-as the other bright points just under the panels (`structure`; a map without intensity has no
-pole or rail points).
+above it, panels as patches of tilted sheet points, poles as thin columns standing alone and rails
+as the other bright points just under the panels (`structure`, with intensity thresholds split
+from each tile's own points in `intensity_cue`; a map without intensity has no rail points).
 
 API for other code (e.g. the as-built layout), on a cloud held in memory (local frame, z up):
 

@@ -1,24 +1,29 @@
-"""Panels and poles among a tile's points above the ground.
+"""Panels, poles and rails among a tile's points above the ground.
 
-A panel is a patch of dark sheet points tilted like a panel (glass returns little light, grass
-several times more; without intensity the geometry alone decides): a sheet point's neighbours within
+A panel is a patch of sheet points tilted like a panel: a sheet point's neighbours within
 `radius` spread less than `flatness` off their plane and more than `breadth` along it (grass is
 a volume of points, not a sheet; the ground and the grass tops are level). Sheet points linked
 within `link` form a patch; a patch of at least `min_patch_points` is a panel. Every point
 within `grow_distance` of its plane belongs to it, across the slope as far as the patch reaches
 (plus `margin`: the edges, whose neighbourhoods hold half a sheet) and along the row as far as
-such points cover the panel's breadth without a gap over `max_gap` (where the map holds too
-few points on the panel for a sheet, far from the sensor's path, the panel goes on all the
-same; grass reaching the plane between two tables covers its low edge only).
+such points cover the panel's breadth without a gap over `max_gap` or a dip in their number
+(the steel between two tables; where the map holds too few points on the panel for a sheet,
+far from the sensor's path, the panel goes on all the same; grass reaching the plane between
+two tables covers its low edge only). Glass returns little light, grass several times more:
+where the tile's intensity parts the sheets from the grass (`intensity_cue`), the panel holds
+only the points darker than that split, so grass meeting a panel's edge stays grass; elsewhere
+it leaves out the points whose neighbours fill a volume.
 
-A pole is a vertical column of bright points standing alone: poles are galvanised steel, which
-returns several times the light grass does, so within the grass as above it their points stand
-out by intensity; a bright fence or wall holds bright points beside the column as well. Under a
-panel the rails are as bright but run level along the rows, so a column counts only its points
-below the rail band there; the pole's points are then the bright points around its axis up to
-the panel, and the other bright points of the rail band are the rails. Poles are found where
-no panel is seen too: the outer rows' panels face away from a
-sensor in the corridors, their poles do not.
+A pole is a thin vertical column standing alone. By geometry, it rises `min_column_span` above
+the tallest points in the ring around it (a fence, a wall or a grass tuft fills the ring as
+high as itself), densely; its points reach down into the grass. Poles are galvanised steel,
+which returns more light than grass: where the tile's standing columns are brighter than its
+other points (`intensity_cue`), poles are the columns of bright points, found within the grass
+as above it, with few bright points in the ring (a bright fence has many). Under a panel the
+rails are as bright but run level along the rows, so a column counts only its points below the
+rail band there; the pole's points then reach up to the panel, and the other bright points of
+the rail band are the rails. Poles are found where no panel is seen too: the outer rows'
+panels face away from a sensor in the corridors, their poles do not.
 """
 
 from __future__ import annotations
