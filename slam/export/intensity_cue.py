@@ -4,9 +4,10 @@ A LiDAR's intensity is each sensor's own number: a calibrated reflectivity on so
 strength that falls with range on others, scaled 0-255, 0-65535 or 0-1, or missing.
 What holds across sensors is the order of the materials seen side by side: panel glass mirrors
 the beam away and returns little, grass returns a diffuse share, galvanised steel more.
-So a threshold is a two-class split between the grass of a tile and a sample of structure
-points that the geometry picks out there (flat tilted sheets for the glass, columns standing
-alone for the steel).
+So each point's intensity is taken over the grass's near it (`relative_to_grass`), and a
+threshold is a two-class split between the grass of a tile and a sample of structure points
+that the geometry picks out there (flat tilted sheets for the glass, columns standing alone for
+the steel).
 The split is made on the logarithm of the intensity, so that a sensor's scale factor only
 shifts the values and the split with them; where a tile's points lie at like ranges from the
 path, a range falloff does much the same, and where it spreads the materials into each other
@@ -25,12 +26,42 @@ Where it does not separate, the caller goes by geometry alone.
 from __future__ import annotations
 
 import numpy as np
+from scipy import ndimage
 
 MIN_SAMPLE = 10  # points in each sample at least
 BINS = 128  # of the log-intensity histogram the split is sought in
 GRASS_SIDE = 0.9  # share of the grass on its side of the split at least
 STRUCTURE_SIDE = 0.25  # share of the structure sample on the other side at least
 SEPARATION = 3.0  # robust standard deviations between the two classes' medians at least
+
+
+def relative_to_grass(
+    xy: np.ndarray, intensity: np.ndarray, grass: np.ndarray, cell: float
+) -> np.ndarray | None:
+    """Each point's intensity (N,) over the median intensity of the `grass` points (indices)
+    in its `cell`-wide square of the plane (`xy`, N by 2), or of the nearest square holding
+    grass; None without grass. Points a metre apart lie at like ranges from the sensor, so a
+    range falloff cancels in the ratio as a sensor's scale does."""
+    if grass.size < MIN_SAMPLE:
+        return None
+    origin = xy.min(axis=0)
+    ij = np.floor((xy - origin) / cell).astype(np.int64)
+    shape = tuple(ij.max(axis=0) + 1)
+    key = np.ravel_multi_index((ij[grass, 0], ij[grass, 1]), shape)
+    order = np.argsort(key, kind="stable")
+    cells, starts, counts = np.unique(key[order], return_index=True, return_counts=True)
+    values = intensity[grass][order]
+    level = np.full(shape, np.nan)
+    for k, start, n in zip(cells, starts, counts, strict=True):
+        if n >= MIN_SAMPLE:
+            level.flat[k] = np.median(values[start : start + n])
+    known = np.isfinite(level) & (level > 0)
+    if not known.any():
+        return None
+    nearest = ndimage.distance_transform_edt(~known, return_distances=False, return_indices=True)
+    level = level[tuple(nearest)]
+    at = ((xy - origin) / cell - 0.5).T  # between the squares' centres, linearly
+    return intensity / ndimage.map_coordinates(level, at, order=1, mode="nearest")
 
 
 def _weighted_median(values: np.ndarray, weights: np.ndarray) -> float:

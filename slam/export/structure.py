@@ -36,7 +36,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from slam.export.intensity_cue import split_from_grass
+from slam.export.intensity_cue import relative_to_grass, split_from_grass
 
 
 @dataclass(frozen=True)
@@ -56,6 +56,7 @@ class StructureConfig:
     max_gap: float = 0.4  # m along the row without the panel's breadth covered: its end
     dip_share: float = 0.25  # a slice holding less of the most of the slices near it: a gap
     dip_reach: int = 5  # slices each side that are near
+    grass_cell: float = 2.0  # m, the grid the grass's intensity level is taken over
     footprint_cell: float = 0.2  # m, the grid of a patch's footprint and of the panels' underside
     pole_floor: float = 0.1  # m above the ground where a pole's points start
     rail_band: float = 0.15  # m under the panel's underside: rails, not counted in a column
@@ -99,32 +100,43 @@ def _patches(points: np.ndarray, link: float) -> np.ndarray:
     return connected_components(graph, directed=False)[1]
 
 
-def _sheet_seeds(
-    points: np.ndarray, among: np.ndarray, c: StructureConfig
-) -> tuple[np.ndarray, np.ndarray]:
-    """The indices `among` whose neighbours (among them) form a flat sheet tilted like a panel,
-    and those whose neighbours fill a volume (grass)."""
+@dataclass
+class _Shapes:
+    """Indices of a tile's points by the shape of their neighbourhoods."""
+
+    sheet: np.ndarray  # flat and tilted like a panel
+    rough: np.ndarray  # not flat: grass (or a sheet's edge against it)
+    volume: np.ndarray  # filling a volume: grass
+
+
+def _shapes(points: np.ndarray, among: np.ndarray, c: StructureConfig) -> _Shapes:
+    """The indices `among` by the shape their neighbours (among them) form."""
     counts, thin, broad, tilt = _local_shape(points[among], c)
-    sheet = (counts >= c.min_neighbours) & (thin < c.flatness) & (broad > c.breadth)
-    volume = (counts >= c.min_neighbours) & (thin >= c.volume)
-    return among[sheet & (tilt >= c.tilt[0]) & (tilt <= c.tilt[1])], among[volume]
+    enough = counts >= c.min_neighbours
+    sheet = enough & (thin < c.flatness) & (broad > c.breadth)
+    sheet &= (tilt >= c.tilt[0]) & (tilt <= c.tilt[1])
+    return _Shapes(
+        among[sheet], among[enough & (thin >= c.flatness)], among[enough & (thin >= c.volume)]
+    )
 
 
-def panel_mask(
-    points: np.ndarray, height: np.ndarray, intensity: np.ndarray | None, c: StructureConfig
+def _panel_mask(
+    points: np.ndarray,
+    high: np.ndarray,
+    shapes: _Shapes,
+    intensity: np.ndarray | None,
+    c: StructureConfig,
 ) -> np.ndarray:
-    """Mask of the points (N, 3) `height` above the ground that lie on a panel. Where their
-    `intensity` shows the sheets darker than the other points above the ground, a panel holds
-    only points darker than the split between them (`intensity_cue`)."""
-    high = np.flatnonzero(height > c.min_height)
-    seeds, volume = _sheet_seeds(points, high, c)
+    """Mask of the points on a panel among the points `high` above the ground, from the
+    `shapes` of their neighbourhoods. Where their `intensity` shows the sheets darker than the
+    grass, a panel holds only points darker than the split between them (`intensity_cue`)."""
+    seeds = shapes.sheet[np.isin(shapes.sheet, high)]
     if intensity is not None:
-        dark = split_from_grass(intensity[volume], intensity[seeds], darker=True)
+        dark = split_from_grass(intensity[shapes.rough], intensity[seeds], darker=True)
         if dark is not None:
             high = high[intensity[high] < dark]
-            seeds = _sheet_seeds(points, high, c)[0]
-            return _grown_panels(points, high, seeds, c)
-    return _grown_panels(points, np.setdiff1d(high, volume, assume_unique=True), seeds, c)
+            return _grown_panels(points, high, _shapes(points, high, c).sheet, c)
+    return _grown_panels(points, np.setdiff1d(high, shapes.volume, assume_unique=True), seeds, c)
 
 
 def _grown_panels(
@@ -216,8 +228,12 @@ def find_structure(
     """Panels, poles and rails among the points (N, 3) `height` above the ground, with their
     `intensity` where known. Poles come from the bright columns where the columns standing
     alone are brighter than the points around them (`intensity_cue`), else from those
-    standing columns alone; rails need that brightness."""
-    panel = panel_mask(points, height, intensity, c)
+    standing columns alone; rails need that brightness. Intensity is judged relative to the
+    grass near each point (`intensity_cue.relative_to_grass`)."""
+    shapes = _shapes(points, np.flatnonzero(height > c.pole_floor), c)
+    if intensity is not None:
+        intensity = relative_to_grass(points[:, :2], intensity, shapes.rough, c.grass_cell)
+    panel = _panel_mask(points, np.flatnonzero(height > c.min_height), shapes, intensity, c)
     top = _underside(points, panel, c) if panel.any() else np.full(len(points), -np.inf)
     covered = np.isfinite(top)
     eligible = ~panel & (height > c.pole_floor) & (~covered | (points[:, 2] < top))
