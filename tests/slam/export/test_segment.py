@@ -94,8 +94,7 @@ def _poles_and_tables_found(park: SyntheticMap, intensity: np.ndarray | None) ->
 @pytest.mark.parametrize("variant", ["none", "x0.01", "x2.5", "range falloff"])
 def test_poles_and_tables_without_a_calibrated_intensity(variant: str) -> None:
     """Poles and tables from a map without intensity, with another sensor's scale, and with a
-    signal that falls with the square of the range from a path along the corridor (which
-    does not separate the sheets from the grass: the geometry decides)."""
+    signal that falls with the square of the range from a path along the corridor."""
     park = synthetic_park(grass_height=0.3)
     scale = {"x0.01": 0.01, "x2.5": 2.5}
     if variant == "none":
