@@ -76,16 +76,19 @@ def _local_shape(points: np.ndarray, c: StructureConfig) -> tuple[np.ndarray, ..
     n = len(points)
     if n == 0:
         return np.zeros(0, np.int64), np.zeros(0), np.zeros(0), np.zeros(0)
-    tree = cKDTree(points)
-    lists = tree.query_ball_point(points, c.radius)
-    counts = np.fromiter((len(x) for x in lists), np.int64, n)
-    flat = np.fromiter((i for x in lists for i in x), np.int64, int(counts.sum()))
-    owner = np.repeat(np.arange(n), counts)
-    d = points[flat] - points[owner]
-    starts = np.r_[0, np.cumsum(counts)[:-1]]
-    mean = np.add.reduceat(d, starts, axis=0) / counts[:, None]
-    outer = np.add.reduceat(d[:, :, None] * d[:, None, :], starts, axis=0) / counts[:, None, None]
-    cov = outer - mean[:, :, None] * mean[:, None, :]
+    pairs = cKDTree(points).query_pairs(c.radius, output_type="ndarray")
+    everyone = np.arange(n)
+    owner = np.r_[pairs[:, 0], pairs[:, 1], everyone]  # each pair both ways, and each point
+    other = np.r_[pairs[:, 1], pairs[:, 0], everyone]
+    counts = np.bincount(owner, minlength=n)
+    d = points[other] - points[owner]
+    mean = np.stack([np.bincount(owner, d[:, k], n) for k in range(3)], axis=1) / counts[:, None]
+    cov = np.empty((n, 3, 3))
+    for k in range(3):
+        for m in range(k, 3):
+            cov[:, k, m] = np.bincount(owner, d[:, k] * d[:, m], n) / counts
+            cov[:, k, m] -= mean[:, k] * mean[:, m]
+            cov[:, m, k] = cov[:, k, m]
     values, vectors = np.linalg.eigh(cov)
     values = np.sqrt(np.clip(values, 0.0, None))
     tilt = np.degrees(np.arccos(np.clip(np.abs(vectors[:, 2, 0]), 0.0, 1.0)))
