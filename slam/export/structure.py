@@ -46,6 +46,8 @@ class StructureConfig:
     min_neighbours: int = 6
     flatness: float = 0.03  # m, the neighbours' spread off their plane at most
     volume: float = 0.06  # m, their spread off it at least where they fill a volume (grass)
+    grass_spread: float = 0.05  # m, at least off their plane: grass, even a mown layer (the
+    # intensity's reference; a panel's points over a rail spread less)
     breadth: float = 0.05  # m, their spread along the plane's narrower axis at least
     tilt: tuple[float, float] = (10.0, 50.0)  # deg from level, a panel plane's
     link: float = 0.25  # m between sheet points of one patch
@@ -108,7 +110,7 @@ class _Shapes:
     """Indices of a tile's points by the shape of their neighbourhoods."""
 
     sheet: np.ndarray  # flat and tilted like a panel
-    rough: np.ndarray  # not flat: grass (or a sheet's edge against it)
+    grass: np.ndarray  # spread `grass_spread` off their plane at least
     volume: np.ndarray  # filling a volume: grass
 
 
@@ -119,7 +121,7 @@ def _shapes(points: np.ndarray, among: np.ndarray, c: StructureConfig) -> _Shape
     sheet = enough & (thin < c.flatness) & (broad > c.breadth)
     sheet &= (tilt >= c.tilt[0]) & (tilt <= c.tilt[1])
     return _Shapes(
-        among[sheet], among[enough & (thin >= c.flatness)], among[enough & (thin >= c.volume)]
+        among[sheet], among[enough & (thin >= c.grass_spread)], among[enough & (thin >= c.volume)]
     )
 
 
@@ -135,7 +137,7 @@ def _panel_mask(
     grass, a panel holds only points darker than the split between them (`intensity_cue`)."""
     seeds = shapes.sheet[np.isin(shapes.sheet, high)]
     if intensity is not None:
-        dark = split_from_grass(intensity[shapes.rough], intensity[seeds], darker=True)
+        dark = split_from_grass(intensity[shapes.grass], intensity[seeds], darker=True)
         if dark is not None:
             high = high[intensity[high] < dark]
             return _grown_panels(points, high, _shapes(points, high, c).sheet, c)
@@ -235,7 +237,7 @@ def find_structure(
     grass near each point (`intensity_cue.relative_to_grass`)."""
     shapes = _shapes(points, np.flatnonzero(height > c.pole_floor), c)
     if intensity is not None:
-        intensity = relative_to_grass(points[:, :2], intensity, shapes.rough, c.grass_cell)
+        intensity = relative_to_grass(points[:, :2], intensity, shapes.grass, c.grass_cell)
     panel = _panel_mask(points, np.flatnonzero(height > c.min_height), shapes, intensity, c)
     top = _underside(points, panel, c) if panel.any() else np.full(len(points), -np.inf)
     covered = np.isfinite(top)
