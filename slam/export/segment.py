@@ -1,8 +1,8 @@
 """Classify the final map, tile by tile: the ground from the whole map's terrain model
 (`terrain.map_terrain`, from the lowest returns under the grass), vegetation classes by height
-above it, panels as patches of tilted sheet points, poles as columns of bright points and rails
-as the other bright points just under the panels (`structure`; a map without intensity has no
-pole or rail points).
+above it, panels as patches of tilted sheet points, poles as thin columns standing alone and rails
+as the other bright points just under the panels (`structure`, with intensity thresholds split
+from each tile's own points in `intensity_cue`; a map without intensity has no rail points).
 
 API for other code (e.g. the as-built layout), on a cloud held in memory (local frame, z up):
 
@@ -26,7 +26,7 @@ import numpy as np
 
 from slam.export import classes as cls
 from slam.export.ground import GroundModel
-from slam.export.structure import StructureConfig, panel_mask, pole_mask, rail_mask
+from slam.export.structure import StructureConfig, find_structure
 from slam.export.terrain import TerrainConfig, map_terrain
 from slam.export.tiles import Tiling, group_by_tile
 
@@ -75,11 +75,10 @@ def segment_tile(
     of its margin (`context`, local frame, and their `intensity`), over the map's `ground`."""
     height = ground.height_above(context)
     classes = height_classes(height, c)
-    panel = panel_mask(context, height, intensity, c.structure)
-    pole = pole_mask(context, height, panel, intensity, c.structure)
-    classes[rail_mask(context, height, panel, pole, intensity, c.structure)] = cls.RAIL
-    classes[pole] = cls.POLE
-    classes[panel] = cls.PANEL
+    found = find_structure(context, height, intensity, c.structure)
+    classes[found.rail] = cls.RAIL
+    classes[found.pole] = cls.POLE
+    classes[found.panel] = cls.PANEL
     return Segmentation(classes[core], height[core], ground)
 
 

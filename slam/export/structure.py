@@ -1,24 +1,29 @@
-"""Panels and poles among a tile's points above the ground.
+"""Panels, poles and rails among a tile's points above the ground.
 
-A panel is a patch of dark sheet points tilted like a panel (glass returns little light, grass
-several times more; without intensity the geometry alone decides): a sheet point's neighbours within
+A panel is a patch of sheet points tilted like a panel: a sheet point's neighbours within
 `radius` spread less than `flatness` off their plane and more than `breadth` along it (grass is
 a volume of points, not a sheet; the ground and the grass tops are level). Sheet points linked
 within `link` form a patch; a patch of at least `min_patch_points` is a panel. Every point
 within `grow_distance` of its plane belongs to it, across the slope as far as the patch reaches
 (plus `margin`: the edges, whose neighbourhoods hold half a sheet) and along the row as far as
-such points cover the panel's breadth without a gap over `max_gap` (where the map holds too
-few points on the panel for a sheet, far from the sensor's path, the panel goes on all the
-same; grass reaching the plane between two tables covers its low edge only).
+such points cover the panel's breadth without a gap over `max_gap` or a dip in their number
+(the steel between two tables; where the map holds too few points on the panel for a sheet,
+far from the sensor's path, the panel goes on all the same; grass reaching the plane between
+two tables covers its low edge only). Glass returns little light, grass several times more:
+where the tile's intensity parts the sheets from the grass (`intensity_cue`), the panel holds
+only the points darker than that split, so grass meeting a panel's edge stays grass; elsewhere
+it leaves out the points whose neighbours fill a volume.
 
-A pole is a vertical column of bright points standing alone: poles are galvanised steel, which
-returns several times the light grass does, so within the grass as above it their points stand
-out by intensity; a bright fence or wall holds bright points beside the column as well. Under a
-panel the rails are as bright but run level along the rows, so a column counts only its points
-below the rail band there; the pole's points are then the bright points around its axis up to
-the panel, and the other bright points of the rail band are the rails. Poles are found where
-no panel is seen too: the outer rows' panels face away from a
-sensor in the corridors, their poles do not.
+A pole is a thin vertical column standing alone. By geometry, it rises `min_column_span` above
+the tallest points in the ring around it (a fence, a wall or a grass tuft fills the ring as
+high as itself), densely; its points reach down into the grass. Poles are galvanised steel,
+which returns more light than grass: where the tile's standing columns are brighter than its
+other points (`intensity_cue`), poles are the columns of bright points, found within the grass
+as above it, with few bright points in the ring (a bright fence has many). Under a panel the
+rails are as bright but run level along the rows, so a column counts only its points below the
+rail band there; the pole's points then reach up to the panel, and the other bright points of
+the rail band are the rails. Poles are found where no panel is seen too: the outer rows'
+panels face away from a sensor in the corridors, their poles do not.
 """
 
 from __future__ import annotations
@@ -31,6 +36,8 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
+from slam.export.intensity_cue import relative_to_grass, split_from_grass
+
 
 @dataclass(frozen=True)
 class StructureConfig:
@@ -38,6 +45,9 @@ class StructureConfig:
     radius: float = 0.2  # m, the neighbourhood a point's flatness is judged over
     min_neighbours: int = 6
     flatness: float = 0.03  # m, the neighbours' spread off their plane at most
+    volume: float = 0.06  # m, their spread off it at least where they fill a volume (grass)
+    grass_spread: float = 0.05  # m, at least off their plane: grass, even a mown layer (the
+    # intensity's reference; a panel's points over a rail spread less)
     breadth: float = 0.05  # m, their spread along the plane's narrower axis at least
     tilt: tuple[float, float] = (10.0, 50.0)  # deg from level, a panel plane's
     link: float = 0.25  # m between sheet points of one patch
@@ -46,15 +56,17 @@ class StructureConfig:
     margin: float = 0.2  # m beyond the patch across the slope
     slice: float = 0.2  # m, the slices along the row a panel's run is judged in
     max_gap: float = 0.4  # m along the row without the panel's breadth covered: its end
-    dark: float = 40.0  # intensity a panel's points stay below (grass returns more)
+    dip_share: float = 0.25  # a slice holding less of the most of the slices near it: a gap
+    dip_reach: int = 5  # slices each side that are near
+    grass_cell: float = 2.0  # m, the grid the grass's intensity level is taken over
     footprint_cell: float = 0.2  # m, the grid of a patch's footprint and of the panels' underside
-    bright: float = 100.0  # intensity a pole's points reach (grass stays below)
     pole_floor: float = 0.1  # m above the ground where a pole's points start
     rail_band: float = 0.15  # m under the panel's underside: rails, not counted in a column
     column_cell: float = 0.1  # m, the grid the bright points are gathered in
     min_column_points: int = 3  # bright points below the rail band in a pole's column
     min_column_span: float = 0.3  # m of height they cover
     max_column_width: float = 0.05  # m, their horizontal spread (RMS) at most
+    max_column_gap: float = 0.2  # m up a standing column without a point at most
     pole_radius: float = 0.08  # m from the column's axis: its points
     ring: tuple[float, float] = (0.15, 0.4)  # m from the axis: the ring around a pole
     max_ring_share: float = 0.5  # bright points in it over the height of the column, per own
@@ -66,16 +78,19 @@ def _local_shape(points: np.ndarray, c: StructureConfig) -> tuple[np.ndarray, ..
     n = len(points)
     if n == 0:
         return np.zeros(0, np.int64), np.zeros(0), np.zeros(0), np.zeros(0)
-    tree = cKDTree(points)
-    lists = tree.query_ball_point(points, c.radius)
-    counts = np.fromiter((len(x) for x in lists), np.int64, n)
-    flat = np.fromiter((i for x in lists for i in x), np.int64, int(counts.sum()))
-    owner = np.repeat(np.arange(n), counts)
-    d = points[flat] - points[owner]
-    starts = np.r_[0, np.cumsum(counts)[:-1]]
-    mean = np.add.reduceat(d, starts, axis=0) / counts[:, None]
-    outer = np.add.reduceat(d[:, :, None] * d[:, None, :], starts, axis=0) / counts[:, None, None]
-    cov = outer - mean[:, :, None] * mean[:, None, :]
+    pairs = cKDTree(points).query_pairs(c.radius, output_type="ndarray")
+    everyone = np.arange(n)
+    owner = np.r_[pairs[:, 0], pairs[:, 1], everyone]  # each pair both ways, and each point
+    other = np.r_[pairs[:, 1], pairs[:, 0], everyone]
+    counts = np.bincount(owner, minlength=n)
+    d = points[other] - points[owner]
+    mean = np.stack([np.bincount(owner, d[:, k], n) for k in range(3)], axis=1) / counts[:, None]
+    cov = np.empty((n, 3, 3))
+    for k in range(3):
+        for m in range(k, 3):
+            cov[:, k, m] = np.bincount(owner, d[:, k] * d[:, m], n) / counts
+            cov[:, k, m] -= mean[:, k] * mean[:, m]
+            cov[:, m, k] = cov[:, k, m]
     values, vectors = np.linalg.eigh(cov)
     values = np.sqrt(np.clip(values, 0.0, None))
     tilt = np.degrees(np.arccos(np.clip(np.abs(vectors[:, 2, 0]), 0.0, 1.0)))
@@ -90,19 +105,50 @@ def _patches(points: np.ndarray, link: float) -> np.ndarray:
     return connected_components(graph, directed=False)[1]
 
 
-def panel_mask(
-    points: np.ndarray, height: np.ndarray, intensity: np.ndarray | None, c: StructureConfig
+@dataclass
+class _Shapes:
+    """Indices of a tile's points by the shape of their neighbourhoods."""
+
+    sheet: np.ndarray  # flat and tilted like a panel
+    grass: np.ndarray  # spread `grass_spread` off their plane at least
+    volume: np.ndarray  # filling a volume: grass
+
+
+def _shapes(points: np.ndarray, among: np.ndarray, c: StructureConfig) -> _Shapes:
+    """The indices `among` by the shape their neighbours (among them) form."""
+    counts, thin, broad, tilt = _local_shape(points[among], c)
+    enough = counts >= c.min_neighbours
+    sheet = enough & (thin < c.flatness) & (broad > c.breadth)
+    sheet &= (tilt >= c.tilt[0]) & (tilt <= c.tilt[1])
+    return _Shapes(
+        among[sheet], among[enough & (thin >= c.grass_spread)], among[enough & (thin >= c.volume)]
+    )
+
+
+def _panel_mask(
+    points: np.ndarray,
+    high: np.ndarray,
+    shapes: _Shapes,
+    intensity: np.ndarray | None,
+    c: StructureConfig,
 ) -> np.ndarray:
-    """Mask of the points (N, 3) `height` above the ground that lie on a panel (and, where
-    their `intensity` is known, are dark)."""
-    mask = np.zeros(len(points), bool)
-    high = height > c.min_height
+    """Mask of the points on a panel among the points `high` above the ground, from the
+    `shapes` of their neighbourhoods. Where their `intensity` shows the sheets darker than the
+    grass, a panel holds only points darker than the split between them (`intensity_cue`)."""
+    seeds = shapes.sheet[np.isin(shapes.sheet, high)]
     if intensity is not None:
-        high &= intensity < c.dark
-    high = np.flatnonzero(high)
-    counts, thin, broad, tilt = _local_shape(points[high], c)
-    sheet = (counts >= c.min_neighbours) & (thin < c.flatness) & (broad > c.breadth)
-    seeds = high[sheet & (tilt >= c.tilt[0]) & (tilt <= c.tilt[1])]
+        dark = split_from_grass(intensity[shapes.grass], intensity[seeds], darker=True)
+        if dark is not None:
+            high = high[intensity[high] < dark]
+            return _grown_panels(points, high, _shapes(points, high, c).sheet, c)
+    return _grown_panels(points, np.setdiff1d(high, shapes.volume, assume_unique=True), seeds, c)
+
+
+def _grown_panels(
+    points: np.ndarray, high: np.ndarray, seeds: np.ndarray, c: StructureConfig
+) -> np.ndarray:
+    """Mask of the points `high` on the panels that the patches of sheet points `seeds` span."""
+    mask = np.zeros(len(points), bool)
     if seeds.size < c.min_patch_points:
         return mask
     labels = _patches(points[seeds], c.link)
@@ -144,7 +190,9 @@ def _row_run(
     bottom = np.full(n, np.inf)
     np.maximum.at(top, bins, v)
     np.minimum.at(bottom, bins, v)
-    covered = np.flatnonzero(top - bottom >= 0.5 * breadth)
+    held = np.bincount(bins, minlength=n)
+    nearby = ndimage.maximum_filter1d(held, size=2 * c.dip_reach + 1, mode="constant")
+    covered = np.flatnonzero((top - bottom >= 0.5 * breadth) & (held >= c.dip_share * nearby))
     if covered.size == 0:
         return np.zeros(u.size, bool)
     breaks = np.flatnonzero(np.diff(covered) * c.slice > c.max_gap + 1e-9)
@@ -170,23 +218,114 @@ def _underside(points: np.ndarray, panel: np.ndarray, c: StructureConfig) -> np.
     return grid[fp[:, 0], fp[:, 1]]
 
 
-def pole_mask(
-    points: np.ndarray,
-    height: np.ndarray,
-    panel: np.ndarray,
-    intensity: np.ndarray | None,
-    c: StructureConfig,
-) -> np.ndarray:
-    """Mask of the points (N, 3) of the poles among them; none without the points'
-    `intensity`."""
-    mask = np.zeros(len(points), bool)
-    if intensity is None or len(points) == 0:
-        return mask
+@dataclass
+class Structure:
+    """Per point of a tile: on a panel, a pole, a rail."""
+
+    panel: np.ndarray
+    pole: np.ndarray
+    rail: np.ndarray
+
+
+def find_structure(
+    points: np.ndarray, height: np.ndarray, intensity: np.ndarray | None, c: StructureConfig
+) -> Structure:
+    """Panels, poles and rails among the points (N, 3) `height` above the ground, with their
+    `intensity` where known. Poles come from the bright columns where the columns standing
+    alone are brighter than the points around them (`intensity_cue`), else from those
+    standing columns alone; rails need that brightness. Intensity is judged relative to the
+    grass near each point (`intensity_cue.relative_to_grass`)."""
+    shapes = _shapes(points, np.flatnonzero(height > c.pole_floor), c)
+    if intensity is not None:
+        intensity = relative_to_grass(points[:, :2], intensity, shapes.grass, c.grass_cell)
+    panel = _panel_mask(points, np.flatnonzero(height > c.min_height), shapes, intensity, c)
     top = _underside(points, panel, c) if panel.any() else np.full(len(points), -np.inf)
     covered = np.isfinite(top)
-    bright = ~panel & (intensity >= c.bright) & (height > c.pole_floor)
-    bright &= ~covered | (points[:, 2] < top)
-    counted = np.flatnonzero(bright & (~covered | (points[:, 2] < top - c.rail_band)))
+    eligible = ~panel & (height > c.pole_floor) & (~covered | (points[:, 2] < top))
+    counted = eligible & (~covered | (points[:, 2] < top - c.rail_band))
+    pole, standing = _standing_columns(points, counted, eligible, c)
+    none = np.zeros(len(points), bool)
+    if intensity is None:
+        return Structure(panel, pole, none)
+    bright = split_from_grass(intensity[counted & ~pole], intensity[standing], darker=False)
+    if bright is None:
+        return Structure(panel, pole, none)
+    lit = intensity >= bright
+    pole = _bright_columns(points, counted & lit, eligible & lit, c)
+    return Structure(panel, pole, eligible & ~counted & lit & ~pole)
+
+
+def _thin_column(points: np.ndarray, own: np.ndarray, axis: np.ndarray, c: StructureConfig) -> bool:
+    """Whether the points `own` around `axis` form a column: enough of them, over
+    `min_column_span` of height, within `max_column_width` (RMS) of the axis."""
+    if own.size < c.min_column_points or np.ptp(points[own, 2]) < c.min_column_span:
+        return False
+    spread = np.sqrt(np.mean(np.sum((points[own, :2] - axis) ** 2, axis=1)))
+    return bool(spread <= c.max_column_width)
+
+
+def _ring_footprint(c: StructureConfig) -> np.ndarray:
+    """The cells of the `column_cell` grid within the `ring` around a cell's centre."""
+    reach = int(np.ceil(c.ring[1] / c.column_cell))
+    i, j = np.mgrid[-reach : reach + 1, -reach : reach + 1] * c.column_cell
+    distance = np.hypot(i, j)
+    return (distance >= c.ring[0]) & (distance <= c.ring[1])
+
+
+def _standing_columns(
+    points: np.ndarray, counted: np.ndarray, eligible: np.ndarray, c: StructureConfig
+) -> tuple[np.ndarray, np.ndarray]:
+    """Masks of the pole points of the columns that stand alone by geometry, and of their
+    standing parts: a pole rises `min_column_span` above the ring around it (a fence, a wall or
+    grass fills the ring to its own top), thin, among the `counted` points (those below the
+    rail band); its points are the `eligible` ones near its axis, down into the grass."""
+    pole = np.zeros(len(points), bool)
+    standing = np.zeros(len(points), bool)
+    idx = np.flatnonzero(counted)
+    if idx.size < c.min_column_points:
+        return pole, standing
+    xy = points[idx, :2]
+    origin = xy.min(axis=0)
+    ij = np.floor((xy - origin) / c.column_cell).astype(np.int64)
+    empty = points[idx, 2].min() - 1.0  # a cell without points: lower than any
+    top = np.full(tuple(ij.max(axis=0) + 1), empty)
+    np.maximum.at(top, (ij[:, 0], ij[:, 1]), points[idx, 2])
+    ring_top = ndimage.percentile_filter(
+        top, 90, footprint=_ring_footprint(c), mode="constant", cval=empty
+    )
+    rises = (top - ring_top >= c.min_column_span) & (top == ndimage.maximum_filter(top, size=3))
+    near_counted = cKDTree(xy)
+    near_eligible = cKDTree(points[eligible, :2])
+    eligible_idx = np.flatnonzero(eligible)
+    for cell in np.argwhere(rises):
+        floor = ring_top[cell[0], cell[1]]
+        centre = origin + (cell + 0.5) * c.column_cell
+        block = idx[near_counted.query_ball_point(centre, 1.5 * c.column_cell)]
+        block = block[points[block, 2] > floor]
+        if block.size == 0:
+            continue
+        axis = np.median(points[block, :2], axis=0)
+        around = idx[near_counted.query_ball_point(axis, c.ring[1])]
+        radial = np.linalg.norm(points[around, :2] - axis, axis=1)
+        ring = around[radial > c.ring[0]]
+        floor = np.percentile(points[ring, 2], 98) if ring.size else -np.inf
+        own = around[(radial < c.pole_radius) & (points[around, 2] > floor)]
+        if not _thin_column(points, own, axis, c):
+            continue
+        if np.diff(np.sort(points[own, 2])).max() > c.max_column_gap:
+            continue  # the tallest blades of a tuft, not a post
+        standing[own] = True
+        pole[eligible_idx[near_eligible.query_ball_point(axis, c.pole_radius)]] = True
+    return pole, standing
+
+
+def _bright_columns(
+    points: np.ndarray, counted: np.ndarray, bright: np.ndarray, c: StructureConfig
+) -> np.ndarray:
+    """Mask of the pole points among the `bright` ones: columns of bright points standing
+    alone, within the grass as above it, judged on the `counted` ones (below the rail band)."""
+    mask = np.zeros(len(points), bool)
+    counted = np.flatnonzero(counted)
     bright = np.flatnonzero(bright)
     if counted.size < c.min_column_points:
         return mask
@@ -204,31 +343,12 @@ def pole_mask(
         around = counted[near_counted.query_ball_point(axis, c.ring[1])]
         radial = np.linalg.norm(points[around, :2] - axis, axis=1)
         own = around[radial < c.pole_radius]
+        if not _thin_column(points, own, axis, c):
+            continue
         z = points[own, 2]
-        if own.size < c.min_column_points or np.ptp(z) < c.min_column_span:
-            continue
-        if np.sqrt(np.mean(np.sum((points[own, :2] - axis) ** 2, axis=1))) > c.max_column_width:
-            continue
         ring = radial > c.ring[0]
         ring &= (points[around, 2] >= z.min()) & (points[around, 2] <= z.max())
         if ring.sum() > c.max_ring_share * own.size:
             continue  # a bright wall or fence, not a post standing alone
         mask[bright[near_bright.query_ball_point(axis, c.pole_radius)]] = True
     return mask
-
-
-def rail_mask(
-    points: np.ndarray,
-    height: np.ndarray,
-    panel: np.ndarray,
-    pole: np.ndarray,
-    intensity: np.ndarray | None,
-    c: StructureConfig,
-) -> np.ndarray:
-    """Mask of the bright points in the rail band under the `panel` points that are no `pole`
-    points; none without intensity."""
-    if intensity is None or not panel.any():
-        return np.zeros(len(points), bool)
-    top = _underside(points, panel, c)
-    band = (points[:, 2] < top) & (points[:, 2] >= top - c.rail_band)
-    return band & ~panel & ~pole & (intensity >= c.bright) & (height > c.pole_floor)
