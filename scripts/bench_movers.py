@@ -24,6 +24,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from frontends.class_labels import simulator_labels  # noqa: E402
 from scripts.bench_run import accuracy  # noqa: E402
 from slam.config import load_config  # noqa: E402
+from slam.graph.solve import NESTED_SECONDS  # noqa: E402
 from slam.io.extrinsics import resolve_extrinsics  # noqa: E402
 from slam.io.open_source import open_source  # noqa: E402
 from slam.io.records import Record, Scan  # noqa: E402
@@ -77,7 +78,9 @@ def run(sim: Path, out: Path, remove_moving: bool) -> dict:
     write_tum(trajectory(result.stamps, result.poses, "slam"), out / "trajectory_tum.txt")
     error = accuracy(out, sim / "reference_tum.txt", "start")["global_error"]["mean"]
     scans = len(result.stamps)
-    per_scan = sum(v for k, v in result.seconds.items() if k != "read") / scans
+    per_scan = (
+        sum(v for k, v in result.seconds.items() if k != "read" and k not in NESTED_SECONDS) / scans
+    )
     return {
         "mean": error,
         "voxels": class_voxels(result, config.output.map_voxel_size, labelled.names),

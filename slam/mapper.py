@@ -1,13 +1,16 @@
 """The mapper: a stream of scans (and IMU, GNSS) in, an optimized trajectory and submaps out.
 
 One pass over the input registers every scan (after the pre-filters) and grows the submaps; the
-graph is built and solved at the end, as an offline mapper can afford.
+graph is built and solved at the end, as an offline mapper can afford. Given a `spill` folder, the
+closed submaps are kept there rather than in memory.
 """
 
 from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from functools import partial
+from pathlib import Path
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -19,7 +22,8 @@ from slam.config.input import IDENTITY_ROTATION
 from slam.gnss.dropout import GnssDropout
 from slam.gnss.lever_check import check_lever_arm
 from slam.graph.solve import FrontEnd, MapperResult, solve
-from slam.graph.submaps import SubmapBuilder
+from slam.graph.submap_spill import spill_submap
+from slam.graph.submaps import Submap, SubmapBuilder
 from slam.imu.preintegration import ImuTrack
 from slam.imu.setup_check import SetupCheck, check_setup
 from slam.imu.time_offset import apply_imu_time_offset
@@ -33,6 +37,7 @@ from slam.odometry.registration import Odometry, OdometryStep
 from slam.odometry.scan_usability import RangeSpan, too_few_scans
 
 FIRST_SCAN_REALIGNED_AFTER = 10  # scans: scan 0 is aligned again on the map they have built
+PACE_PARTS = 10  # the drive's scans in this many parts for the time per scan of each
 
 __all__ = ["Mapper", "MapperResult"]
 
@@ -53,17 +58,21 @@ class Mapper:
             "odometry": 0.0,
             "submaps": 0.0,
         }
+        self.pace: list[float] = []  # s per scan in each PACE_PARTS-th of the last pass
 
     def run(
         self,
         source: Source,
         progress: Callable[[int, int], None] | None = None,
         loop_progress: Callable[[int, int], None] | None = None,
+        spill: Path | None = None,
     ) -> MapperResult:
         """Map `source`; `progress(done, total)` follows the scans, `loop_progress` the loop
-        closure candidates verified after the first solve."""
-        front = self.front_end(source, progress, read_gnss=self.config.gnss.enabled)
+        closure candidates verified after the first solve; the closed submaps are written into
+        `spill` where it is given (it must outlive the result's use of them)."""
+        front = self.front_end(source, progress, self.config.gnss.enabled, spill)
         result = solve(front, self.config, self.dropout, loop_progress)
+        result.pace = self.pace
         if result.gnss is not None:
             lever = self.config.gnss.lever_arm or (0.0, 0.0, 0.0)
             result.lever = check_lever_arm(result.odometry, result.gnss.measurements, lever)
@@ -75,11 +84,13 @@ class Mapper:
         source: Source,
         progress: Callable[[int, int], None] | None = None,
         read_gnss: bool = True,
+        spill: Path | None = None,
     ) -> FrontEnd:
         """The streaming pass alone: filtered, registered scans, submaps and the raw GNSS and IMU,
         everything the back end needs and nothing that depends on the GNSS config (so a study can
         keep it and solve again for another GNSS scenario)."""
-        front = _FrontEndPass(self.config, self.seconds)
+        keep = None if spill is None else partial(spill_submap, folder=spill)
+        front = _FrontEndPass(self.config, self.seconds, keep)
         fixes: list[GnssFix] = []
         counts = {
             "scans": 0,
@@ -140,6 +151,7 @@ class Mapper:
         counts["late_records"] = source.stats.late
         counts["bad_time_scans"] = source.stats.bad_time_scans
         front_end = front.finish(fixes, counts)
+        self.pace = seconds_per_scan(front.clock, PACE_PARTS)
         t0 = time.perf_counter()
         front_end.setup = self._setup_check(front_end, first)
         self.seconds["setup_checks"] = time.perf_counter() - t0
@@ -182,11 +194,17 @@ class _FrontEndPass:
     """Registers scans in order (the IMU predicting each step where it covers it) and grows
     the submaps."""
 
-    def __init__(self, config: SlamConfig, seconds: dict[str, float]) -> None:
+    def __init__(
+        self,
+        config: SlamConfig,
+        seconds: dict[str, float],
+        keep: Callable[[Submap], Submap] | None = None,
+    ) -> None:
         self.config = config
         self.seconds = seconds
         self.odometry = Odometry(config.odometry, config.input.advanced.sweep_period)
-        self.submaps = SubmapBuilder(config.submaps.advanced)
+        self.submaps = SubmapBuilder(config.submaps.advanced, keep)
+        self.clock = [time.perf_counter()]  # when the pass began, then when each scan was done
         self.imu = ImuTrack()
         self.prediction = ImuMotionPrediction(self.imu, config)
         self.stamps: list[float] = []
@@ -233,6 +251,7 @@ class _FrontEndPass:
             self._release()
         self.seconds["odometry"] += t1 - t0
         self.seconds["submaps"] += time.perf_counter() - t1
+        self.clock.append(time.perf_counter())
 
     def _turning(self, stamp: float) -> Callable[[np.ndarray], np.ndarray] | None:
         """The gyro's rotations within the sweep, for deskewing, where the IMU covers it."""
@@ -261,6 +280,19 @@ class _FrontEndPass:
             np.array(self.stamps), np.stack(self.poses), self.hessians, self.submaps.finish(),
             fixes, self.gravity, self.imu if len(self.imu) else None, counts,
         )  # fmt: skip
+
+
+def seconds_per_scan(clock: list[float], parts: int) -> list[float]:
+    """The mean time per scan (reading, filtering and registering it) in each of `parts` equal
+    runs of the scans, from `clock` (the start, then the end of each scan): whether the pass
+    slows as the drive grows."""
+    if len(clock) < parts + 1:
+        return []
+    bounds = np.linspace(0, len(clock) - 1, parts + 1).round().astype(int)
+    times = np.asarray(clock)
+    return [
+        float((times[b] - times[a]) / (b - a)) for a, b in zip(bounds[:-1], bounds[1:], strict=True)
+    ]
 
 
 def _scan_total(source: Source) -> int:

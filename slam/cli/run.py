@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import tempfile
 import time
 from pathlib import Path
 from typing import Annotated, Any
@@ -96,9 +97,14 @@ def run(
     apply_meta_defaults(cfg, paths[0])
     mapper = Mapper(cfg, chain, dropout)
     inputs = [*paths, *([config] if config else []), *_input_files(filters, cfg.gnss.dropout)]
-    with output(out, "run", inputs, force) as staging:
+    with (
+        output(out, "run", inputs, force) as staging,
+        tempfile.TemporaryDirectory(prefix=".submaps-", dir=staging) as spill,
+    ):  # the submaps wait on disk until the map is written, then go
         with open_source(paths, cfg.input) as source, progress_bars() as bar:
-            result = mapper.run(source, bar("mapping"), bar("loop closures", "candidates"))
+            result = mapper.run(
+                source, bar("mapping"), bar("loop closures", "candidates"), Path(spill)
+            )
             fmt = source.format
         filters_used = chain.report() if chain is not None else []
         report = run_report(

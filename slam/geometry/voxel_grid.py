@@ -21,9 +21,12 @@ def voxel_downsample_stamped(
     voxel: float,
     intensity: np.ndarray | None,
     stamps: np.ndarray | None,
+    origin: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
     """As `voxel_downsample`, and per voxel the earliest of its points' `stamps` (when given):
-    the time the place was first seen, a time some scan was taken (a mean of two passes is not)."""
+    the time the place was first seen, a time some scan was taken (a mean of two passes is not).
+    `origin` (3,) places the grid (default: the cloud's minimum), so that the pieces of a cloud
+    downsampled apart fall on the grid of the whole; no point may lie below it."""
     if voxel <= 0:
         raise ValueError(f"voxel size must be positive, got {voxel}")
     points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
@@ -36,7 +39,11 @@ def voxel_downsample_stamped(
     if len(points) == 0:
         empty = np.zeros(0)
         return np.zeros((0, 3)), None if values is None else empty, None if times is None else empty
-    ijk = np.floor((points - points.min(axis=0)) / voxel).astype(np.int64)
+    corner = points.min(axis=0) if origin is None else np.asarray(origin, dtype=np.float64)
+    ijk = np.floor((points - corner) / voxel).astype(np.int64)
+    if ijk.min() < 0:
+        raise ValueError("points below the grid's origin")
+    ijk -= ijk.min(axis=0)  # the same voxels, keyed from this cloud's first
     span = ijk.max(axis=0) + 1
     if float(np.prod(span.astype(np.float64))) >= 2.0**63:
         raise ValueError(f"a {voxel} m grid over this cloud's extent has too many voxels to index")

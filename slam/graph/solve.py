@@ -33,6 +33,8 @@ from slam.loops.search import LoopSearch, search_loops
 from slam.odometry.degeneracy import Degeneracy, degeneracy_weighted_information
 from slam.odometry.registration import step_sigmas
 
+NESTED_SECONDS = ("solve", "closure_solve")  # timings within "graph" and "loops", not beside them
+
 
 @dataclass
 class FrontEnd:
@@ -70,6 +72,7 @@ class MapperResult:
     setup: SetupCheck | None = None
     gravity: GravityInGraph | None = None  # the tilt factors, where there is an IMU
     lever: LeverCheck | None = None  # the fixes' check of gnss.lever_arm, where GNSS was read
+    pace: list[float] = field(default_factory=list)  # s per scan in each tenth of the drive
 
     @property
     def origin(self) -> tuple[float, float, float] | None:
@@ -82,7 +85,9 @@ def solve(
     dropout: GnssDropout | None = None,
     loop_progress: Callable[[int, int], None] | None = None,
 ) -> MapperResult:
-    """Place, build and optimize the graph; `seconds` gets the time it took as "graph"."""
+    """Place, build and optimize the graph; `seconds` gets the time it took as "graph" (of it
+    the solve alone as "solve"), the loop search's as "loops" (of it the solve with the closures
+    as "closure_solve")."""
     t0 = time.perf_counter()
     lever = np.asarray(config.gnss.lever_arm or (0.0, 0.0, 0.0), dtype=np.float64)
     placed = level_transform(front.gravity) @ front.odometry
@@ -113,8 +118,9 @@ def solve(
     if frame == "enu":
         for m in selection.measurements:
             graph.add_gnss(m, lever, config.gnss)
+    t1 = time.perf_counter()
     solution = graph.optimize()
-    seconds = {"graph": time.perf_counter() - t0}
+    seconds = {"graph": time.perf_counter() - t0, "solve": time.perf_counter() - t1}
     loops = None
     if config.loops.enabled and len(front.submaps) >= 3:
         t0 = time.perf_counter()
@@ -135,7 +141,9 @@ def solve(
             place,
         )
         if loops.accepted:
+            t1 = time.perf_counter()
             solution = solve_with_closures(graph, solution, loops, config.loops.advanced)
+            seconds["closure_solve"] = time.perf_counter() - t1
         seconds["loops"] = time.perf_counter() - t0
     if selection is not None and frame != "enu" and selection.measurements:
         selection.reasons["unused: no heading from the fixes"] = selection.reasons.pop("used")

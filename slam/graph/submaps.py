@@ -5,11 +5,13 @@ Where `remove_moving` is on, the voxels are tested for being seen through (slam/
 every third scan tests those of the submap being built and of the one before it (which it still
 sees), and a new voxel is also tested by the last testing scans before it. A submap keeps the
 voxels that were not transient once the scans after it have moved on; what is held stays bounded
-(two submaps and a few range images), whatever the length of the drive."""
+(two submaps and a few range images), whatever the length of the drive. Where `keep` writes the closed
+submaps to disk (slam/graph/submap_spill.py), the whole stays bounded."""
 
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -67,10 +69,14 @@ class _Growing:
 
 
 class SubmapBuilder:
-    """Feed every registered scan with its odometry pose; closed submaps accumulate in `submaps`."""
+    """Feed every registered scan with its odometry pose; closed submaps accumulate in `submaps`,
+    each as `keep` returns it (e.g. written to disk) where it is given."""
 
-    def __init__(self, config: SubmapAdvanced) -> None:
+    def __init__(
+        self, config: SubmapAdvanced, keep: Callable[[Submap], Submap] | None = None
+    ) -> None:
         self.config = config
+        self.keep = keep
         self.submaps: list[Submap] = []
         self._current: _Growing | None = None
         self._previous: _Growing | None = None  # closed, still tested by the current's scans
@@ -108,7 +114,8 @@ class SubmapBuilder:
     def _close(self) -> None:
         """The previous submap is final; the current one becomes the previous."""
         if self._previous is not None:
-            self.submaps.append(self._previous.closed(self.config.remove_moving))
+            closed = self._previous.closed(self.config.remove_moving)
+            self.submaps.append(closed if self.keep is None else self.keep(closed))
         self._previous, self._current = self._current, None
 
     def finish(self) -> list[Submap]:

@@ -1,6 +1,7 @@
 """Everything `slam run` writes, each file atomically, run.json last (its presence says the run
 finished): trajectories (TUM), the map (PLY + JSON + top-down picture), the graph (g2o), the
-effective config, the run report and, with `output.export`, the GIS files in export/."""
+effective config, the run report and, with `output.export`, the GIS files in export/. The map is
+written and drawn in pieces (slam/outputs/map_stream.py), never held whole."""
 
 from __future__ import annotations
 
@@ -15,7 +16,6 @@ from slam.config import SlamConfig, write_config
 from slam.export.exporter import ExportOptions, export_map
 from slam.export.run_map import RunMap
 from slam.geometry.trajectory import Trajectory
-from slam.geometry.voxel_grid import voxel_downsample_stamped
 from slam.io.json_report import write_json
 from slam.io.trajectory_files import write_tum
 from slam.loops.factor import closure_information
@@ -23,34 +23,15 @@ from slam.mapper import MapperResult
 from slam.outputs.degeneracy_plot import render_degeneracy
 from slam.outputs.gnss_used import GNSS_USED, write_gnss_used
 from slam.outputs.map_json import write_map_json
-from slam.outputs.ply import write_map_ply
-from slam.outputs.topdown import render_topdown
+from slam.outputs.map_stream import write_map_stream
+from slam.outputs.ply import read_map_ply_chunks
+from slam.outputs.topdown import render_topdown_chunks
+
+CHUNK = 1_000_000  # map points drawn at a time
 
 
 def trajectory(stamps: np.ndarray, poses: np.ndarray, name: str) -> Trajectory:
     return Trajectory(stamps, poses[:, :3, 3], Rotation.from_matrix(poses[:, :3, :3]), None, name)
-
-
-def assemble_map(
-    result: MapperResult, voxel: float
-) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
-    """Every submap placed by its optimized anchor, downsampled once more as a whole; per point
-    its intensity and the stamp of the scan that first saw it (None where a submap lacks them)."""
-    parts = [s.in_frame(result.poses[s.anchor]) for s in result.submaps]
-    if not parts:
-        return np.zeros((0, 3)), None, None
-    points = np.concatenate(parts)
-    with_intensity = all(s.intensity is not None for s in result.submaps)
-    intensity = np.concatenate([s.intensity for s in result.submaps]) if with_intensity else None
-    with_nodes = all(s.node is not None for s in result.submaps)
-    stamps = (
-        np.asarray(result.stamps, dtype=np.float64)[
-            np.concatenate([s.node for s in result.submaps])
-        ]
-        if with_nodes
-        else None
-    )
-    return voxel_downsample_stamped(points, voxel, intensity, stamps)
 
 
 def closure_links(result: MapperResult) -> dict[str, np.ndarray]:
@@ -67,9 +48,8 @@ def closure_links(result: MapperResult) -> dict[str, np.ndarray]:
 
 def write_outputs(
     result: MapperResult, config: SlamConfig, out: Path, report: dict[str, Any]
-) -> np.ndarray:
-    """Write the run's files into `out`; the seconds spent per output go into run.json. Returns
-    the map's points (map frame)."""
+) -> None:
+    """Write the run's files into `out`; the seconds spent per output go into run.json."""
     out.mkdir(parents=True, exist_ok=True)
     seconds: dict[str, float] = {}
     t0 = time.perf_counter()
@@ -85,14 +65,20 @@ def write_outputs(
         write_gnss_used(out / GNSS_USED, result.gnss.measurements if result.frame == "enu" else [])
     seconds["trajectories"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    points, intensity, stamps = assemble_map(result, config.output.map_voxel_size)
-    write_map_ply(out / "map.ply", points, intensity, stamps)
+    extent = write_map_stream(
+        out / "map.ply",
+        result.submaps,
+        result.poses,
+        result.stamps,
+        config.output.map_voxel_size,
+        scratch=out,
+    )
     write_map_json(
         out / "map.json",
         frame=result.frame,
         origin=result.origin,
         voxel_size=config.output.map_voxel_size,
-        points=points,
+        points=extent,
         extra={"submaps": len(result.submaps), "trajectory": "trajectory_tum.txt"},
     )
     seconds["map"] = time.perf_counter() - t0
@@ -106,10 +92,9 @@ def write_outputs(
         seconds["export"] = time.perf_counter() - t0
     if config.output.plots:
         t0 = time.perf_counter()
-        render_topdown(
+        render_topdown_chunks(
             out / "map_topdown.png",
-            points,
-            intensity,
+            lambda: ((p, i) for p, i, _ in read_map_ply_chunks(out / "map.ply", CHUNK)),
             result.poses[:, :2, 3],
             title=f"Map from above ({result.frame} frame, optimized trajectory)",
             cell=config.output.advanced.topdown_cell,
@@ -132,4 +117,3 @@ def write_outputs(
         **{f"write_{k}": v for k, v in seconds.items()},
     }
     write_json(out / "run.json", report)
-    return points

@@ -63,6 +63,7 @@ def run_report(
         "gravity": result.gravity.summary(result.solution) if result.gravity is not None else None,
         "setup_checks": _setup_checks(result),
         "seconds": {**result.seconds, "wall_before_outputs": wall},
+        "seconds_per_scan_by_tenth": result.pace,
         "data_seconds": duration,
         "real_time_factor": wall / duration if duration > 0 else None,
         "scans_per_second": result.counts["nodes"] / wall if wall > 0 else None,

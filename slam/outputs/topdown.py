@@ -1,8 +1,10 @@
 """`map_topdown.png`, the thesis' Fig. 4.1: the map's intensity from above with the trajectory over
-it, the picture that shows whether rows come out straight and parallel and passes line up."""
+it, the picture that shows whether rows come out straight and parallel and passes line up. The map
+may come in chunks, read more than once, so that a map larger than memory is drawn."""
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterable
 from pathlib import Path
 
 import numpy as np
@@ -14,6 +16,10 @@ from slam.outputs.ground_grid import GroundGrid
 MAX_CELLS = 2048
 # The grid spans the points' range without its farthest strays, which would otherwise set its size.
 STRAYS = 1e-4
+# The range is found on a histogram of this many bins per axis: within 1/BINS of the extent.
+BINS = 1 << 16
+
+Chunks = Callable[[], Iterable[tuple[np.ndarray, np.ndarray | None]]]  # (points, intensity)
 
 
 def render_topdown(
@@ -32,15 +38,40 @@ def render_topdown(
     and the optional `extra_tracks` (name to (K, 2), e.g. "reference", "odometry") over it, and
     `links` (name to (K, 2, 2) segments: "loop closure", "rejected closure")."""
     points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    render_topdown_chunks(
+        path,
+        lambda: [(points, intensity)],
+        trajectory_xy,
+        title=title,
+        cell=cell,
+        extra_tracks=extra_tracks,
+        links=links,
+    )
+
+
+def render_topdown_chunks(
+    path: Path,
+    chunks: Chunks,
+    trajectory_xy: np.ndarray,
+    *,
+    title: str,
+    cell: float = 0.1,
+    extra_tracks: dict[str, np.ndarray] | None = None,
+    links: dict[str, np.ndarray] | None = None,
+) -> None:
+    """As `render_topdown`, the map's (points, intensity) given by `chunks()`, which is called
+    three times (the extent, the bulk without strays, the cells)."""
     trajectory_xy = np.asarray(trajectory_xy, dtype=np.float64).reshape(-1, 2)
-    xy = points[:, :2]
-    if len(xy):
-        lo, hi = np.quantile(xy, [STRAYS / 2, 1 - STRAYS / 2], axis=0)
-    else:
+    found = _bulk_range(chunks)
+    if found is None:
         lo = hi = trajectory_xy.min(axis=0) if len(trajectory_xy) else np.zeros(2)
+    else:
+        lo, hi = found
     cell = max(cell, float((hi - lo).max()) / MAX_CELLS)
     grid = GroundGrid((lo[0], hi[0] + cell), (lo[1], hi[1] + cell), cell)
-    grid.add(xy, points[:, 2] if intensity is None else intensity)
+    for points, intensity in chunks():
+        points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        grid.add(points[:, :2], points[:, 2] if intensity is None else intensity)
     grid.save_picture(
         path,
         trajectory_xy,
@@ -49,3 +80,28 @@ def render_topdown(
         extra_tracks=extra_tracks,
         links=links,
     )
+
+
+def _bulk_range(chunks: Chunks) -> tuple[np.ndarray, np.ndarray] | None:
+    """The x, y range of the points without the farthest STRAYS of them (half each side), to a
+    BINS-th of the extent; None without points."""
+    count, lower, upper = 0, np.full(2, np.inf), np.full(2, -np.inf)
+    for points, _ in chunks():
+        xy = np.asarray(points, dtype=np.float64).reshape(-1, 3)[:, :2]
+        count += len(xy)
+        if len(xy):
+            lower, upper = np.minimum(lower, xy.min(axis=0)), np.maximum(upper, xy.max(axis=0))
+    if count == 0:
+        return None
+    width = np.maximum(upper - lower, 1e-9) / BINS
+    histogram = np.zeros((2, BINS), np.int64)
+    for points, _ in chunks():
+        xy = np.asarray(points, dtype=np.float64).reshape(-1, 3)[:, :2]
+        bins = np.clip(((xy - lower) / width).astype(np.int64), 0, BINS - 1)
+        for d in range(2):
+            histogram[d] += np.bincount(bins[:, d], minlength=BINS)
+    cumulative = np.cumsum(histogram, axis=1)
+    rank = STRAYS / 2 * (count - 1)
+    first = np.array([np.searchsorted(c, rank, side="right") for c in cumulative])
+    last = np.array([np.searchsorted(c, count - 1 - rank, side="right") for c in cumulative])
+    return lower + first * width, np.minimum(lower + (last + 1) * width, upper)

@@ -25,6 +25,7 @@ from slam.io.extrinsics import Extrinsics, resolve_extrinsics
 from slam.io.open_source import open_source
 from slam.io.trajectory_files import read_trajectory, write_tum
 from slam.mapper import Mapper
+from slam.outputs.ply import read_map_ply
 from slam.outputs.run_outputs import write_outputs
 from slam.outputs.run_report import run_report
 from slam.sim.config import SimConfig, sim_config
@@ -146,11 +147,11 @@ def run_cell(
         "front_end_cached": front.cached,
     }
     with atomic_path(cells_dir / cell.id) as tmp:
-        points = write_outputs(result, config, tmp, report)
+        write_outputs(result, config, tmp, report)
         evaluation = _evaluate(tmp, result, bag, config, spec.align)
         summary = evaluation.summary()
         (tmp / "metrics.json").write_text(json.dumps(summary, indent=2))
-        _write_picture_data(tmp, evaluation, points)
+        _write_picture_data(tmp, evaluation, read_map_ply(tmp / "map.ply")[0])
         row = {
             **cell.row("ok"),
             "mean_m": summary["global_error"]["mean"],
