@@ -84,26 +84,45 @@ class PoseGraph:
         """Take a solution as the initial values of the next solve (after adding factors)."""
         self.initial = solution.values
 
-    def relative_covariance(self, solution: Solution) -> Callable[[int, int], np.ndarray]:
+    def relative_covariance(
+        self, solution: Solution, nodes: Sequence[int] = ()
+    ) -> Callable[[int, int], np.ndarray]:
         """Covariance (6x6, GTSAM's tangent of X(i)^-1 X(j)) of node j relative to node i, from
         the joint marginals of the pose factors at the solution: what the scans and fixes say
         about how far apart two nodes are. The IMU's factors are left out (it would only
         tighten the bound, and its velocity and bias blocks make the system too ill-conditioned
-        to factor for marginals)."""
+        to factor for marginals).
+
+        The joint marginal of `nodes` (those the pairs will join, e.g. the submaps' anchors) is
+        computed once, at the first call: a pair's own joint costs a pass along the graph, so
+        asking every pair of an hour's submaps alone would take longer than the drive."""
         values = gtsam.Values()
         for i, pose in enumerate(solution.poses):
             values.insert(X(i), gtsam.Pose3(pose))
+        known = set(nodes)
         marginals: list[gtsam.Marginals] = []  # factored at the first call: often none comes
+        joints: list[gtsam.JointMarginal] = []
 
-        def covariance(i: int, j: int) -> np.ndarray:
+        def joint_of(i: int, j: int) -> np.ndarray:
             if not marginals:
                 poses_only = gtsam.NonlinearFactorGraph()
                 for _, factor in self.factors:
                     if all(chr(gtsam.Symbol(key).chr()) == "x" for key in factor.keys()):
                         poses_only.add(factor)
                 marginals.append(gtsam.Marginals(poses_only, values))
+                if known:
+                    keys = gtsam.KeyVector([X(k) for k in sorted(known)])
+                    joints.append(marginals[0].jointMarginalCovariance(keys))
+            if joints and i in known and j in known:
+                at = joints[0].at
+                return np.block(
+                    [[at(X(i), X(i)), at(X(i), X(j))], [at(X(j), X(i)), at(X(j), X(j))]]
+                )
             keys = gtsam.KeyVector([X(i), X(j)])
-            joint = marginals[0].jointMarginalCovariance(keys).fullMatrix()
+            return marginals[0].jointMarginalCovariance(keys).fullMatrix()
+
+        def covariance(i: int, j: int) -> np.ndarray:
+            joint = joint_of(i, j)
             pi, pj = values.atPose3(X(i)), values.atPose3(X(j))
             jac = np.hstack([-adjoint(pi.between(pj).inverse().matrix()), np.eye(6)])
             return jac @ joint @ jac.T

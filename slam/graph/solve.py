@@ -134,7 +134,7 @@ def solve(
             solution.poses,
             travelled(solution.poses),
             front.stamps,
-            graph.relative_covariance(solution),
+            graph.relative_covariance(solution, [s.anchor for s in front.submaps]),
             config.loops.advanced,
             config.odometry.advanced,
             loop_progress,

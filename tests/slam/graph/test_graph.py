@@ -170,3 +170,19 @@ def test_g2o_holds_nodes_odometry_and_closure_edges(tmp_path) -> None:
     assert list(edge.keys()) == [0, last]  # g2o's plain integer ids
     assert np.allclose(edge.measured().matrix(), closure[2], atol=1e-6)
     assert edge.noiseModel().R()[5, 5] ** 2 == pytest.approx(25.0)
+
+
+def test_relative_covariance_of_known_nodes_is_each_pairs_own() -> None:
+    """The nodes named up front get their covariances from one joint marginal of them all; each
+    pair's agrees with that pair's own joint marginal, also for a pair outside the named nodes."""
+    truth = square()
+    graph = build(drifting_odometry(truth, yaw_bias=0.01))
+    graph.add_gnss(fix(20, truth[20, :3, 3]), np.zeros(3), GnssConfig())
+    solution = graph.optimize()
+    anchors = [0, 7, 15, 22, 31]
+    batch = graph.relative_covariance(solution, anchors)
+    single = graph.relative_covariance(solution)
+    for i, j in [(0, 22), (7, 31), (15, 7), (22, 22), (3, 31)]:
+        expected = single(i, j) if i != j else np.zeros((6, 6))
+        np.testing.assert_allclose(batch(i, j), expected, rtol=1e-8, atol=1e-12)
+    assert np.linalg.eigvalsh(batch(7, 31)[3:, 3:]).max() > 1e-3  # loose: a real spread
