@@ -42,7 +42,7 @@ CASES = {  # name: (slam run flags, given the simulation's folder; trajectory al
 }
 GOALS = {
     "memory": 1.3,  # peak RSS of the longest drive over the shortest's
-    "pace": 1.2,  # time per scan in the last tenth of the longest drive over its first tenth's
+    "pace": 1.2,  # CPU time per scan in the last tenth of the longest drive over the first's
     "back end": 0.10,  # loop search and final solve, fraction of the longest drive's wall time
     "no GNSS": 0.30,  # m, mean error at the longest drive
     "GNSS at row ends": 0.03,  # m
@@ -57,6 +57,8 @@ class Measured:
     wall: float  # s, the whole `slam run`
     first: float  # s per scan in the first tenth of the drive
     last: float  # and in the last tenth
+    cpu_first: float  # CPU s per scan (every thread's) in the first tenth: what the
+    cpu_last: float  # machine's other work does not change; and in the last tenth
     peak_mb: float  # peak RSS of the process tree
     loop_search: float  # s
     final_solve: float  # s: the solve with the closures, or the only solve without any
@@ -136,14 +138,17 @@ def measure(sim: Path, run: Path, minutes: float, case: str) -> Measured:
     wall, peak = run_sampled(command)
     report = json.loads((run / "run.json").read_text())
     seconds, pace = report["seconds"], report["seconds_per_scan_by_tenth"]
+    wall_pace, cpu_pace = pace["wall"], pace["cpu"]
     closure_solve = seconds.get("closure_solve")
     return Measured(
         minutes,
         case,
         report["counts"]["nodes"],
         wall,
-        pace[0],
-        pace[-1],
+        wall_pace[0],
+        wall_pace[-1],
+        cpu_pace[0],
+        cpu_pace[-1],
         peak,
         seconds.get("loops", 0.0) - (closure_solve or 0.0),
         seconds["solve"] if closure_solve is None else closure_solve,
@@ -155,13 +160,13 @@ def measure(sim: Path, run: Path, minutes: float, case: str) -> Measured:
 def print_table(rows: list[Measured]) -> None:
     print(
         f"{'min':>5s} {'case':17s} {'scans':>6s} {'wall s':>7s} {'s/scan 1st':>10s} "
-        f"{'s/scan last':>11s} {'peak MB':>8s} {'loops s':>8s} {'solve s':>8s} "
+        f"{'s/scan last':>11s} {'cpu 1st':>7s} {'cpu last':>8s} {'peak MB':>8s} {'loops s':>8s} {'solve s':>8s} "
         f"{'map points':>11s} {'mean m':>7s}"
     )
     for r in rows:
         print(
             f"{r.minutes:5g} {r.case:17s} {r.scans:6d} {r.wall:7.0f} {r.first:10.3f} "
-            f"{r.last:11.3f} {r.peak_mb:8.0f} {r.loop_search:8.2f} {r.final_solve:8.2f} "
+            f"{r.last:11.3f} {r.cpu_first:7.3f} {r.cpu_last:8.3f} {r.peak_mb:8.0f} {r.loop_search:8.2f} {r.final_solve:8.2f} "
             f"{r.points:11d} {r.mean:7.3f}"
         )
 
@@ -182,7 +187,9 @@ def print_goals(rows: list[Measured]) -> None:
                 "peak RSS, longest over shortest", long.peak_mb / short.peak_mb, GOALS["memory"]
             )
         )
-        print(verdict("s/scan, last tenth over first", long.last / long.first, GOALS["pace"]))
+        pace = long.cpu_last / long.cpu_first
+        print(verdict("CPU s/scan, last tenth over first", pace, GOALS["pace"]))
+        print(f"  {'(wall s/scan, last tenth over first)':44s} {long.last / long.first:7.3f}")
         share = (long.loop_search + long.final_solve) / long.wall
         print(verdict("loop search + final solve, share of wall", share, GOALS["back end"]))
         print(verdict("mean error (m)", long.mean, GOALS[case]))

@@ -58,7 +58,9 @@ class Mapper:
             "odometry": 0.0,
             "submaps": 0.0,
         }
-        self.pace: list[float] = []  # s per scan in each PACE_PARTS-th of the last pass
+        # s per scan in each PACE_PARTS-th of the last pass: "wall" clock, and "cpu" (every
+        # thread's), which the machine's other work leaves as it is
+        self.pace: dict[str, list[float]] = {}
 
     def run(
         self,
@@ -151,7 +153,10 @@ class Mapper:
         counts["late_records"] = source.stats.late
         counts["bad_time_scans"] = source.stats.bad_time_scans
         front_end = front.finish(fixes, counts)
-        self.pace = seconds_per_scan(front.clock, PACE_PARTS)
+        self.pace = {
+            "wall": seconds_per_scan(front.clock, PACE_PARTS),
+            "cpu": seconds_per_scan(front.cpu, PACE_PARTS),
+        }
         t0 = time.perf_counter()
         front_end.setup = self._setup_check(front_end, first)
         self.seconds["setup_checks"] = time.perf_counter() - t0
@@ -205,6 +210,7 @@ class _FrontEndPass:
         self.odometry = Odometry(config.odometry, config.input.advanced.sweep_period)
         self.submaps = SubmapBuilder(config.submaps.advanced, keep)
         self.clock = [time.perf_counter()]  # when the pass began, then when each scan was done
+        self.cpu = [time.process_time()]  # the same in the process's CPU time
         self.imu = ImuTrack()
         self.prediction = ImuMotionPrediction(self.imu, config)
         self.stamps: list[float] = []
@@ -252,6 +258,7 @@ class _FrontEndPass:
         self.seconds["odometry"] += t1 - t0
         self.seconds["submaps"] += time.perf_counter() - t1
         self.clock.append(time.perf_counter())
+        self.cpu.append(time.process_time())
 
     def _turning(self, stamp: float) -> Callable[[np.ndarray], np.ndarray] | None:
         """The gyro's rotations within the sweep, for deskewing, where the IMU covers it."""

@@ -72,7 +72,7 @@ class MapperResult:
     setup: SetupCheck | None = None
     gravity: GravityInGraph | None = None  # the tilt factors, where there is an IMU
     lever: LeverCheck | None = None  # the fixes' check of gnss.lever_arm, where GNSS was read
-    pace: list[float] = field(default_factory=list)  # s per scan in each tenth of the drive
+    pace: dict[str, list[float]] = field(default_factory=dict)  # s/scan per tenth: wall, cpu
 
     @property
     def origin(self) -> tuple[float, float, float] | None:

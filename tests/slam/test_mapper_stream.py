@@ -10,7 +10,7 @@ import numpy as np
 from slam.config import SlamConfig
 from slam.io.records import Scan
 from slam.io.source import StreamStats, TopicInfo
-from slam.mapper import Mapper
+from slam.mapper import Mapper, seconds_per_scan
 from tests.slam.odometry.test_gaussian_map import box_scene
 
 
@@ -63,3 +63,9 @@ def test_a_scan_with_nothing_in_range_keeps_the_motion() -> None:
     positions = np.array([pose[:3, 3] for pose in result.poses])
     expected = np.array([[0.1 * i, 0.0, 0.0] for i in range(10)])
     np.testing.assert_allclose(positions, expected, atol=0.005)
+
+
+def test_seconds_per_scan_in_equal_runs_of_the_scans() -> None:
+    clock = np.r_[0.0, np.cumsum([1.0] * 10 + [2.0] * 10)].tolist()  # the start, then each scan
+    assert seconds_per_scan(clock, 2) == [1.0, 2.0]
+    assert seconds_per_scan(clock[:2], 10) == []  # fewer scans than parts: nothing to tell

@@ -57,6 +57,9 @@ def test_run_writes_every_output_in_readable_formats(run_no_gnss: Path) -> None:
     config = yaml.safe_load((run_no_gnss / "config.yaml").read_text())
     assert config["gnss"]["enabled"] is False and "odometry" in config
     assert report["seconds"]["odometry"] > 0 and report["real_time_factor"] > 0
+    for clock in ("wall", "cpu"):
+        pace = report["seconds_per_scan_by_tenth"][clock]
+        assert len(pace) == 10 and min(pace) > 0
 
 
 def test_run_reports_degeneracy_and_loops(run_no_gnss: Path) -> None:
