@@ -5,8 +5,8 @@ Where `remove_moving` is on, the voxels are tested for being seen through (slam/
 every third scan tests those of the submap being built and of the one before it (which it still
 sees), and a new voxel is also tested by the last testing scans before it. A submap keeps the
 voxels that were not transient once the scans after it have moved on; what is held stays bounded
-(two submaps and a few range images), whatever the length of the drive. Where `keep` writes the closed
-submaps to disk (slam/graph/submap_spill.py), the whole stays bounded."""
+(two submaps and a few range images), whatever the length of the drive. Where `keep` writes the
+closed submaps to disk (slam/graph/submap_spill.py), the whole stays bounded."""
 
 from __future__ import annotations
 
