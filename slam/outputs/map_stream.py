@@ -70,10 +70,11 @@ def write_map_stream(
     counts: dict[tuple[int, int], int] = {}
     origin = np.full(3, np.inf)
     for chunk in placed:
-        origin = np.minimum(origin, xyz(chunk).min(axis=0, initial=np.inf))
-        keys, n = np.unique(tiling.keys(xyz(chunk)), axis=0, return_counts=True)
-        for key, k in zip(keys, n, strict=True):
-            counts[(int(key[0]), int(key[1]))] = counts.get((int(key[0]), int(key[1])), 0) + int(k)
+        points = xyz(chunk)
+        origin = np.minimum(origin, points.min(axis=0, initial=np.inf))
+        keys, n = np.unique(tiling.keys(points), axis=0, return_counts=True)
+        for key, k in zip(map(tuple, keys.tolist()), n.tolist(), strict=True):
+            counts[key] = counts.get(key, 0) + k
     extent = MapExtent()
     with tempfile.TemporaryDirectory(prefix=".map-", dir=scratch) as folder:
         store = TileStore(Path(folder) / "tiles.bin", tiling, counts)
@@ -83,9 +84,9 @@ def write_map_stream(
             vertices = Path(folder) / "vertices.bin"
             with open(vertices, "wb") as f:
                 for key in store.keys:
-                    tile = _tile_voxels(store, key, origin, voxel, dtype)
-                    extent.add(tile["centroids"])
-                    tile["vertices"].tofile(f)
+                    centroids, tile = _tile_voxels(store, key, origin, voxel, dtype)
+                    extent.add(centroids)
+                    tile.tofile(f)
         finally:
             store.close()
         write_map_ply_chunks(path, extent.count, dtype, _read(vertices, dtype, extent.count))
@@ -94,7 +95,7 @@ def write_map_stream(
 
 def _tile_voxels(
     store: TileStore, key: tuple[int, int], origin: np.ndarray, voxel: float, dtype: np.dtype
-) -> dict[str, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray]:
     """The voxels whose lower corner lies in tile `key`: their centroids (float64) and their
     vertices as map.ply records them."""
     context, _ = store.with_margin(key)
@@ -117,7 +118,7 @@ def _tile_voxels(
         vertices["intensity"] = intensity
     if has_time:
         vertices["time"] = time
-    return {"centroids": centroids, "vertices": vertices}
+    return centroids, vertices
 
 
 def _read(path: Path, dtype: np.dtype, count: int) -> Iterator[np.ndarray]:
