@@ -19,7 +19,7 @@ class GnssAdvanced(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     correlation_time: float = Field(
-        default=1.0,
+        default=10.0,
         ge=0,
         description="s: fixes closer than this share their error; their variance is inflated so "
         "that together they weigh as one",

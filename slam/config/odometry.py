@@ -65,12 +65,12 @@ class OdometryAdvanced(BaseModel):
         default=0.0025, gt=0, description="rad: idem, for the rotation"
     )
     motion_prior_lateral: float | None = Field(
-        default=0.001,
+        default=0.0005,
         gt=0,
         description="m: idem, sideways and up, where the vehicle is held to its wheels "
         "(nonholonomic); never looser than motion_prior_translation; null = that. Swaying "
         "vegetation pulls a scan sideways by millimetres a step while a mower's wheels do not "
-        "slip: 0.001 halves the per-second error there",
+        "slip: 0.0005 halves the per-second error there",
     )
     jump_sigmas: float = Field(
         default=40.0,
