@@ -22,7 +22,7 @@ class GnssAdvanced(BaseModel):
         default=10.0,
         ge=0,
         description="s: fixes closer than this share their error; their variance is inflated so "
-        "that together they weigh as one",
+        "that together they weigh as one (an RTK receiver's error wanders over seconds)",
     )
     speed_sigmas: float = Field(
         default=SPEED_SIGMAS,

@@ -70,7 +70,7 @@ class OdometryAdvanced(BaseModel):
         description="m: idem, sideways and up, where the vehicle is held to its wheels "
         "(nonholonomic); never looser than motion_prior_translation; null = that. Swaying "
         "vegetation pulls a scan sideways by millimetres a step while a mower's wheels do not "
-        "slip: 0.0005 halves the per-second error there",
+        "slip",
     )
     jump_sigmas: float = Field(
         default=40.0,
