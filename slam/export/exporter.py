@@ -29,6 +29,7 @@ from slam.export.run_map import RunMap
 from slam.export.segment import SegmentConfig, segment_tile
 from slam.export.terrain import GroundBand, LowGrid
 from slam.export.tile_store import TileStore, records, xyz
+from slam.export.tiles import tile_counts
 from slam.io.atomic import atomic_path
 from slam.outputs.ply import map_ply_count, read_map_ply_chunks
 
@@ -72,9 +73,8 @@ def _survey(source: RunMap, options: ExportOptions, update: Progress) -> _Survey
     first_time = np.inf
     for n, (points, intensity, time) in enumerate(read_map_ply_chunks(source.ply, options.chunk)):
         lower, upper = np.minimum(lower, points.min(axis=0)), np.maximum(upper, points.max(axis=0))
-        keys, counts = np.unique(options.segment.tiling.keys(points), axis=0, return_counts=True)
-        for k, c in zip(keys, counts, strict=True):
-            tiles[(int(k[0]), int(k[1]))] = tiles.get((int(k[0]), int(k[1])), 0) + int(c)
+        for key, k in tile_counts(options.segment.tiling.keys(points)).items():
+            tiles[key] = tiles.get(key, 0) + k
         has_intensity &= intensity is not None
         has_time &= time is not None
         if time is not None and time.size:

@@ -39,6 +39,20 @@ class Tiling:
         return np.all((xy >= lower - self.margin) & (xy < upper + self.margin), axis=1)
 
 
+def tile_counts(keys: np.ndarray) -> dict[tuple[int, int], int]:
+    """Points per tile, from their (N, 2) tile keys (as `Tiling.keys` gives them), each key
+    flattened to one integer: sorting rows is slow."""
+    if len(keys) == 0:
+        return {}
+    lower = keys.min(axis=0)
+    span = int(keys[:, 1].max() - lower[1]) + 1
+    flat, n = np.unique(
+        (keys[:, 0] - lower[0]) * span + (keys[:, 1] - lower[1]), return_counts=True
+    )
+    i, j = flat // span + lower[0], flat % span + lower[1]
+    return dict(zip(zip(i.tolist(), j.tolist(), strict=True), n.tolist(), strict=True))
+
+
 def group_by_tile(keys: np.ndarray) -> dict[tuple[int, int], np.ndarray]:
     """Indices of the points of each tile (keys as `Tiling.keys` gives them)."""
     if len(keys) == 0:

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from slam.export.tile_store import TileStore, records, xyz
-from slam.export.tiles import Tiling
+from slam.export.tiles import Tiling, tile_counts
 from slam.geometry.voxel_grid import voxel_downsample_stamped
 from slam.graph.submaps import Submap
 from slam.outputs.map_json import MapExtent
@@ -72,7 +72,7 @@ def write_map_stream(
     for chunk in placed:
         points = xyz(chunk)
         origin = np.minimum(origin, points.min(axis=0, initial=np.inf))
-        for key, k in _tile_counts(tiling.keys(points)).items():
+        for key, k in tile_counts(tiling.keys(points)).items():
             counts[key] = counts.get(key, 0) + k
     extent = MapExtent()
     with tempfile.TemporaryDirectory(prefix=".map-", dir=scratch) as folder:
@@ -90,19 +90,6 @@ def write_map_stream(
             store.close()
         write_map_ply_chunks(path, extent.count, dtype, _read(vertices, dtype, extent.count))
     return extent
-
-
-def _tile_counts(keys: np.ndarray) -> dict[tuple[int, int], int]:
-    """Points per tile, from their (N, 2) tile keys (one integer per key: sorting rows is slow)."""
-    if len(keys) == 0:
-        return {}
-    lower = keys.min(axis=0)
-    span = int(keys[:, 1].max() - lower[1]) + 1
-    flat, n = np.unique(
-        (keys[:, 0] - lower[0]) * span + (keys[:, 1] - lower[1]), return_counts=True
-    )
-    i, j = flat // span + lower[0], flat % span + lower[1]
-    return dict(zip(zip(i.tolist(), j.tolist(), strict=True), n.tolist(), strict=True))
 
 
 def _tile_voxels(
