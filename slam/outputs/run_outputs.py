@@ -25,7 +25,7 @@ from slam.outputs.gnss_used import GNSS_USED, write_gnss_used
 from slam.outputs.map_json import write_map_json
 from slam.outputs.map_stream import write_map_stream
 from slam.outputs.ply import read_map_ply_chunks
-from slam.outputs.topdown import render_topdown_chunks
+from slam.outputs.topdown import render_topdown
 
 CHUNK = 1_000_000  # map points drawn at a time
 
@@ -92,7 +92,7 @@ def write_outputs(
         seconds["export"] = time.perf_counter() - t0
     if config.output.plots:
         t0 = time.perf_counter()
-        render_topdown_chunks(
+        render_topdown(
             out / "map_topdown.png",
             lambda: ((p, i) for p, i, _ in read_map_ply_chunks(out / "map.ply", CHUNK)),
             result.poses[:, :2, 3],

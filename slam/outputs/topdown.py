@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from slam.outputs.ground_grid import GroundGrid
+from slam.outputs.map_json import MapExtent
 
 # Cells per side at most: about 1.5 times the picture's pixels (12 in at 110 dpi); finer cells would
 # not show, and would cost memory on a large park.
@@ -24,33 +25,6 @@ Chunks = Callable[[], Iterable[tuple[np.ndarray, np.ndarray | None]]]  # (points
 
 def render_topdown(
     path: Path,
-    points: np.ndarray,
-    intensity: np.ndarray | None,
-    trajectory_xy: np.ndarray,
-    *,
-    title: str,
-    cell: float = 0.1,
-    extra_tracks: dict[str, np.ndarray] | None = None,
-    links: dict[str, np.ndarray] | None = None,
-) -> None:
-    """Write the picture of `points` (N, 3, local frame) with mean `intensity` per `cell` (m,
-    enlarged on a large map), or mean height where there is no intensity; `trajectory_xy` (M, 2)
-    and the optional `extra_tracks` (name to (K, 2), e.g. "reference", "odometry") over it, and
-    `links` (name to (K, 2, 2) segments: "loop closure", "rejected closure")."""
-    points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-    render_topdown_chunks(
-        path,
-        lambda: [(points, intensity)],
-        trajectory_xy,
-        title=title,
-        cell=cell,
-        extra_tracks=extra_tracks,
-        links=links,
-    )
-
-
-def render_topdown_chunks(
-    path: Path,
     chunks: Chunks,
     trajectory_xy: np.ndarray,
     *,
@@ -59,8 +33,12 @@ def render_topdown_chunks(
     extra_tracks: dict[str, np.ndarray] | None = None,
     links: dict[str, np.ndarray] | None = None,
 ) -> None:
-    """As `render_topdown`, the map's (points, intensity) given by `chunks()`, which is called
-    three times (the extent, the bulk without strays, the cells)."""
+    """Write the picture of the map given by `chunks()` (an iterable of (points (N, 3, local
+    frame), intensity or None), called three times: the extent, the bulk without strays, the
+    cells) with mean intensity per `cell` (m, enlarged on a large map), or mean height where
+    there is no intensity; `trajectory_xy` (M, 2) and the optional `extra_tracks` (name to
+    (K, 2), e.g. "reference", "odometry") over it, and `links` (name to (K, 2, 2) segments:
+    "loop closure", "rejected closure")."""
     trajectory_xy = np.asarray(trajectory_xy, dtype=np.float64).reshape(-1, 2)
     found = _bulk_range(chunks)
     if found is None:
@@ -85,12 +63,10 @@ def render_topdown_chunks(
 def _bulk_range(chunks: Chunks) -> tuple[np.ndarray, np.ndarray] | None:
     """The x, y range of the points without the farthest STRAYS of them (half each side), to a
     BINS-th of the extent; None without points."""
-    count, lower, upper = 0, np.full(2, np.inf), np.full(2, -np.inf)
+    extent = MapExtent()
     for points, _ in chunks():
-        xy = np.asarray(points, dtype=np.float64).reshape(-1, 3)[:, :2]
-        count += len(xy)
-        if len(xy):
-            lower, upper = np.minimum(lower, xy.min(axis=0)), np.maximum(upper, xy.max(axis=0))
+        extent.add(points)
+    count, lower, upper = extent.count, extent.lower[:2], extent.upper[:2]
     if count == 0:
         return None
     width = np.maximum(upper - lower, 1e-9) / BINS

@@ -172,8 +172,7 @@ def test_topdown_picture_shows_the_map_and_the_track(tmp_path: Path) -> None:
     path = tmp_path / "map_topdown.png"
     render_topdown(
         path,
-        points,
-        intensity,
+        lambda: [(points, intensity)],
         track,
         title="map",
         extra_tracks={"reference": track + [0, 3], "odometry": track - [0, 3]},
@@ -198,7 +197,9 @@ def test_topdown_grey_scale_follows_the_data(tmp_path: Path) -> None:
     """KITTI reflectance (0-1) and Ouster intensity (thousands) give the same picture."""
     for name, scale in (("kitti.png", 1.0), ("ouster.png", 3000.0)):
         points, intensity, track = park_map(scale)
-        render_topdown(tmp_path / name, points, intensity, track, title="map")
+        render_topdown(
+            tmp_path / name, lambda chunk=(points, intensity): [chunk], track, title="map"
+        )
     kitti, ouster = pixels(tmp_path / "kitti.png"), pixels(tmp_path / "ouster.png")
     assert kitti.shape == ouster.shape
     differ = np.any(np.abs(kitti - ouster) > 2 / 255, axis=-1)  # rank ties may round apart
@@ -208,7 +209,7 @@ def test_topdown_grey_scale_follows_the_data(tmp_path: Path) -> None:
 
 def test_topdown_without_intensity_shows_height(tmp_path: Path) -> None:
     points, _, track = park_map(1.0)
-    render_topdown(tmp_path / "h.png", points, None, track, title="height", cell=0.2)
+    render_topdown(tmp_path / "h.png", lambda: [(points, None)], track, title="height", cell=0.2)
     image = pixels(tmp_path / "h.png")
     assert np.any(np.mean(image[..., 0] > 0.9, axis=1) > 0.5)  # the 1 m high poles are white
 
