@@ -5,7 +5,9 @@ Each duration is a serpentine through a park of 60 m rows in high vegetation, as
 as the duration needs, scanned by a sparse LiDAR (32 beams, 512 columns) so that an hour of bag
 fits the disk. Each is mapped with the default config by `slam run` (a subprocess, whose process
 tree's memory is sampled), without GNSS and with GNSS only at the row ends, and scored against
-the simulator's truth as `slam evaluate` does.
+the simulator's truth as `slam evaluate` does. The same bag is then pre-filtered by `slam filter`
+(the min_height preset) and studied by `slam compare` (no filter; every fix and none, on one
+worker): their peak memory and time per scan should not grow with the drive either.
 
     .venv/bin/python scripts/bench_scale.py --out /tmp/bench_scale            # 5, 10, 20, 40 min
     .venv/bin/python scripts/bench_scale.py --out /tmp/bench_scale --minutes 1 4   # a look
@@ -16,6 +18,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import shutil
 import subprocess
 import sys
 import threading
@@ -47,6 +50,18 @@ GOALS = {
     "no GNSS": 0.30,  # m, mean error at the longest drive
     "GNSS at row ends": 0.03,  # m
 }
+
+
+TOOLS = ("slam filter", "slam compare")
+
+
+@dataclass
+class ToolMeasured:
+    minutes: float
+    tool: str
+    scans: int
+    wall: float  # s, the whole command
+    peak_mb: float  # peak RSS of its process tree (the compare's Dask workers included)
 
 
 @dataclass
@@ -157,6 +172,47 @@ def measure(sim: Path, run: Path, minutes: float, case: str) -> Measured:
     )
 
 
+def measure_tools(sim: Path, out: Path, minutes: float, scans: int) -> list[ToolMeasured]:
+    """`slam filter` and `slam compare` over the drive's bag, each timed and sampled."""
+    filtered = out / f"filtered_{minutes:g}min.bag"
+    command = [*SLAM, "filter", str(sim / "run.bag"), str(filtered), "--config", "min_height"]
+    rows = [ToolMeasured(minutes, TOOLS[0], scans, *run_sampled([*command, "--force"]))]
+    filtered.unlink()
+    spec = out / f"study_{minutes:g}min.yaml"
+    bag = {"name": "drive", "path": str(sim / "run.bag")}
+    spec.write_text(yaml.safe_dump({"bags": [bag], "filters": ["none"], "gnss": ["all", "none"]}))
+    study = out / f"study_{minutes:g}min"
+    command = [*SLAM, "compare", str(spec), "--out", str(study), "--workers", "1"]
+    if study.exists():
+        shutil.rmtree(study)  # measured afresh, not resumed
+    rows.append(ToolMeasured(minutes, TOOLS[1], scans, *run_sampled(command)))
+    return rows
+
+
+def print_tools(rows: list[ToolMeasured]) -> None:
+    print(
+        f"{'min':>5s} {'command':14s} {'scans':>6s} {'wall s':>7s} {'ms/scan':>8s} {'peak MB':>8s}"
+    )
+    for r in rows:
+        per_scan = 1000 * r.wall / r.scans
+        print(
+            f"{r.minutes:5g} {r.tool:14s} {r.scans:6d} {r.wall:7.0f} {per_scan:8.1f} {r.peak_mb:8.0f}"
+        )
+    for tool in TOOLS:
+        mine = sorted((r for r in rows if r.tool == tool), key=lambda r: r.minutes)
+        if len(mine) < 2:
+            continue
+        short, long = mine[0], mine[-1]
+        print(f"{tool}, {long.minutes:g} min against {short.minutes:g} min:")
+        print(
+            verdict(
+                "peak RSS, longest over shortest", long.peak_mb / short.peak_mb, GOALS["memory"]
+            )
+        )
+        pace = (long.wall / long.scans) / (short.wall / short.scans)
+        print(verdict("wall s/scan, longest over shortest", pace, GOALS["pace"]))
+
+
 def print_table(rows: list[Measured]) -> None:
     print(
         f"{'min':>5s} {'case':17s} {'scans':>6s} {'wall s':>7s} {'s/scan 1st':>10s} "
@@ -207,8 +263,14 @@ def main() -> None:
         action="store_true",
         help="keep each simulation after its runs (a minute of bag is about 0.5 GB)",
     )
+    parser.add_argument(
+        "--no-tools",
+        dest="tools",
+        action="store_false",
+        help="skip `slam filter` and `slam compare` over each bag",
+    )
     args = parser.parse_args()
-    rows = []
+    rows, tools = [], []
     for minutes in sorted(args.minutes):
         sim = args.out / f"sim_{minutes:g}min"
         simulate(sim, minutes)
@@ -216,6 +278,9 @@ def main() -> None:
             run = args.out / f"run_{minutes:g}min_{case.replace(' ', '_')}"
             rows.append(measure(sim, run, minutes, case))
             print_table(rows[-1:])
+        if args.tools:
+            tools += measure_tools(sim, args.out, minutes, rows[-1].scans)
+            print_tools(tools[-2:])
         if not args.keep_bags:
             (sim / "run.bag").unlink()
             (sim / "meta.json").unlink()  # simulated again when asked again
@@ -223,6 +288,9 @@ def main() -> None:
     print_table(rows)
     print()
     print_goals(rows)
+    if tools:
+        print()
+        print_tools(tools)
 
 
 if __name__ == "__main__":

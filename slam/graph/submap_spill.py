@@ -27,6 +27,10 @@ class SpilledSubmap(Submap):
         self.anchor, self.last, self.path = submap.anchor, submap.last, Path(path)
         self._stored = frozenset(arrays)
 
+    def move_to(self, folder: Path) -> None:
+        """Read from `folder` from now on (the file was moved there with its folder)."""
+        self.path = Path(folder) / self.path.name
+
     def _read(self, name: str) -> np.ndarray | None:
         if name not in self._stored:
             return None

@@ -1,6 +1,8 @@
 """The study cache: each bag's front end (pre-filtered, registered scans and submaps) stored under
 a hash of what it depends on, the bag's content and the filter and odometry config, so that a
-new GNSS scenario does not redo scan matching.
+new GNSS scenario does not redo scan matching. An entry is a folder: the front end's pickle and
+its submaps, one file each, read back one at a time where they are used (a long drive's
+submaps are never all in memory).
 
 Safe under concurrent workers on one file system: a key is computed under an exclusive lock
 (`fcntl.flock`), and written to a temporary name, then renamed; a worker that waited on the
@@ -21,9 +23,12 @@ from typing import Any
 from slam import __version__
 from slam.config import SlamConfig
 from slam.graph.solve import FrontEnd
+from slam.graph.submap_spill import SpilledSubmap
 from slam.io.atomic import atomic_path
 
 CHUNK = 8 << 20
+FRONT_END_FILE = "front_end.pkl"
+SUBMAPS_FOLDER = "submaps"
 
 
 def content_hash(paths: list[Path] | tuple[Path, ...], memo: Path | None = None) -> str:
@@ -84,29 +89,40 @@ class FrontEndCache:
         self.folder.mkdir(parents=True, exist_ok=True)
 
     def path(self, key: str) -> Path:
-        return self.folder / f"{key}.pkl"
+        return self.folder / key / FRONT_END_FILE
 
     def has(self, key: str) -> bool:
         return self.path(key).exists()
 
     def load(self, key: str) -> FrontEnd:
         with open(self.path(key), "rb") as f:
-            return pickle.load(f)
+            front: FrontEnd = pickle.load(f)
+        for submap in front.submaps:
+            if isinstance(submap, SpilledSubmap):
+                submap.move_to(self.folder / key / SUBMAPS_FOLDER)
+        return front
 
     def get_or_make(
-        self, key: str, make: Callable[[], FrontEnd], about: dict[str, Any] | None = None
+        self,
+        key: str,
+        make: Callable[[Path], FrontEnd],
+        about: dict[str, Any] | None = None,
     ) -> tuple[FrontEnd, bool]:
-        """(front end, whether it came from the cache)."""
+        """(front end, whether it came from the cache); `make(folder)` may keep its submaps in
+        `folder`, which becomes part of the entry."""
         if self.has(key):
             return self.load(key), True
         with self._locked(key):
             if self.has(key):  # made by another worker while this one waited
                 return self.load(key), True
-            front = make()
-            _write_atomic(self.path(key), pickle.dumps(front, protocol=pickle.HIGHEST_PROTOCOL))
+            with atomic_path(self.folder / key) as entry:
+                entry.mkdir()
+                front = make(entry / SUBMAPS_FOLDER)
+                data = pickle.dumps(front, protocol=pickle.HIGHEST_PROTOCOL)
+                (entry / FRONT_END_FILE).write_bytes(data)
             if about is not None:
                 _write_atomic(self.folder / f"{key}.json", json.dumps(about, indent=2).encode())
-            return front, False
+            return self.load(key), False
 
     @contextmanager
     def _locked(self, key: str) -> Iterator[None]:

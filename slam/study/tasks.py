@@ -6,11 +6,13 @@ from __future__ import annotations
 
 import json
 import time
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from evaluation.evaluate import Evaluation, EvaluationOptions, evaluate
 from evaluation.reference import GnssReferenceConfig, load_reference
@@ -25,7 +27,7 @@ from slam.io.extrinsics import Extrinsics, resolve_extrinsics
 from slam.io.open_source import open_source
 from slam.io.trajectory_files import read_trajectory, write_tum
 from slam.mapper import Mapper
-from slam.outputs.ply import read_map_ply
+from slam.outputs.ply import read_map_ply_chunks
 from slam.outputs.run_outputs import write_outputs
 from slam.outputs.run_report import run_report
 from slam.sim.config import SimConfig, sim_config
@@ -39,6 +41,7 @@ from slam.study.task_errors import hands_on_errors
 
 REGISTRATION_THREADS = 1  # a Dask worker thread is the unit of parallelism: one core per task
 MAP_XY_CELL = 0.5  # m: the map under the trajectories picture, one point per cell
+PICTURE_CHUNK = 1 << 20  # map points read at a time for it
 
 
 @dataclass(frozen=True)
@@ -101,10 +104,10 @@ def front_end_task(
     chain = chain_from_names(split_names(filter_label))
     key = front_end_key(bag.content, chain.config(), config)
 
-    def make() -> FrontEnd:
+    def make(spill: Path) -> FrontEnd:
         mapper = Mapper(config, chain if chain.filters else None)
         with open_source(list(bag.paths), config.input) as source:
-            front = mapper.front_end(source, read_gnss=True)
+            front = mapper.front_end(source, read_gnss=True, spill=spill)
         front.filter_report = chain.report()
         return front
 
@@ -151,7 +154,7 @@ def run_cell(
         evaluation = _evaluate(tmp, result, bag, config, spec.align)
         summary = evaluation.summary()
         (tmp / "metrics.json").write_text(json.dumps(summary, indent=2))
-        _write_picture_data(tmp, evaluation, read_map_ply(tmp / "map.ply")[0])
+        _write_picture_data(tmp, evaluation)
         row = {
             **cell.row("ok"),
             "mean_m": summary["global_error"]["mean"],
@@ -230,23 +233,36 @@ def _error_at_outage_end(evaluation: Evaluation, cell: Cell, result: MapperResul
     return float(evaluation.global_error.horizontal[np.searchsorted(stamps, end, "right") - 1])
 
 
-def _write_picture_data(folder: Path, evaluation: Evaluation, points: np.ndarray) -> None:
+def _write_picture_data(folder: Path, evaluation: Evaluation) -> None:
     """What the study's trajectories picture needs, in the reference frame: the aligned estimate,
     the reference at the same epochs, the error over time, and the map thinned to its highest
-    point per cell (panels and poles stand out of the ground)."""
-    r, t = evaluation.to_reference
+    point per cell (panels and poles stand out of the ground), read from map.ply in chunks."""
     matched = evaluation.matched
     write_tum(matched.est, folder / "trajectory_aligned_tum.txt")
-    xyz = r.apply(points) + t if len(points) else np.zeros((0, 3))
-    xyz = xyz[np.argsort(-xyz[:, 2])]
-    _, highest = np.unique(
-        np.floor(xyz[:, :2] / MAP_XY_CELL).astype(np.int64), axis=0, return_index=True
-    )
+    chunks = (p for p, _, _ in read_map_ply_chunks(folder / "map.ply", PICTURE_CHUNK))
+    xyz = highest_per_cell(chunks, evaluation.to_reference, MAP_XY_CELL)
     np.savez_compressed(
         folder / "picture.npz",
-        map_xyz=xyz[highest].astype(np.float32),
+        map_xyz=xyz.astype(np.float32),
         estimate_xy=matched.est.positions[:, :2],
         reference_xy=matched.ref.positions[:, :2],
         error_t=evaluation.global_error.stamps - evaluation.global_error.stamps[0],
         error_m=evaluation.global_error.horizontal,
     )
+
+
+def highest_per_cell(
+    chunks: Iterable[np.ndarray], to_reference: tuple[Rotation, np.ndarray], cell: float
+) -> np.ndarray:
+    """The highest of the points (moved by `to_reference`) in each `cell` square, over chunks of
+    points: memory follows the cells, not the points."""
+    r, t = to_reference
+    best = np.zeros((0, 3))
+    for points in chunks:
+        moved = r.apply(points) + t if len(points) else np.zeros((0, 3))
+        both = np.concatenate([best, moved])
+        both = both[np.argsort(-both[:, 2], kind="stable")]
+        keys = np.floor(both[:, :2] / cell).astype(np.int64)
+        _, first = np.unique(keys, axis=0, return_index=True)
+        best = both[first]
+    return best

@@ -8,6 +8,8 @@ import numpy as np
 
 from slam.config import SlamConfig
 from slam.graph.solve import FrontEnd
+from slam.graph.submap_spill import SpilledSubmap, spill_submap
+from slam.graph.submaps import Submap
 from slam.study.cache import FrontEndCache, content_hash, front_end_key
 
 
@@ -53,7 +55,7 @@ def test_front_end_key_changes_with_what_the_front_end_depends_on() -> None:
 
 
 def _slow_make(folder: str, log: str) -> tuple[bool, int]:
-    def make() -> FrontEnd:
+    def make(spill: Path) -> FrontEnd:
         with open(log, "a") as f:
             f.write("made\n")
         time.sleep(1.0)
@@ -70,13 +72,13 @@ def test_concurrent_workers_make_an_entry_once(tmp_path: Path) -> None:
     assert log.read_text().count("made") == 1
     assert sorted(cached for cached, _ in results) == [False, True]
     assert all(n == 5 for _, n in results)
-    assert sorted(p.name for p in (tmp_path / "c").iterdir()) == ["k.lock", "k.pkl"]
+    assert sorted(p.name for p in (tmp_path / "c").iterdir()) == ["k", "k.lock"]
 
 
 def test_a_failed_make_stores_nothing(tmp_path: Path) -> None:
     cache = FrontEndCache(tmp_path)
 
-    def broken() -> FrontEnd:
+    def broken(spill: Path) -> FrontEnd:
         raise RuntimeError("bag unreadable")
 
     try:
@@ -84,5 +86,30 @@ def test_a_failed_make_stores_nothing(tmp_path: Path) -> None:
     except RuntimeError:
         pass
     assert not cache.has("k")
-    front, cached = cache.get_or_make("k", tiny_front)
+    front, cached = cache.get_or_make("k", lambda spill: tiny_front())
     assert not cached and cache.load("k").counts == {"nodes": 3}
+
+
+def test_an_entry_keeps_its_submaps_on_disk_and_reads_them_back(tmp_path: Path) -> None:
+    rng = np.random.default_rng(0)
+    clouds = [rng.normal(size=(50 + k, 3)).astype(np.float32) for k in range(3)]
+
+    def make(spill: Path) -> FrontEnd:
+        front = tiny_front(6)
+        front.submaps = [
+            spill_submap(Submap(2 * k, 2 * k + 1, c, None, np.full(len(c), 2 * k)), spill)
+            for k, c in enumerate(clouds)
+        ]
+        return front
+
+    cache = FrontEndCache(tmp_path / "c")
+    made, cached = cache.get_or_make("k", make)
+    loaded = cache.load("k")
+    assert not cached
+    assert [p.name for p in (tmp_path / "c").iterdir() if p.name.startswith(".")] == []
+    for front in (made, loaded):  # the entry was renamed after `make`: both read the entry
+        assert all(isinstance(s, SpilledSubmap) for s in front.submaps)
+        assert all(s.path.parent == tmp_path / "c" / "k" / "submaps" for s in front.submaps)
+        for submap, cloud in zip(front.submaps, clouds, strict=True):
+            np.testing.assert_array_equal(submap.points, cloud)
+            assert submap.intensity is None and len(submap.node) == len(cloud)

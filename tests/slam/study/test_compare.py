@@ -107,7 +107,9 @@ def test_sweep_on_two_workers_writes_every_cell(study: tuple[Path, Path], tiny_b
         assert float(by[(f, "out_1.5s")]["outage_end_m"]) >= 0
         for gnss in ("none", "all"):
             assert 0 <= float(by[(f, gnss)]["mean_m"]) < 0.5
-    assert len(list((out / "cache" / "front_end").glob("*.pkl"))) == 2  # one per bag and filter
+    assert (
+        len(list((out / "cache" / "front_end").glob("*/front_end.pkl"))) == 2
+    )  # one per bag and filter
     for name in (
         "results.md",
         "summary.md",
@@ -141,7 +143,7 @@ def test_rerun_skips_new_scenario_reuses_the_cache_config_change_invalidates(
     assert code == 0 and "10 done (8 from an earlier run)" in output, output
     rows = {r["cell"]: r for r in read_rows(out)}
     assert rows["tiny__none__periodic"]["front_end_cached"] == "True"  # no scan matching again
-    assert len(list((out / "cache" / "front_end").glob("*.pkl"))) == 2
+    assert len(list((out / "cache" / "front_end").glob("*/front_end.pkl"))) == 2
 
     changed = write_spec(
         tmp_path / "changed",
@@ -152,7 +154,7 @@ def test_rerun_skips_new_scenario_reuses_the_cache_config_change_invalidates(
     )
     code, output = compare(changed, out)
     assert code == 0 and "1 cells: 1 done (0 from an earlier run)" in output, output
-    assert len(list((out / "cache" / "front_end").glob("*.pkl"))) == 3  # a new key
+    assert len(list((out / "cache" / "front_end").glob("*/front_end.pkl"))) == 3  # a new key
     assert [r["front_end_cached"] for r in read_rows(out)] == ["False"]
 
 
