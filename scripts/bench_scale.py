@@ -180,7 +180,16 @@ def measure_tools(sim: Path, out: Path, minutes: float, scans: int) -> list[Tool
     filtered.unlink()
     spec = out / f"study_{minutes:g}min.yaml"
     bag = {"name": "drive", "path": str(sim / "run.bag")}
-    spec.write_text(yaml.safe_dump({"bags": [bag], "filters": ["none"], "gnss": ["all", "none"]}))
+    spec.write_text(
+        yaml.safe_dump(
+            {
+                "name": f"{minutes:g} minutes",
+                "bags": [bag],
+                "filters": ["none"],
+                "gnss": ["all", "none"],
+            }
+        )
+    )
     study = out / f"study_{minutes:g}min"
     command = [*SLAM, "compare", str(spec), "--out", str(study), "--workers", "1"]
     if study.exists():
