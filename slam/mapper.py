@@ -8,7 +8,7 @@ closed submaps are kept there rather than in memory.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Iterator
 from functools import partial
 from pathlib import Path
 
@@ -23,13 +23,15 @@ from slam.gnss.dropout import GnssDropout
 from slam.gnss.lever_check import check_lever_arm
 from slam.graph.solve import FrontEnd, MapperResult, solve
 from slam.graph.submap_spill import spill_submap
-from slam.graph.submaps import Submap, SubmapBuilder
+from slam.graph.submap_thread import SubmapThread
+from slam.graph.submaps import SubmapBuilder
 from slam.imu.preintegration import ImuTrack
 from slam.imu.setup_check import SetupCheck, check_setup
 from slam.imu.time_offset import apply_imu_time_offset
 from slam.io.gravity import attach_gravity
 from slam.io.imu_screen import require_imu, skip_nonfinite_imu
-from slam.io.records import GnssFix, ImuSample, Scan
+from slam.io.prefetch import Prefetch
+from slam.io.records import GnssFix, ImuSample, Record, Scan
 from slam.io.scan_gaps import scan_gaps
 from slam.io.source import Source
 from slam.odometry.imu_prediction import ImuMotionPrediction
@@ -38,6 +40,7 @@ from slam.odometry.scan_usability import RangeSpan, too_few_scans
 
 FIRST_SCAN_REALIGNED_AFTER = 10  # scans: scan 0 is aligned again on the map they have built
 PACE_PARTS = 10  # the drive's scans in this many parts for the time per scan of each
+READ_AHEAD = 3  # records read on a thread ahead of the scan being registered
 
 __all__ = ["Mapper", "MapperResult"]
 
@@ -52,6 +55,8 @@ class Mapper:
         self.config = config
         self.chain = chain
         self.dropout = dropout
+        # the pass's wall time by what it waited on: reading the next record (on its own
+        # thread), filtering, registering, and handing the scans to the submaps' thread
         self.seconds: dict[str, float] = {
             "read": 0.0,
             "filter": 0.0,
@@ -92,7 +97,8 @@ class Mapper:
         everything the back end needs and nothing that depends on the GNSS config (so a study can
         keep it and solve again for another GNSS scenario)."""
         keep = None if spill is None else partial(spill_submap, folder=spill)
-        front = _FrontEndPass(self.config, self.seconds, keep)
+        submaps = SubmapThread(SubmapBuilder(self.config.submaps.advanced, keep))
+        front = _FrontEndPass(self.config, self.seconds, submaps)
         fixes: list[GnssFix] = []
         counts = {
             "scans": 0,
@@ -106,53 +112,55 @@ class Mapper:
         }
         kinds = ["scan", "imu"] + (["gnss"] if read_gnss else [])
         total = _scan_total(source)
-        records = attach_gravity(
-            apply_imu_time_offset(
-                skip_nonfinite_imu(source.records(kinds), counts),
-                self.config.input.advanced.imu_time_offset,
+        records = _scans_up_to(
+            attach_gravity(
+                apply_imu_time_offset(
+                    skip_nonfinite_imu(source.records(kinds), counts),
+                    self.config.input.advanced.imu_time_offset,
+                ),
+                self.config.input,
             ),
-            self.config.input,
+            self.config.input.max_scans,
         )
         pending: Scan | None = None  # held until the IMU has passed its end (read on)
         first: Scan | None = None  # the first with gravity, unfiltered: the ground check's
-        clock = time.perf_counter()
-        for record in records:
-            self.seconds["read"] += time.perf_counter() - clock
-            if isinstance(record, GnssFix):
-                fixes.append(record)
-            elif isinstance(record, ImuSample):
-                front.imu.add(record)
-            elif isinstance(record, Scan):
-                if counts["scans"] == self.config.input.max_scans:
-                    break
-                if first is None or (first.gravity is None and record.gravity is not None):
-                    first = record
-                scan = self._filtered(record, counts)
-                if scan is not None:
-                    if pending is not None:
-                        front.register(pending, counts)
-                    pending = scan
-                    if progress is not None:
-                        progress(len(front.stamps), total)
+        with submaps, Prefetch(records, READ_AHEAD) as ahead:
             clock = time.perf_counter()
-        if pending is not None:
-            front.register(pending, counts)
-            if progress is not None:
-                progress(len(front.stamps), total)
-        if len(front.stamps) - counts["out_of_range_scans"] < 2:
-            raise too_few_scans(
-                source.path,
-                counts,
-                front.out_of_range,
-                self.config.odometry,
-                self.chain is not None,
-            )
-        require_imu(counts, self.config, source.path, front.stamps, front.imu)
-        counts.update(scan_gaps(front.stamps, self.config.input.advanced.sweep_period))
-        counts["nodes"] = len(front.stamps)
-        counts["late_records"] = source.stats.late
-        counts["bad_time_scans"] = source.stats.bad_time_scans
-        front_end = front.finish(fixes, counts)
+            for record in ahead:
+                self.seconds["read"] += time.perf_counter() - clock
+                if isinstance(record, GnssFix):
+                    fixes.append(record)
+                elif isinstance(record, ImuSample):
+                    front.imu.add(record)
+                elif isinstance(record, Scan):
+                    if first is None or (first.gravity is None and record.gravity is not None):
+                        first = record
+                    scan = self._filtered(record, counts)
+                    if scan is not None:
+                        if pending is not None:
+                            front.register(pending, counts)
+                        pending = scan
+                        if progress is not None:
+                            progress(len(front.stamps), total)
+                clock = time.perf_counter()
+            if pending is not None:
+                front.register(pending, counts)
+                if progress is not None:
+                    progress(len(front.stamps), total)
+            if len(front.stamps) - counts["out_of_range_scans"] < 2:
+                raise too_few_scans(
+                    source.path,
+                    counts,
+                    front.out_of_range,
+                    self.config.odometry,
+                    self.chain is not None,
+                )
+            require_imu(counts, self.config, source.path, front.stamps, front.imu)
+            counts.update(scan_gaps(front.stamps, self.config.input.advanced.sweep_period))
+            counts["nodes"] = len(front.stamps)
+            counts["late_records"] = source.stats.late
+            counts["bad_time_scans"] = source.stats.bad_time_scans
+            front_end = front.finish(fixes, counts)
         self.pace = {
             "wall": seconds_per_scan(front.clock, PACE_PARTS),
             "cpu": seconds_per_scan(front.cpu, PACE_PARTS),
@@ -203,12 +211,12 @@ class _FrontEndPass:
         self,
         config: SlamConfig,
         seconds: dict[str, float],
-        keep: Callable[[Submap], Submap] | None = None,
+        submaps: SubmapThread,
     ) -> None:
         self.config = config
         self.seconds = seconds
         self.odometry = Odometry(config.odometry, config.input.advanced.sweep_period)
-        self.submaps = SubmapBuilder(config.submaps.advanced, keep)
+        self.submaps = submaps
         self.clock = [time.perf_counter()]  # when the pass began, then when each scan was done
         self.cpu = [time.process_time()]  # the same in the process's CPU time
         self.imu = ImuTrack()
@@ -280,11 +288,14 @@ class _FrontEndPass:
         return motion
 
     def finish(self, fixes: list[GnssFix], counts: dict[str, int]) -> FrontEnd:
+        t0 = time.perf_counter()
         self._release()
+        submaps = self.submaps.finish()
+        self.seconds["submaps"] += time.perf_counter() - t0
         counts["imu_predicted_scans"] = self.predicted
         counts["kiss_icp_jumps"] = self.odometry.jumps
         return FrontEnd(
-            np.array(self.stamps), np.stack(self.poses), self.hessians, self.submaps.finish(),
+            np.array(self.stamps), np.stack(self.poses), self.hessians, submaps,
             fixes, self.gravity, self.imu if len(self.imu) else None, counts,
         )  # fmt: skip
 
@@ -300,6 +311,18 @@ def seconds_per_scan(clock: list[float], parts: int) -> list[float]:
     return [
         float((times[b] - times[a]) / (b - a)) for a, b in zip(bounds[:-1], bounds[1:], strict=True)
     ]
+
+
+def _scans_up_to(records: Iterable[Record], limit: int | None) -> Iterator[Record]:
+    """The records before the scan after the first `limit` (all of them for None): reading
+    stops there, as the pass does."""
+    scans = 0
+    for record in records:
+        if isinstance(record, Scan):
+            if scans == limit:
+                return
+            scans += 1
+        yield record
 
 
 def _scan_total(source: Source) -> int:
