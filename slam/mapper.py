@@ -1,12 +1,14 @@
 """The mapper: a stream of scans (and IMU, GNSS) in, an optimized trajectory and submaps out.
 
-One pass over the input registers every scan (after the pre-filters) and grows the submaps; the
-graph is built and solved at the end, as an offline mapper can afford. Given a `spill` folder, the
+One pass over the input registers every scan (after the pre-filters) and grows the submaps, the
+reading and the submaps on threads of their own (slam/io/prefetch.py, slam/graph/submap_thread.py)
+so that the three share the cores; the graph is built and solved at the end, as an offline mapper can afford. Given a `spill` folder, the
 closed submaps are kept there rather than in memory.
 """
 
 from __future__ import annotations
 
+import itertools
 import time
 from collections.abc import Callable, Iterable, Iterator
 from functools import partial
@@ -40,7 +42,7 @@ from slam.odometry.scan_usability import RangeSpan, too_few_scans
 
 FIRST_SCAN_REALIGNED_AFTER = 10  # scans: scan 0 is aligned again on the map they have built
 PACE_PARTS = 10  # the drive's scans in this many parts for the time per scan of each
-READ_AHEAD = 3  # records read on a thread ahead of the scan being registered
+SCANS_AHEAD = 2  # scans (with the records before each) read on a thread ahead of the pass
 
 __all__ = ["Mapper", "MapperResult"]
 
@@ -124,9 +126,9 @@ class Mapper:
         )
         pending: Scan | None = None  # held until the IMU has passed its end (read on)
         first: Scan | None = None  # the first with gravity, unfiltered: the ground check's
-        with submaps, Prefetch(records, READ_AHEAD) as ahead:
+        with submaps, Prefetch(_by_scan(records), SCANS_AHEAD) as ahead:
             clock = time.perf_counter()
-            for record in ahead:
+            for record in itertools.chain.from_iterable(ahead):
                 self.seconds["read"] += time.perf_counter() - clock
                 if isinstance(record, GnssFix):
                     fixes.append(record)
@@ -323,6 +325,19 @@ def _scans_up_to(records: Iterable[Record], limit: int | None) -> Iterator[Recor
                 return
             scans += 1
         yield record
+
+
+def _by_scan(records: Iterable[Record]) -> Iterator[list[Record]]:
+    """The records in runs that each end with a scan (but perhaps the last): the unit read
+    ahead, so that the lead is counted in scans, whatever the IMU's rate."""
+    run: list[Record] = []
+    for record in records:
+        run.append(record)
+        if isinstance(record, Scan):
+            yield run
+            run = []
+    if run:
+        yield run
 
 
 def _scan_total(source: Source) -> int:
