@@ -1,9 +1,10 @@
 """The mapper: a stream of scans (and IMU, GNSS) in, an optimized trajectory and submaps out.
 
-One pass over the input registers every scan (after the pre-filters) and grows the submaps, the
-reading and the submaps on threads of their own (slam/io/prefetch.py, slam/graph/submap_thread.py)
-so that the three share the cores; the graph is built and solved at the end, as an offline mapper can afford. Given a `spill` folder, the
-closed submaps are kept there rather than in memory.
+One pass over the input registers every scan (after the pre-filters) and grows the submaps; the
+reading and the submaps run on threads of their own (slam/io/prefetch.py,
+slam/graph/submap_thread.py), so that the three share the cores. The graph is built and solved
+at the end, as an offline mapper can afford. Given a `spill` folder, the closed submaps are kept
+there rather than in memory.
 """
 
 from __future__ import annotations
