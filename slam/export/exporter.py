@@ -29,7 +29,6 @@ from slam.export.run_map import RunMap
 from slam.export.segment import SegmentConfig, segment_tile
 from slam.export.terrain import GroundBand, LowGrid
 from slam.export.tile_store import TileStore, records, xyz
-from slam.export.tiles import tile_counts
 from slam.io.atomic import atomic_path
 from slam.outputs.ply import map_ply_count, read_map_ply_chunks
 
@@ -58,7 +57,6 @@ class _Survey:
     count: int
     lower: np.ndarray
     upper: np.ndarray
-    tiles: dict[tuple[int, int], int]
     has_intensity: bool
     has_time: bool
     unix_time: bool
@@ -68,13 +66,10 @@ def _survey(source: RunMap, options: ExportOptions, update: Progress) -> _Survey
     count = map_ply_count(source.ply)
     chunks = max(1, -(-count // options.chunk))
     lower, upper = np.full(3, np.inf), np.full(3, -np.inf)
-    tiles: dict[tuple[int, int], int] = {}
     has_intensity = has_time = True
     first_time = np.inf
     for n, (points, intensity, time) in enumerate(read_map_ply_chunks(source.ply, options.chunk)):
         lower, upper = np.minimum(lower, points.min(axis=0)), np.maximum(upper, points.max(axis=0))
-        for key, k in tile_counts(options.segment.tiling.keys(points)).items():
-            tiles[key] = tiles.get(key, 0) + k
         has_intensity &= intensity is not None
         has_time &= time is not None
         if time is not None and time.size:
@@ -83,7 +78,7 @@ def _survey(source: RunMap, options: ExportOptions, update: Progress) -> _Survey
     if count == 0:
         lower = upper = np.zeros(3)
     unix = has_time and is_unix_time(np.array([first_time]))
-    return _Survey(count, lower, upper, tiles, has_intensity, has_time, unix)
+    return _Survey(count, lower, upper, has_intensity, has_time, unix)
 
 
 def _crs_box(
@@ -127,7 +122,7 @@ def export_map(
     class_counts = dict.fromkeys(cls.NAMES, 0)
     structure = LayoutPoints(survey.count)
     with tempfile.TemporaryDirectory(prefix=".export-", dir=out) as scratch:
-        store = TileStore(Path(scratch) / "tiles.bin", c.tiling, survey.tiles)
+        store = TileStore(Path(scratch) / "tiles.bin", c.tiling)
         lows = LowGrid(survey.lower, survey.upper, c.terrain.cell)
         try:
             sorting = bar("sorting into tiles", "chunks")

@@ -39,18 +39,21 @@ class Tiling:
         return np.all((xy >= lower - self.margin) & (xy < upper + self.margin), axis=1)
 
 
-def tile_counts(keys: np.ndarray) -> dict[tuple[int, int], int]:
-    """Points per tile, from their (N, 2) tile keys (as `Tiling.keys` gives them), each key
-    flattened to one integer: sorting rows is slow."""
+def tile_runs(keys: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[tuple[int, int]]]:
+    """The points sorted by tile, stably (as `np.lexsort` on the keys would), from their (N, 2)
+    tile keys (as `Tiling.keys` gives them): the order, where each tile's run starts (and the
+    end), and the tiles. Each key is flattened to one integer: sorting rows is slow."""
     if len(keys) == 0:
-        return {}
+        return np.zeros(0, np.int64), np.zeros(1, np.int64), []
     lower = keys.min(axis=0)
     span = int(keys[:, 1].max() - lower[1]) + 1
-    flat, n = np.unique(
-        (keys[:, 0] - lower[0]) * span + (keys[:, 1] - lower[1]), return_counts=True
-    )
-    i, j = flat // span + lower[0], flat % span + lower[1]
-    return dict(zip(zip(i.tolist(), j.tolist(), strict=True), n.tolist(), strict=True))
+    flat = (keys[:, 0] - lower[0]) * span + (keys[:, 1] - lower[1])
+    order = np.argsort(flat, kind="stable")
+    flat = flat[order]
+    starts = np.r_[0, np.flatnonzero(np.diff(flat)) + 1, len(flat)]
+    first = flat[starts[:-1]]
+    i, j = first // span + lower[0], first % span + lower[1]
+    return order, starts, list(zip(i.tolist(), j.tolist(), strict=True))
 
 
 def group_by_tile(keys: np.ndarray) -> dict[tuple[int, int], np.ndarray]:

@@ -12,13 +12,12 @@ from __future__ import annotations
 
 import tempfile
 from collections.abc import Iterator
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from slam.export.tile_store import TileStore, records, xyz
-from slam.export.tiles import Tiling, tile_counts
+from slam.export.tiles import Tiling
 from slam.geometry.voxel_grid import voxel_downsample_stamped
 from slam.graph.submaps import Submap
 from slam.outputs.map_json import MapExtent
@@ -26,29 +25,6 @@ from slam.outputs.ply import map_ply_dtype, write_map_ply_chunks
 
 TILE = 10.0  # m: a tile's side; a tile with its margin holds this much of every submap seeing it
 CHUNK = 1_000_000  # vertices copied into map.ply at a time
-
-
-@dataclass
-class _PlacedSubmaps:
-    """The submaps in the map frame, one at a time, with their intensity and first stamps
-    where every submap has them (as float32, the precision the tiles keep)."""
-
-    submaps: list[Submap]
-    poses: np.ndarray
-    stamps: np.ndarray
-    with_intensity: bool = True
-    with_time: bool = True
-
-    def __post_init__(self) -> None:
-        self.with_intensity = all(s.intensity is not None for s in self.submaps)
-        self.with_time = all(s.node is not None for s in self.submaps)
-
-    def __iter__(self) -> Iterator[np.ndarray]:
-        for s in self.submaps:
-            points = s.in_frame(self.poses[s.anchor])
-            intensity = s.intensity if self.with_intensity else None
-            time = self.stamps[s.node] if self.with_time else None
-            yield records(points, intensity, time)
 
 
 def write_map_stream(
@@ -62,24 +38,26 @@ def write_map_stream(
     """Write map.ply at `path` (atomically) from `submaps` placed by `poses`, each point stamped
     with the `stamps` of the scan node that first saw it; the tiles and the vertices wait in
     a temporary folder in `scratch`. Returns the map's count and bounds."""
-    placed = _PlacedSubmaps(submaps, poses, np.asarray(stamps, dtype=np.float64))
-    dtype = map_ply_dtype(
-        placed.with_intensity and bool(submaps), placed.with_time and bool(submaps)
-    )
+    stamps = np.asarray(stamps, dtype=np.float64)
     tiling = Tiling(TILE, 2 * voxel)
-    counts: dict[tuple[int, int], int] = {}
     origin = np.full(3, np.inf)
-    for chunk in placed:
-        points = xyz(chunk)
-        origin = np.minimum(origin, points.min(axis=0, initial=np.inf))
-        for key, k in tile_counts(tiling.keys(points)).items():
-            counts[key] = counts.get(key, 0) + k
+    with_intensity = with_time = bool(submaps)
     extent = MapExtent()
     with tempfile.TemporaryDirectory(prefix=".map-", dir=scratch) as folder:
-        store = TileStore(Path(folder) / "tiles.bin", tiling, counts)
+        store = TileStore(Path(folder) / "tiles.bin", tiling)
         try:
-            for chunk in placed:
+            for s in submaps:  # each read once: a spilled submap is read from disk
+                intensity, node = s.intensity, s.node
+                with_intensity &= intensity is not None
+                with_time &= node is not None
+                chunk = records(
+                    s.in_frame(poses[s.anchor]),
+                    intensity,
+                    stamps[node] if node is not None else None,
+                )
+                origin = np.minimum(origin, xyz(chunk).min(axis=0, initial=np.inf))
                 store.add(chunk)
+            dtype = map_ply_dtype(with_intensity, with_time)
             vertices = Path(folder) / "vertices.bin"
             with open(vertices, "wb") as f:
                 for key in store.keys:

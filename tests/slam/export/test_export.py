@@ -149,14 +149,3 @@ def test_the_layout_of_the_exported_map_holds_its_tables_and_poles(
     assert len(layout.poles) == 12
     feet = np.array([pole.foot for pole in layout.poles])
     np.testing.assert_allclose(feet[:, 2], park.ground_at(feet[:, 0], feet[:, 1]), atol=0.05)
-
-
-def test_tile_counts_count_the_points_of_every_tile_negative_keys_too() -> None:
-    from slam.export.tiles import Tiling, tile_counts
-
-    xy = np.random.default_rng(3).uniform(-60.0, 45.0, (5000, 2))
-    keys = Tiling(10.0, 0.2).keys(xy)
-    unique, counts = np.unique(keys, axis=0, return_counts=True)
-    expected = {(int(i), int(j)): int(n) for (i, j), n in zip(unique, counts, strict=True)}
-    assert tile_counts(keys) == expected and len(expected) == 121
-    assert tile_counts(keys[:0]) == {}
