@@ -16,6 +16,9 @@ from slam.io.figures import save_figure
 from slam.odometry.degeneracy import Degeneracy  # noqa: E402
 
 _AXES = ("roll", "pitch", "yaw", "x", "y", "z")
+# Fixed room for the labels, as a tight layout leaves it: that layout measures every tick label
+# of the log axis and took as long as the drawing.
+_MARGINS = {"left": 0.08, "right": 0.98, "bottom": 0.06, "top": 0.96, "hspace": 0.25}
 _COLORS = ("tab:purple", "tab:brown", "tab:red", "tab:blue", "tab:orange", "tab:green")
 
 
@@ -62,5 +65,5 @@ def render_degeneracy(
     bottom.set_xlabel("x (m)")
     bottom.set_ylabel("y (m)")
     bottom.set_title("Where (optimized trajectory)")
-    fig.tight_layout()
+    fig.subplots_adjust(**_MARGINS)
     save_figure(fig, path, dpi=110, tight=False)

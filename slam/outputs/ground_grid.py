@@ -21,6 +21,7 @@ _TRACK_STYLES = {
     "reference": {"color": "cyan", "linestyle": "-"},
     "odometry": {"color": "violet", "linestyle": "--"},
 }
+_GREY_LEVELS = 256  # the levels of matplotlib's colour maps
 _LINK_STYLES = {
     "loop closure": {"color": "lime", "linestyle": "-"},
     "rejected closure": {"color": "red", "linestyle": ":"},
@@ -85,15 +86,7 @@ class GroundGrid:
         width, height = extent[1] - extent[0], extent[3] - extent[2]
         fig, ax = plt.subplots(figsize=_figure_size(width, height))
         ax.set_facecolor("black")
-        ax.imshow(
-            mean.T,
-            origin="lower",
-            extent=extent,
-            cmap="gray",
-            vmin=vmin,
-            vmax=vmax,
-            interpolation="nearest",
-        )
+        ax.imshow(_grey(mean.T, vmin, vmax), origin="lower", extent=extent, interpolation="nearest")
         ax.plot(track[:, 0], track[:, 1], color="orange", lw=1, label=track_label)
         if len(track):
             ax.plot(*track[0, :2], "o", color="lime", ms=8, label="start")
@@ -136,6 +129,23 @@ def _bulk(mass: np.ndarray, keep: float = 0.995) -> tuple[int, int]:
     cdf = np.cumsum(mass) / float(mass.sum())
     tail = (1 - keep) / 2
     return int(np.searchsorted(cdf, tail)), int(min(np.searchsorted(cdf, 1 - tail), mass.size - 1))
+
+
+def _grey(values: np.ndarray, vmin: float, vmax: float) -> np.ndarray:
+    """The values as grey RGBA bytes from `vmin` (black) to `vmax` (white), transparent where
+    NaN, as matplotlib's "gray" colour map gives them: coloured before matplotlib resamples the
+    picture, which then only copies bytes (colouring the resampled floats is most of the
+    drawing's time)."""
+    levels = plt.get_cmap("gray")(np.arange(_GREY_LEVELS), bytes=True)
+    with np.errstate(invalid="ignore"):
+        values = np.asarray(values, dtype=np.float64)
+        span = vmax - vmin if vmax != vmin else np.inf  # one value: all black, as matplotlib
+        scaled = (values - vmin) / span * _GREY_LEVELS
+        index = np.clip(scaled, 0, _GREY_LEVELS - 1)
+    shown = np.isfinite(index)
+    rgba = levels[np.where(shown, index, 0).astype(np.intp)]
+    rgba[~shown] = 0
+    return rgba
 
 
 def _equalized(mean: np.ndarray) -> np.ndarray:
