@@ -12,10 +12,10 @@ from __future__ import annotations
 
 import gtsam
 import numpy as np
-from scipy.stats import chi2
 
 from slam.config.loops import LoopAdvanced
 from slam.graph.pose_graph import PoseGraph, Solution
+from slam.loops.chi2 import chi2_quantile
 from slam.loops.closure import INCONSISTENT, LoopClosure, LoopRejection
 from slam.loops.factor import closure_factor, closure_information
 from slam.loops.search import LoopSearch
@@ -35,7 +35,7 @@ def solve_with_closures(
 ) -> Solution:
     """Add the accepted closures and solve; while the worst closure's residual fails the test
     at `config.consistency_probability`, move it to the rejections and solve without it."""
-    bound = float(np.sqrt(chi2.ppf(config.consistency_probability, 6)))
+    bound = float(np.sqrt(chi2_quantile(config.consistency_probability, 6)))
     factors = {id(c): closure_factor(c, config) for c in search.accepted}
     for closure in search.accepted:
         graph.add_factor(factors[id(closure)])

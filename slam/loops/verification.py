@@ -16,13 +16,12 @@ from math import erf, sqrt
 
 import gtsam
 import numpy as np
-import open3d as o3d
 from scipy.spatial import cKDTree
-from scipy.stats import chi2
 
 from slam.config.loops import LoopAdvanced
 from slam.config.odometry import OdometryAdvanced
 from slam.geometry.voxel_hash import first_in_voxel
+from slam.loops.chi2 import chi2_quantile
 from slam.loops.closure import LoopClosure, LoopRejection
 from slam.loops.factor import closure_sigmas
 from slam.odometry.degeneracy import degeneracy_weighted_information
@@ -44,7 +43,7 @@ class _Solution:
 
 def _gate_chi2(config: LoopAdvanced, dof: int) -> float:
     """The chi-square bound holding as much probability as +-gate sigmas in one dimension."""
-    return float(chi2.ppf(erf(config.gate / sqrt(2.0)), dof))
+    return chi2_quantile(erf(config.gate / sqrt(2.0)), dof)
 
 
 def _downsample(points: np.ndarray, voxel: float, limit: int | None = None) -> np.ndarray:
@@ -110,6 +109,8 @@ class _Registration:
         covariance: np.ndarray,
         config: LoopAdvanced,
     ) -> None:
+        import open3d as o3d  # here: a second of start-up, and most runs verify no candidate
+
         self.target, self.query, self.estimate, self.config = target, query, estimate, config
         self.cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(target))
         self.cloud.estimate_normals(
@@ -133,6 +134,8 @@ class _Registration:
     def register(self, start: np.ndarray) -> np.ndarray:
         """Point-to-plane ICP twice: with correspondences up to the hypothesis spacing (the
         grid's cells are covered), then up to twice the inlier distance (precision)."""
+        import open3d as o3d
+
         pose = start
         for distance in (self.config.hypothesis_spacing, 2 * self.config.inlier_distance):
             pose = o3d.pipelines.registration.registration_icp(

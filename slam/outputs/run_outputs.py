@@ -13,8 +13,6 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from slam.config import SlamConfig, write_config
-from slam.export.exporter import ExportOptions, export_map
-from slam.export.run_map import RunMap
 from slam.geometry.trajectory import Trajectory
 from slam.io.json_report import write_json
 from slam.io.trajectory_files import write_tum
@@ -83,6 +81,9 @@ def write_outputs(
     )
     seconds["map"] = time.perf_counter() - t0
     if config.output.export:
+        from slam.export.exporter import ExportOptions, export_map  # only here: its libraries
+        from slam.export.run_map import RunMap
+
         t0 = time.perf_counter()
         advanced = config.output.advanced
         options = ExportOptions(
