@@ -2,26 +2,59 @@
 
 from __future__ import annotations
 
+from importlib import import_module
 from typing import Annotated
 
 import typer
+from click import Command, Context
+from typer.core import TyperGroup
+from typer.main import get_command_from_info
+from typer.models import CommandInfo
 
 from slam import __version__
-from slam.cli import compare as compare_cmd
-from slam.cli import demo as demo_cmd
-from slam.cli import evaluate as evaluate_cmd
-from slam.cli import export as export_cmd
-from slam.cli import filters as filters_cmd
-from slam.cli import info as info_cmd
-from slam.cli import layers as layers_cmd
-from slam.cli import map2d as map2d_cmd
-from slam.cli import room as room_cmd
-from slam.cli import run as run_cmd
-from slam.cli import simulate as simulate_cmd
 from slam.cli.common import state
+
+# Command name: (module, function). A command's module is imported when the command is run or
+# listed, not at start-up: `slam run` would otherwise load every command's libraries (the
+# studies' Dask, the export's rasterio) before it starts.
+COMMANDS = {
+    "run": ("run", "run"),
+    "demo": ("demo", "demo"),
+    "info": ("info", "info"),
+    "simulate": ("simulate", "simulate"),
+    "evaluate": ("evaluate", "evaluate"),
+    "export": ("export", "export"),
+    "filters": ("filters", "filters"),
+    "compare": ("compare", "compare"),
+    "filter": ("filters", "filter_bag"),
+    "score-filter": ("filters", "score_filter"),
+    "map2d": ("map2d", "map2d"),
+    "room": ("room", "room"),
+    "layers": ("layers", "layers"),
+}
+
+
+class _Commands(TyperGroup):
+    """The commands of `COMMANDS`, each built from its module on first use."""
+
+    def list_commands(self, ctx: Context) -> list[str]:
+        return list(COMMANDS)
+
+    def get_command(self, ctx: Context, cmd_name: str) -> Command | None:
+        if cmd_name not in self.commands and cmd_name in COMMANDS:
+            module, function = COMMANDS[cmd_name]
+            callback = getattr(import_module(f"slam.cli.{module}"), function)
+            self.commands[cmd_name] = get_command_from_info(
+                CommandInfo(cmd_name, callback=callback),
+                pretty_exceptions_short=app.pretty_exceptions_short,
+                rich_markup_mode=self.rich_markup_mode,
+            )
+        return self.commands.get(cmd_name)
+
 
 app = typer.Typer(
     name="slam",
+    cls=_Commands,
     help="Offline LiDAR graph-SLAM for recorded ROS bags, built for solar parks.",
     rich_markup_mode="rich",
     no_args_is_help=True,
@@ -45,21 +78,6 @@ def _root(
 ) -> None:
     """Offline LiDAR graph-SLAM for recorded ROS bags, built for solar parks."""
     state.debug = debug
-
-
-app.command("run")(run_cmd.run)
-app.command("demo")(demo_cmd.demo)
-app.command("info")(info_cmd.info)
-app.command("simulate")(simulate_cmd.simulate)
-app.command("evaluate")(evaluate_cmd.evaluate)
-app.command("export")(export_cmd.export)
-app.command("filters")(filters_cmd.filters)
-app.command("compare")(compare_cmd.compare)
-app.command("filter")(filters_cmd.filter_bag)
-app.command("score-filter")(filters_cmd.score_filter)
-app.command("map2d")(map2d_cmd.map2d)
-app.command("room")(room_cmd.room)
-app.command("layers")(layers_cmd.layers)
 
 
 def main() -> None:
