@@ -13,7 +13,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from slam.geometry.so3 import so3_log
 
@@ -47,10 +47,48 @@ def deskew_turned(
     sees the shaking. The translation stays the constant twist's."""
     _, u = _twist(motion, duration)
     offset = np.asarray(times, dtype=np.float64) - reference
-    steps, which = np.unique(np.round(offset / ROTATION_STEP).astype(np.int64), return_inverse=True)
-    rotations = turning(reference + steps * ROTATION_STEP)
-    turned = np.einsum("nij,nj->ni", rotations[which], points)
-    return turned + (offset / duration)[:, None] * u
+    steps, which = _time_steps(offset)
+    rotations = np.ascontiguousarray(turning(reference + steps * ROTATION_STEP), np.float64)
+    points = np.ascontiguousarray(points, dtype=np.float64)
+    return _turned(points, rotations, which, offset / duration, u)
+
+
+@njit(cache=True, nogil=True)
+def _time_steps(offset):  # pragma: no cover - compiled
+    """The distinct ROTATION_STEP multiples the offsets round to, ascending, and each offset's
+    index among them (np.unique's result, counted over the few hundred steps of a sweep rather
+    than sorted over its points)."""
+    rounded = np.empty(offset.shape[0], np.int64)
+    for i in range(offset.shape[0]):
+        rounded[i] = np.int64(np.rint(offset[i] / ROTATION_STEP))
+    low = rounded.min() if rounded.size else 0
+    index = np.zeros(rounded.max() - low + 1 if rounded.size else 0, np.int64)
+    for i in range(rounded.shape[0]):
+        index[rounded[i] - low] = 1
+    steps = np.empty(index.sum(), np.int64)
+    m = 0
+    for j in range(index.shape[0]):
+        if index[j]:
+            steps[m] = low + j
+            index[j] = m
+            m += 1
+    which = np.empty(rounded.shape[0], np.int64)
+    for i in range(rounded.shape[0]):
+        which[i] = index[rounded[i] - low]
+    return steps, which
+
+
+@njit(cache=True, nogil=True)
+def _turned(points, rotations, which, scale, u):  # pragma: no cover - compiled
+    """Each point turned by its step's rotation and moved by its share `scale` of `u`."""
+    out = np.empty_like(points)
+    for i in range(points.shape[0]):
+        r = rotations[which[i]]
+        px, py, pz = points[i, 0], points[i, 1], points[i, 2]
+        s = scale[i]
+        for a in range(3):
+            out[i, a] = r[a, 0] * px + r[a, 1] * py + r[a, 2] * pz + s * u[a]
+    return out
 
 
 def _twist(motion: np.ndarray, duration: float) -> tuple[np.ndarray, np.ndarray]:
@@ -74,12 +112,12 @@ def _left_jacobian(omega: np.ndarray) -> np.ndarray:
     return np.eye(3) + a * k + b * (k @ k)
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, nogil=True)
 def _moved(points, scale, omega, u):  # pragma: no cover - compiled
     """exp(s * (omega, u)) applied to each point, s its own scale (scalar arithmetic, no
     per-point allocation)."""
     out = np.empty_like(points)
-    for i in prange(points.shape[0]):
+    for i in range(points.shape[0]):
         s = scale[i]
         wx, wy, wz = s * omega[0], s * omega[1], s * omega[2]
         vx, vy, vz = s * u[0], s * u[1], s * u[2]

@@ -17,7 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from slam.geometry.so3 import so3_exp, so3_log
 from slam.geometry.voxel_hash import EMPTY as _EMPTY
@@ -26,7 +26,7 @@ from slam.geometry.voxel_hash import probe as _probe
 from slam.odometry.degeneracy import adjoint
 
 _FREE = 1.0  # m^-2: the information along a voxel's extended axes
-_BLOCKS = 16  # point blocks of the normal equations, shared among the threads
+_BLOCKS = 16  # partial sums of the normal equations: less round-off than one running sum
 
 
 @njit(cache=True, nogil=True)
@@ -95,22 +95,23 @@ def _refresh(count, s1, s2, mean, info, fresh, touched, n_touched, min_points, f
                 info[s, a, b] = acc
 
 
-@njit(cache=True, nogil=True, parallel=True)
+@njit(cache=True, nogil=True)
 def _normal_equations(points, rot, trans, keys, slots, count, mean, info, inv, min_points, c2):
     """Gauss-Newton system for a left perturbation (rotation, translation) in the map frame:
     q = exp(d) (R p + t), so dq/d(rotation) = -[q]x and dq/d(translation) = I. The points are
-    split into blocks summed on all threads (the refinement is a third of a scan's time)."""  # noqa: D401
+    summed in blocks on one thread: on two shared cores a thread pool cost far more in waiting
+    than the split saved."""  # noqa: D401
     n = points.shape[0]
     blocks = min(_BLOCKS, max(n, 1))
     hs = np.zeros((blocks, 6, 6))
     gs = np.zeros((blocks, 6))
-    used = np.zeros(blocks, np.int64)
-    for k in prange(blocks):
-        used[k] = _block_equations(
+    used = 0
+    for k in range(blocks):
+        used += _block_equations(
             points, k * n // blocks, (k + 1) * n // blocks, rot, trans, keys, slots, count,
             mean, info, inv, min_points, c2, hs[k], gs[k],
         )  # fmt: skip
-    return hs.sum(axis=0), gs.sum(axis=0), used.sum()
+    return hs.sum(axis=0), gs.sum(axis=0), used
 
 
 @njit(cache=True, nogil=True)

@@ -7,10 +7,11 @@ import gtsam
 import numpy as np
 import pytest
 from kiss_icp.preprocess import Preprocessor
+from scipy.spatial.transform import Rotation
 
 from slam.config.odometry import OdometryAdvanced, OdometryConfig
 from slam.io.records import Scan
-from slam.odometry.deskew import deskew
+from slam.odometry.deskew import ROTATION_STEP, _left_jacobian, deskew, deskew_turned
 from slam.odometry.registration import Odometry
 
 STEP = 0.1  # s between poses
@@ -74,3 +75,26 @@ def test_the_odometry_deskews_a_sector_with_the_predicted_motion(world: np.ndarr
 def test_the_duration_must_be_positive(world: np.ndarray) -> None:
     with pytest.raises(ValueError, match="duration"):
         deskew(world, np.zeros(len(world)), 0.0, 0.0, np.eye(4))
+
+
+def test_measured_rotations_turn_each_point_by_its_instant() -> None:
+    """deskew_turned against a plain numpy reference: each point's time rounded to the rotation
+    step, turned by that step's rotation, moved by its share of the twist's translation."""
+    rng = np.random.default_rng(7)
+    points = rng.uniform(-40, 40, (5000, 3))
+    times = rng.uniform(-STEP, 0.0, len(points))  # unsorted, as a filter may leave them
+    times[:4] = [0.0, -0.5 * ROTATION_STEP, -1.5 * ROTATION_STEP, -2.5 * ROTATION_STEP]  # ties
+    reference = 0.0
+    asked: list[np.ndarray] = []
+
+    def turning(instants: np.ndarray) -> np.ndarray:
+        asked.append(instants)
+        return Rotation.from_rotvec(np.outer(instants - reference, [0.3, -0.2, 1.1])).as_matrix()
+
+    ours = deskew_turned(points, times, reference, STEP, motion(), turning)
+    offset = times - reference
+    steps, which = np.unique(np.round(offset / ROTATION_STEP).astype(np.int64), return_inverse=True)
+    np.testing.assert_array_equal(asked[0], reference + steps * ROTATION_STEP)
+    u = np.linalg.solve(_left_jacobian(np.asarray(TWIST[:3])), motion()[:3, 3])
+    expected = np.einsum("nij,nj->ni", turning(asked[0])[which], points)
+    np.testing.assert_allclose(ours, expected + (offset / STEP)[:, None] * u, rtol=0, atol=1e-12)
