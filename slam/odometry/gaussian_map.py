@@ -96,11 +96,14 @@ def _refresh(count, s1, s2, mean, info, fresh, touched, n_touched, min_points, f
 
 
 @njit(cache=True, nogil=True)
-def _normal_equations(points, rot, trans, keys, slots, count, mean, info, inv, min_points, c2):
+def _normal_equations(
+    points, rot, trans, keys, slots, count, mean, info, inv, min_points, c2, seen
+):
     """Gauss-Newton system for a left perturbation (rotation, translation) in the map frame:
     q = exp(d) (R p + t), so dq/d(rotation) = -[q]x and dq/d(translation) = I. The points are
     summed in blocks on one thread: on two shared cores a thread pool cost far more in waiting
-    than the split saved."""  # noqa: D401
+    than the split saved. `seen` (N, 2): each point's voxel key and slot (-1: none) at the last
+    step, updated; a step moves the points by millimetres, so most skip the hash probe."""  # noqa: D401
     n = points.shape[0]
     blocks = min(_BLOCKS, max(n, 1))
     hs = np.zeros((blocks, 6, 6))
@@ -109,15 +112,16 @@ def _normal_equations(points, rot, trans, keys, slots, count, mean, info, inv, m
     for k in range(blocks):
         used += _block_equations(
             points, k * n // blocks, (k + 1) * n // blocks, rot, trans, keys, slots, count,
-            mean, info, inv, min_points, c2, hs[k], gs[k],
+            mean, info, inv, min_points, c2, seen, hs[k], gs[k],
         )  # fmt: skip
     return hs.sum(axis=0), gs.sum(axis=0), used
 
 
 @njit(cache=True, nogil=True)
 def _block_equations(
-    points, start, stop, rot, trans, keys, slots, count, mean, info, inv, min_points, c2, h, g
-):
+    points, start, stop, rot, trans, keys, slots, count, mean, info, inv, min_points, c2, seen,
+    h, g,
+):  # fmt: skip
     """Add the points [start, stop) to h and g; returns how many had a voxel Gaussian."""  # noqa: D401
     used = 0
     b = np.empty((3, 3))  # -[q]x
@@ -129,11 +133,13 @@ def _block_equations(
         for a in range(3):
             q[a] = rot[a, 0] * points[p, 0] + rot[a, 1] * points[p, 1] + rot[a, 2] * points[p, 2]
             q[a] += trans[a]
-        i = _probe(keys, _key(q[0], q[1], q[2], inv))
-        if keys[i] == _EMPTY:
-            continue
-        s = slots[i]
-        if count[s] < min_points:
+        voxel = _key(q[0], q[1], q[2], inv)
+        if voxel != seen[p, 0]:
+            i = _probe(keys, voxel)
+            seen[p, 0] = voxel
+            seen[p, 1] = -1 if keys[i] == _EMPTY else slots[i]
+        s = seen[p, 1]
+        if s < 0 or count[s] < min_points:
             continue
         for a in range(3):
             r[a] = q[a] - mean[s, a]
@@ -312,13 +318,14 @@ class GaussianMap:
         pose = np.array(guess, dtype=np.float64)
         pts = np.ascontiguousarray(points, dtype=np.float64)
         h = np.zeros((6, 6))
+        seen = np.full((pts.shape[0], 2), _EMPTY, np.int64)
         used = done = 0
         while done < iterations:
             done += 1
             h, g, used = _normal_equations(
                 pts, np.ascontiguousarray(pose[:3, :3]), pose[:3, 3].copy(), self.keys,
                 self.slots, self.count, self.mean, self.info, self.inv, self.min_points,
-                kernel**2,
+                kernel**2, seen,
             )  # fmt: skip
             if used < 6:
                 break

@@ -70,8 +70,6 @@ class Odometry:
         self.sweep_period = sweep_period
         self.coarse = CoarseIcp(kiss_config(config))
         knobs = config.advanced
-        if knobs.threads > 0:  # the refinement's threads, as KISS-ICP's
-            numba.set_num_threads(min(knobs.threads, numba.config.NUMBA_NUM_THREADS))
         self.gaussians = GaussianMap(knobs.refine_voxel, knobs.refine_radius)
         self.pose = np.eye(4)
         self._step = np.eye(4)

@@ -9,7 +9,7 @@ from scipy.spatial.transform import Rotation
 
 from slam.geometry.so3 import so3_exp, so3_log
 from slam.geometry.voxel_hash import first_in_voxel
-from slam.odometry.gaussian_map import GaussianMap, MotionPrior
+from slam.odometry.gaussian_map import GaussianMap, MotionPrior, _normal_equations
 
 RNG = np.random.default_rng(7)
 
@@ -206,3 +206,49 @@ def test_the_lateral_weight_is_split_along_the_forward_axis() -> None:
     np.testing.assert_allclose(across @ weight[3:, 3:] @ across, 0.001**-2)
     np.testing.assert_allclose(weight[5, 5], 0.001**-2)  # up is across too
     np.testing.assert_allclose(weight[:3, 3:], 0.0)
+
+
+def reference_equations(gmap: GaussianMap, points: np.ndarray, pose: np.ndarray, c2: float):
+    """The Gauss-Newton system in plain numpy: each point's voxel looked up by its index, the
+    Jacobian [-[q]x, I] and the Cauchy weight written out."""
+    filled = gmap.keys >= 0
+    slot_of = dict(zip(gmap.keys[filled].tolist(), gmap.slots[filled].tolist(), strict=True))
+    q = points @ pose[:3, :3].T + pose[:3, 3]
+    ijk = np.floor(q * gmap.inv).astype(np.int64) + (1 << 20)
+    keys = (ijk[:, 0] << 42) | (ijk[:, 1] << 21) | ijk[:, 2]
+    h, g, used = np.zeros((6, 6)), np.zeros(6), 0
+    for point, key in zip(q, keys.tolist(), strict=True):
+        s = slot_of.get(key)
+        if s is None or gmap.count[s] < gmap.min_points:
+            continue
+        r = point - gmap.mean[s]
+        info = gmap.info[s]
+        w = 1.0 / (1.0 + r @ info @ r / c2)
+        x, y, z = point
+        skew = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+        jacobian = np.hstack([-skew, np.eye(3)])
+        h += w * jacobian.T @ info @ jacobian
+        g += w * jacobian.T @ info @ r
+        used += 1
+    return h, g, used
+
+
+def test_normal_equations_match_a_numpy_reference_as_the_points_cross_voxels() -> None:
+    rng = np.random.default_rng(11)
+    gmap = GaussianMap(voxel=0.5)
+    scene = box_scene()
+    gmap.insert(scene, np.zeros(3))
+    points = scene[::15] + rng.normal(0, 0.05, (len(scene[::15]), 3))
+    seen = np.full((len(points), 2), -1, np.int64)
+    for rotvec, shift in (((0, 0, 0), (0, 0, 0)), ((0.01, -0.02, 0.05), (0.2, -0.1, 0.05))):
+        pose = np.eye(4)
+        pose[:3, :3] = Rotation.from_rotvec(rotvec).as_matrix()
+        pose[:3, 3] = shift
+        h, g, used = _normal_equations(
+            points, np.ascontiguousarray(pose[:3, :3]), pose[:3, 3].copy(), gmap.keys,
+            gmap.slots, gmap.count, gmap.mean, gmap.info, gmap.inv, gmap.min_points, 9.0, seen,
+        )  # fmt: skip
+        h_ref, g_ref, used_ref = reference_equations(gmap, points, pose, 9.0)
+        assert used == used_ref > 2000
+        np.testing.assert_allclose(h, h_ref, rtol=1e-9, atol=1e-9 * np.abs(h_ref).max())
+        np.testing.assert_allclose(g, g_ref, rtol=1e-9, atol=1e-9 * np.abs(g_ref).max())
