@@ -219,23 +219,25 @@ class Odometry:
 
     def _cropped(self, scan: Scan) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
         points = np.ascontiguousarray(scan.points, np.float64)
-        keep = _in_range(points, self.config.min_range**2, self.config.max_range**2)
+        kept, keep = _in_range(points, self.config.min_range**2, self.config.max_range**2)
         intensity = None if scan.intensity is None else scan.intensity[keep]
-        return points[keep], intensity, None if scan.time is None else scan.time[keep]
+        return kept, intensity, None if scan.time is None else scan.time[keep]
 
 
 @numba.njit(cache=True, nogil=True)
 def _in_range(points, low2, high2):  # pragma: no cover - compiled
-    """Indices of the points whose squared range lies in [low2, high2] (one pass, no temporaries:
-    half the time numpy's masks took on a 64-beam sweep)."""
+    """The points whose squared range lies in [low2, high2], and their indices (one pass, no
+    temporaries: a fraction of the time numpy's masks and gathers took on a 64-beam sweep)."""
     out = np.empty(points.shape[0], np.int64)
+    kept = np.empty_like(points)
     m = 0
     for i in range(points.shape[0]):
-        r2 = points[i, 0] ** 2 + points[i, 1] ** 2 + points[i, 2] ** 2
-        if low2 <= r2 <= high2:
+        x, y, z = points[i, 0], points[i, 1], points[i, 2]
+        if low2 <= x**2 + y**2 + z**2 <= high2:
+            kept[m, 0], kept[m, 1], kept[m, 2] = x, y, z
             out[m] = i
             m += 1
-    return out[:m]
+    return kept[:m], out[:m]
 
 
 def _at_most(points: np.ndarray, spacing: float, most: int) -> np.ndarray:
