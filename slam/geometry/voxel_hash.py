@@ -76,7 +76,7 @@ class VoxelSet:
 
 def _table_size(entries: int) -> int:
     """A power of two over twice the entries: linear probing stays short."""
-    return 1 << int(np.ceil(np.log2(2 * max(entries, 1) + 1)))
+    return 1 << (2 * max(entries, 1) + 1).bit_length()  # integer log2, rounded up
 
 
 def first_in_voxel(points: np.ndarray, voxel: float) -> np.ndarray:
