@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from contextlib import ExitStack
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 from rosbags.interfaces import (
@@ -23,6 +23,7 @@ from rosbags.rosbag2 import StoragePlugin
 from rosbags.rosbag2 import Writer as Ros2Writer
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
+from slam.bag_formats import BAG_FORMATS, BagFormat
 from slam.io.atomic import atomic_path
 from slam.io.messages import (
     imu_message,
@@ -36,10 +37,6 @@ from slam.io.pointcloud2 import make_pointcloud2
 from slam.io.records import GnssFix, ImuSample
 from slam.io.stamps import sec_to_ns
 from slam.io.tf_tree import FrameTransform
-
-BagFormat = Literal["ros1", "ros2-sqlite3", "ros2-mcap"]
-BAG_FORMATS: tuple[str, ...] = ("ros1", "ros2-sqlite3", "ros2-mcap")
-
 
 TFMESSAGE = "tf2_msgs/msg/TFMessage"
 _NEVER = QosTime(sec=2147483647, nsec=4294967295)

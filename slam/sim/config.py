@@ -10,8 +10,8 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 from scipy.spatial.transform import Rotation
 
+from slam.bag_formats import BagFormat
 from slam.errors import SlamError
-from slam.io.bag_writer import BagFormat
 
 
 class _Section(BaseModel):
