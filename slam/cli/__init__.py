@@ -2,31 +2,61 @@
 
 from __future__ import annotations
 
-from typing import Annotated
+import importlib
+from typing import Annotated, Any
 
+import click
 import typer
+from typer.core import TyperGroup
 
 from slam import __version__
-from slam.cli import compare as compare_cmd
-from slam.cli import demo as demo_cmd
-from slam.cli import evaluate as evaluate_cmd
-from slam.cli import export as export_cmd
-from slam.cli import filters as filters_cmd
-from slam.cli import info as info_cmd
-from slam.cli import layers as layers_cmd
-from slam.cli import map2d as map2d_cmd
-from slam.cli import room as room_cmd
-from slam.cli import run as run_cmd
-from slam.cli import simulate as simulate_cmd
 from slam.cli.common import state
+
+# Each command's module, imported only when the command runs (or `slam --help` lists it): a
+# short `slam simulate` does not wait for the mapper, the studies and their plotting to load.
+COMMANDS = {
+    "run": ("slam.cli.run", "run"),
+    "demo": ("slam.cli.demo", "demo"),
+    "info": ("slam.cli.info", "info"),
+    "simulate": ("slam.cli.simulate", "simulate"),
+    "evaluate": ("slam.cli.evaluate", "evaluate"),
+    "export": ("slam.cli.export", "export"),
+    "filters": ("slam.cli.filters", "filters"),
+    "compare": ("slam.cli.compare", "compare"),
+    "filter": ("slam.cli.filters", "filter_bag"),
+    "score-filter": ("slam.cli.filters", "score_filter"),
+    "map2d": ("slam.cli.map2d", "map2d"),
+    "room": ("slam.cli.room", "room"),
+    "layers": ("slam.cli.layers", "layers"),
+}
+SETTINGS: dict[str, Any] = {
+    "rich_markup_mode": "rich",
+    "pretty_exceptions_show_locals": False,
+    "add_completion": False,
+}
+
+
+class _LazyCommands(TyperGroup):
+    """The root group: lists COMMANDS and builds each from its module on first use."""
+
+    def list_commands(self, ctx: click.Context) -> list[str]:
+        return [*super().list_commands(ctx), *COMMANDS]
+
+    def get_command(self, ctx: click.Context, cmd_name: str) -> click.Command | None:
+        if cmd_name not in COMMANDS:
+            return super().get_command(ctx, cmd_name)
+        module, function = COMMANDS[cmd_name]
+        single = typer.Typer(**SETTINGS)
+        single.command(cmd_name)(getattr(importlib.import_module(module), function))
+        return typer.main.get_command(single)
+
 
 app = typer.Typer(
     name="slam",
     help="Offline LiDAR graph-SLAM for recorded ROS bags, built for solar parks.",
-    rich_markup_mode="rich",
+    cls=_LazyCommands,
     no_args_is_help=True,
-    pretty_exceptions_show_locals=False,
-    add_completion=False,
+    **SETTINGS,
 )
 
 
@@ -45,21 +75,6 @@ def _root(
 ) -> None:
     """Offline LiDAR graph-SLAM for recorded ROS bags, built for solar parks."""
     state.debug = debug
-
-
-app.command("run")(run_cmd.run)
-app.command("demo")(demo_cmd.demo)
-app.command("info")(info_cmd.info)
-app.command("simulate")(simulate_cmd.simulate)
-app.command("evaluate")(evaluate_cmd.evaluate)
-app.command("export")(export_cmd.export)
-app.command("filters")(filters_cmd.filters)
-app.command("compare")(compare_cmd.compare)
-app.command("filter")(filters_cmd.filter_bag)
-app.command("score-filter")(filters_cmd.score_filter)
-app.command("map2d")(map2d_cmd.map2d)
-app.command("room")(room_cmd.room)
-app.command("layers")(layers_cmd.layers)
 
 
 def main() -> None:
