@@ -6,7 +6,6 @@ the rays not already stopped closer), so a 64×1024 sweep costs a few tens of mi
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -24,13 +23,10 @@ from slam.sim.scene import (
     FENCE,
     GROUND,
     NONE,
-    PANEL,
-    POLE,
-    RAIL,
     VEGETATION,
-    Row,
     Scene,
 )
+from slam.sim.table_hits import TableGeometry, panel_cosines, table_hits
 
 _EPS = 1e-9
 
@@ -40,12 +36,6 @@ class Hits:
     t: np.ndarray  # distance along the ray (inf: no return)
     cls: np.ndarray  # class index (scene.CLASS_NAMES)
     cos_inc: np.ndarray  # |cos| of the incidence angle
-
-    def subset(self, idx: np.ndarray) -> Hits:
-        return Hits(self.t[idx], self.cls[idx], self.cos_inc[idx])
-
-    def put(self, idx: np.ndarray, sub: Hits) -> None:
-        self.t[idx], self.cls[idx], self.cos_inc[idx] = sub.t, sub.cls, sub.cos_inc
 
     def take(self, idx: np.ndarray, t: np.ndarray, cls: int, cos_inc: np.ndarray) -> None:
         closer = t < self.t[idx]
@@ -93,24 +83,11 @@ def cast(
         (np.maximum(O[:, 1], y_end) + half - scene.rows[0].y) / park.row_spacing + 1e-9
     )
     centre_y = float(np.mean(origins[:, 1]))
-    for r in sorted(range(len(scene.rows)), key=lambda i: abs(scene.rows[i].y - centre_y)):
-        row = scene.rows[r]
-        alive = np.flatnonzero((first_row <= r) & (last_row >= r))
-        if alive.size == 0:
-            continue
-        o, d = O[alive], D[alive]
-        sub = hits.subset(alive)
-        _panels(scene, row, o, d, sub)
-        for line in range(2):
-            width = _line_width(scene)
-            band = _band(o, d, row.pole_lines[line] - width, row.pole_lines[line] + width, sub.t)
-            if band.size:
-                ob, db = o[band], d[band]
-                near_line = sub.subset(band)
-                _poles(scene, row, line, ob, db, near_line)
-                _rails(scene, row, line, ob, db, near_line)
-                sub.put(band, near_line)
-        hits.put(alive, sub)
+    order = np.array(sorted(range(len(scene.rows)), key=lambda i: abs(scene.rows[i].y - centre_y)))
+    panel_row, panel_table = table_hits(
+        TableGeometry.of(scene), O, D, hits.t, hits.cls, hits.cos_inc, first_row, last_row, order
+    )
+    panel_cosines(scene, D, hits.cls, hits.cos_inc, panel_row, panel_table)
     if scene.config.park.fence:
         _fence(scene, O, D, hits, rng)
     if scene.movers:
@@ -131,10 +108,6 @@ def cast(
     hits.t[hits.t > max_range] = np.inf
     hits.cls[~np.isfinite(hits.t)] = NONE
     return hits
-
-
-def _line_width(scene: Scene) -> float:
-    return max(scene.config.park.pole_radius, scene.config.park.rail_radius)
 
 
 def _ground(
@@ -167,8 +140,8 @@ def _ground(
         # Over the short way (at most 1.5 m) the roughness moves a hit, the smooth terrain is linear.
         h_smooth, along = h[ok], np.einsum("ij,ij->i", grad, d[:, :2])
         rough_t = t.copy()
-        for step in range(4):
-            r_height, r_grad = scene.roughness(o[:, :2] + rough_t[:, None] * d[:, :2])
+        for step in range(4):  # the roughness' gradient counts only at the last step
+            r_height, r_grad = scene.roughness(o[:, :2] + rough_t[:, None] * d[:, :2], step == 3)
             f = o[:, 2] + rough_t * d[:, 2] - (h_smooth + along * (rough_t - t)) - r_height
             if step < 3:
                 rough_t = rough_t - np.clip(f / slope, -0.5, 0.5)
@@ -180,147 +153,6 @@ def _ground(
     cos_inc = np.abs(np.einsum("ij,ij->i", normal, d))
     keep = (t > 0) & (t <= max_range)
     hits.take(down[keep], t[keep], GROUND, cos_inc[keep])
-
-
-def _band(O: np.ndarray, D: np.ndarray, y0: float, y1: float, t_best: np.ndarray) -> np.ndarray:
-    """Rays that are inside the band y0 <= y <= y1 somewhere between 0 and their current hit."""
-    dy = np.where(np.abs(D[:, 1]) > _EPS, D[:, 1], _EPS)
-    ta = (y0 - O[:, 1]) / dy
-    tb = (y1 - O[:, 1]) / dy
-    t_in = np.minimum(ta, tb)
-    t_out = np.maximum(ta, tb)
-    return np.flatnonzero((t_out > 0) & (t_in < t_best))
-
-
-def _nearest_table(row: Row, x: np.ndarray) -> np.ndarray:
-    """Index of the table at x or, in a gap, of the nearer one."""
-    middles = (row.table_x1[:-1] + row.table_x0[1:]) / 2
-    return np.searchsorted(middles, x)
-
-
-# A table surface in the frame sheared onto its base line: (rays, lift, climb) -> (t, hit), where
-# lift is each ray's height above the base line at its origin and climb that height's rate along it.
-Surface = Callable[[np.ndarray | slice, np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
-
-
-def _on_tables(
-    row: Row, O: np.ndarray, D: np.ndarray, surface: Surface
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Distance to each ray's hit on a surface that every table of the row carries along its
-    base line, whether it hit, and the table. The row's trend line guesses where a ray meets the
-    tables; the table nearest that guess gives the hit, and where that lands off its table, the
-    table it lands on or the one across the gap."""
-    x0, x1, grade = row.table_x0, row.table_x1, row.table_grade
-    z0 = row.table_base - grade * (x0 + x1) / 2  # each base line's height at x = 0
-
-    def on(
-        rays: np.ndarray | slice, k: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Hits on tables k, where each lands (-1 west of its table, 1 east, 0 on it), its x."""
-        g = grade[k]
-        t, hit = surface(rays, O[rays, 2] - z0[k] - g * O[rays, 0], D[rays, 2] - g * D[rays, 0])
-        x = O[rays, 0] + t * D[rays, 0]
-        return t, hit, (x > x1[k]).astype(np.int8) - (x < x0[k]), x
-
-    rays = slice(None)  # all of them
-    height, trend = row.trend
-    t, _ = surface(rays, O[:, 2] - height - trend * O[:, 0], D[:, 2] - trend * D[:, 0])
-    k = _nearest_table(row, O[:, 0] + t * D[:, 0])
-    t, hit, off, x = on(rays, k)
-    # Landed on another table, or in the gap next to this one: that table, or the one across.
-    near = _nearest_table(row, x)
-    nxt = np.where(near != k, near, k + off)
-    moved = np.flatnonzero((nxt != k) & (nxt >= 0) & (nxt < x0.size))
-    if moved.size:
-        k[moved] = nxt[moved]
-        t[moved], hit[moved], off[moved], _ = on(moved, k[moved])
-    return t, hit & (off == 0), k
-
-
-def _panels(scene: Scene, row: Row, O: np.ndarray, D: np.ndarray, hits: Hits) -> None:
-    idx = _band(O, D, row.y_low, row.y_high, hits.t)
-    if idx.size == 0:
-        return
-    o, d = O[idx], D[idx]
-    tan = np.tan(scene.tilt)
-    low_edge = scene.config.park.low_edge
-
-    def panel(
-        rays: np.ndarray | slice, lift: np.ndarray, climb: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray]:
-        # the panel rises by tan(tilt) per metre north of its low edge
-        closing = climb - d[rays, 1] * tan
-        closing = np.where(np.abs(closing) > _EPS, closing, _EPS)
-        t = (low_edge + (o[rays, 1] - row.y_low) * tan - lift) / closing
-        y = o[rays, 1] + t * d[rays, 1]
-        return t, (t > 0) & (y >= row.y_low) & (y <= row.y_high)
-
-    t, ok, k = _on_tables(row, o, d, panel)
-    cos_inc = np.abs(np.einsum("ij,ij->i", d[ok], scene.panel_normals(row, k[ok])))
-    hits.take(idx[ok], t[ok], PANEL, cos_inc)
-
-
-def _poles(scene: Scene, row: Row, line: int, O: np.ndarray, D: np.ndarray, hits: Hits) -> None:
-    r = scene.config.park.pole_radius
-    yl = row.pole_lines[line]
-    idx = np.arange(O.shape[0])
-    o, d = O, D
-    dy = np.where(np.abs(d[:, 1]) > _EPS, d[:, 1], _EPS)
-    ta, tb = (yl - r - o[:, 1]) / dy, (yl + r - o[:, 1]) / dy
-    xa, xb = o[:, 0] + ta * d[:, 0], o[:, 0] + tb * d[:, 0]
-    lo, hi = np.minimum(xa, xb) - r, np.maximum(xa, xb) + r
-    forward = d[:, 0] >= 0
-    first = np.where(forward, np.searchsorted(row.pole_x, lo), np.searchsorted(row.pole_x, hi) - 1)
-    step = np.where(forward, 1, -1)
-    todo = np.arange(idx.size)
-    for attempt in range(2):  # the first pole along the ray, or the next if the ray passes over it
-        k = first[todo] + attempt * step[todo]
-        inside = (k >= 0) & (k < row.pole_x.size)
-        todo, k = todo[inside], k[inside]
-        near = (row.pole_x[k] >= lo[todo]) & (row.pole_x[k] <= hi[todo])
-        todo, k = todo[near], k[near]
-        if todo.size == 0:
-            return
-        oo, dd = o[todo], d[todo]
-        cx, cy = oo[:, 0] - row.pole_x[k], oo[:, 1] - yl
-        a = np.maximum(dd[:, 0] ** 2 + dd[:, 1] ** 2, _EPS)
-        b = cx * dd[:, 0] + cy * dd[:, 1]
-        disc = b * b - a * (cx**2 + cy**2 - r**2)
-        t = (-b - np.sqrt(np.maximum(disc, 0))) / a
-        z = oo[:, 2] + t * dd[:, 2]
-        z_top = scene.panel_z(row, row.pole_table[k], row.pole_x[k], np.full(k.size, yl)) - 0.05
-        valid = (disc >= 0) & (t > 0) & (z >= row.pole_ground[line][k]) & (z <= z_top)
-        nx, ny = (cx + t * dd[:, 0]) / r, (cy + t * dd[:, 1]) / r
-        cos_inc = np.abs(nx * dd[:, 0] + ny * dd[:, 1])
-        hits.take(idx[todo[valid]], t[valid], POLE, cos_inc[valid])
-        todo = todo[~valid & (disc >= 0)]  # passed over or under this pole: try the next one
-
-
-def _rails(scene: Scene, row: Row, line: int, O: np.ndarray, D: np.ndarray, hits: Hits) -> None:
-    """A rail under the panel above each pole line, along every table and with its grade (in the
-    sheared frame a horizontal cylinder; its radius across the rail shrinks by grade²/2)."""
-    r = scene.config.park.rail_radius
-    yl = row.pole_lines[line]
-    park = scene.config.park
-    above_base = park.low_edge + (yl - row.y_low) * np.tan(scene.tilt) - 0.05 - r
-
-    def rail(
-        rays: np.ndarray | slice, lift: np.ndarray, climb: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray]:
-        cy, cz = O[rays, 1] - yl, lift - above_base
-        dy = D[rays, 1]
-        a = np.maximum(dy**2 + climb**2, _EPS)
-        b = cy * dy + cz * climb
-        disc = b * b - a * (cy**2 + cz**2 - r**2)
-        t = (-b - np.sqrt(np.maximum(disc, 0))) / a
-        return t, (disc >= 0) & (t > 0)
-
-    t, ok, k = _on_tables(row, O, D, rail)
-    o, d, t, k = O[ok], D[ok], t[ok], k[ok]
-    py = o[:, 1] + t * d[:, 1] - yl
-    pz = o[:, 2] + t * d[:, 2] - scene.base_z(row, k, o[:, 0] + t * d[:, 0]) - above_base
-    cos_inc = np.abs(py * d[:, 1] + pz * (d[:, 2] - row.table_grade[k] * d[:, 0])) / r
-    hits.take(np.flatnonzero(ok), t, RAIL, cos_inc)
 
 
 def _fence(

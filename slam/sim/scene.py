@@ -136,9 +136,11 @@ class Scene:
     def has_roughness(self) -> bool:
         return self._rough is not None
 
-    def roughness(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def roughness(
+        self, xy: np.ndarray, gradient: bool = True
+    ) -> tuple[np.ndarray, np.ndarray | None]:
         """Height and gradient (..., 2) of the roughness at points (..., 2): the bilinear patch
-        of the cell each point falls in."""
+        of the cell each point falls in; `gradient=False`: the height alone (gradient None)."""
         x0, y0, cell, grid = self._rough
         u = np.clip((xy[..., 0] - x0) / cell, 0, grid.shape[0] - 1.001)
         v = np.clip((xy[..., 1] - y0) / cell, 0, grid.shape[1] - 1.001)
@@ -148,6 +150,8 @@ class Scene:
         bottom = h00 + (h10 - h00) * fu
         top = h01 + (h11 - h01) * fu
         height = bottom + (top - bottom) * fv
+        if not gradient:
+            return height, None
         dx = ((h10 - h00) * (1 - fv) + (h11 - h01) * fv) / cell
         dy = (top - bottom) / cell
         return height, np.stack([dx, dy], axis=-1)
@@ -179,7 +183,7 @@ class Scene:
     def height(self, xy: np.ndarray, rough: bool = True) -> np.ndarray:
         """Ground height at points (..., 2); `rough=False`: without the small-scale roughness
         (what a vehicle's wheels and suspension follow)."""
-        return self.height_and_gradient(xy, rough)[0]
+        return self._terrain(xy, rough, gradient=False)[0]
 
     def gradient(self, xy: np.ndarray, rough: bool = True) -> np.ndarray:
         """d height / d(x, y) at points (..., 2)."""
@@ -189,16 +193,27 @@ class Scene:
         self, xy: np.ndarray, rough: bool = True
     ) -> tuple[np.ndarray, np.ndarray]:
         """Both at once (what Newton's method needs): slope, long waves and the roughness."""
+        height, grad = self._terrain(xy, rough, gradient=True)
+        assert grad is not None
+        return height, grad
+
+    def _terrain(
+        self, xy: np.ndarray, rough: bool, gradient: bool
+    ) -> tuple[np.ndarray, np.ndarray | None]:
+        """The height, and the gradient only when asked for (the height alone costs half)."""
         g = self.config.ground
         phase = xy @ self._wave_k.T + self._wave_phase
         height = g.slope_x * xy[..., 0] + g.slope_y * xy[..., 1] + np.sin(phase) @ self._wave_a
-        grad = (np.cos(phase) * self._wave_a) @ self._wave_k
-        grad[..., 0] += g.slope_x
-        grad[..., 1] += g.slope_y
+        grad = None
+        if gradient:
+            grad = (np.cos(phase) * self._wave_a) @ self._wave_k
+            grad[..., 0] += g.slope_x
+            grad[..., 1] += g.slope_y
         if rough and self._rough is not None:
-            r_height, r_grad = self.roughness(xy)
+            r_height, r_grad = self.roughness(xy, gradient)
             height = height + r_height
-            grad = grad + r_grad
+            if grad is not None:
+                grad = grad + r_grad
         return height, grad
 
     # -- panels ----------------------------------------------------------------------------------

@@ -48,7 +48,9 @@ class LabelStats:
     def add(self, cls: np.ndarray, ranges: np.ndarray) -> None:
         hit = cls > 0
         bins = np.digitize(ranges[hit], RANGE_BINS[1:-1])
-        np.add.at(self.counts, (cls[hit], bins), 1)
+        per_class = self.counts.shape[1]
+        flat = cls[hit].astype(np.intp) * per_class + bins
+        self.counts += np.bincount(flat, minlength=self.counts.size).reshape(self.counts.shape)
 
     def as_dict(self) -> dict[str, Any]:
         labels = [f"{RANGE_BINS[i]:g}-{RANGE_BINS[i + 1]:g} m" for i in range(len(RANGE_BINS) - 1)]
@@ -142,6 +144,7 @@ class _Truth:
     labels: np.ndarray
     stamps: np.ndarray
     topdown: TopDownMap
+    columns: int
     stats: LabelStats = field(default_factory=LabelStats)
     epochs: list[GnssEpoch] = field(default_factory=list)
 
@@ -153,7 +156,7 @@ class _Truth:
             (scene.y_min - margin, scene.y_max + margin),
         )
         labels = np.zeros((scans, config.lidar.beams * config.lidar.columns), np.uint8)
-        return cls(labels, np.zeros(scans), topdown)
+        return cls(labels, np.zeros(scans), topdown, config.lidar.columns)
 
     def add_sweep(
         self, k: int, points: np.ndarray, cls: np.ndarray, trajectory: Trajectory, clock: _Clock
@@ -162,7 +165,7 @@ class _Truth:
         self.labels[k] = cls
         self.stamps[k] = EPOCH + start
         self.stats.add(cls, points["range"] * 1e-3)
-        self.topdown.add_sweep(points, trajectory, start, clock.period)
+        self.topdown.add_sweep(points, trajectory, start, clock.period, self.columns)
 
 
 def simulate(
