@@ -124,22 +124,22 @@ def panel_cosines(
         cos_inc[idx] = np.abs(np.einsum("ij,ij->i", D[idx], normals))
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def _minimum(a: float, b: float) -> float:
     return a if (a <= b or a != a) else b  # numpy's, NaN first
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def _maximum(a: float, b: float) -> float:
     return a if (a >= b or a != a) else b
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def _nonzero(v: float) -> float:
     return v if abs(v) > _EPS else _EPS
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _searchsorted(a: np.ndarray, v: float) -> int:
     """numpy's searchsorted (side left), NaN after every number."""
     lo, hi = 0, a.size
@@ -152,7 +152,7 @@ def _searchsorted(a: np.ndarray, v: float) -> int:
     return lo
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def _in_band(o1: float, d1: float, y0: float, y1: float, t_best: float) -> bool:
     dy = _nonzero(d1)
     ta = (y0 - o1) / dy
@@ -160,7 +160,7 @@ def _in_band(o1: float, d1: float, y0: float, y1: float, t_best: float) -> bool:
     return _maximum(ta, tb) > 0 and _minimum(ta, tb) < t_best
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def _surface(
     kind: int,
     o1: float,
@@ -190,7 +190,7 @@ def _surface(
     return t, (disc >= 0) and (t > 0)
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def _on_tables(
     kind: int,
     o0: float,
@@ -241,7 +241,7 @@ def _on_tables(
     return t, hit and off == 0, k
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _cast_rows(
     origins, directions, t_best, cls, cos_inc, panel_row, panel_table, first_row, last_row, order,
     x0, x1, centre, middles, base, grade, z0, y_band, trend, lines, above_base,
@@ -287,7 +287,7 @@ def _cast_rows(
                     cos_inc[i] = abs(py * d1 + pz * (d2 - grade[r, k] * d0)) / rail_r
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def _pole(
     i, o0, o1, o2, d0, d1, d2, yl, r, r2, pole_x, pole_table, pole_ground, row, line, base, grade,
     centre, y_low, tan, low_edge, t_best, cls, cos_inc,
