@@ -59,7 +59,6 @@ SIMULATIONS = {  # simulation: (its folder in --out, simulator preset, GNSS mode
 PRESET_CASES = ("row low, no GNSS", "serpentine high, no GNSS", "serpentine high, GNSS at row ends")
 PRESET_COST = 0.10  # a filter may cost this fraction of `none`'s mean error
 FALSE_CLOSURE = 0.5  # m: a closure this far from the true relative pose is false
-THROUGHPUT_SCANS = 600  # each throughput run stops after this many scans
 
 
 def sh(args: list[str]) -> None:
@@ -322,24 +321,57 @@ def filter_cost(
     return mean, mean / unfiltered - 1
 
 
+def timed(command: list[str], cwd: Path) -> float:
+    """Wall seconds of one whole process, start-up and outputs included."""
+    t0 = time.perf_counter()
+    subprocess.run(
+        command, check=True, cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+    )
+    return time.perf_counter() - t0
+
+
+def throughput_pair(bench: Bench, park: Path) -> tuple[float, float]:
+    """Plain KISS-ICP's own command (`kiss_icp_pipeline`, its default config) and `slam run`
+    (default config, no GNSS) on the whole bag, each as one process: their wall seconds."""
+    topic = json.loads((park.parent / "meta.json").read_text())["topics"]["points"]
+    kiss = Path(sys.executable).with_name("kiss_icp_pipeline")
+    work = bench.out / "throughput_kiss"  # the pipeline writes its results/ here
+    work.mkdir(parents=True, exist_ok=True)
+    plain = timed([str(kiss), str(park), "--topic", topic], work)
+    ours = timed([*SLAM, "run", str(park), "--out", str(bench.out / "throughput"), "--no-gnss",
+                  "--force"], ROOT)  # fmt: skip
+    return plain, ours
+
+
 def throughput_pairs(bench: Bench) -> None:
-    """Plain KISS-ICP and `slam run` alternate on the first THROUGHPUT_SCANS scans of the same
-    bag, in the same run; `slam run` is measured by its own report, and both include reading."""
-    ratios = []
-    for k in range(bench.args.repeats):  # the park is simulated only when it is timed
-        park = bench.bag("row high")
-        plain, _ = plain_kiss(park, THROUGHPUT_SCANS)
-        limit = _limit_config(bench.out, THROUGHPUT_SCANS)
-        report = slam_run(park, bench.out / "throughput", "--no-gnss", "--config", str(limit))
-        ours = report["counts"]["nodes"] / report["seconds"]["wall_before_outputs"]
-        ratios.append(ours / plain)
+    """Plain KISS-ICP and `slam run` alternate on the same bag in the same run, whole process
+    against whole process; then the same pairs while a busy process shares the cores."""
+    if bench.args.repeats <= 0:
+        return
+    park = bench.bag("row high")  # the park is simulated only when it is timed
+    scans = json.loads((park.parent / "meta.json").read_text())["counts"]["scans"]
+    duration = scans * 0.1  # s of recording at 10 Hz
+    for loaded in (False, True):
+        busy = subprocess.Popen([sys.executable, "-c", "while True: pass"]) if loaded else None
+        try:
+            pairs = [throughput_pair(bench, park) for _ in range(bench.args.repeats)]
+        finally:
+            if busy is not None:
+                busy.kill()
+                busy.wait()
+        label = "with a busy process" if loaded else "quiet"
+        for k, (plain, ours) in enumerate(pairs):
+            print(
+                f"throughput pair {k + 1} ({label}, {scans} scans): kiss_icp_pipeline {plain:6.1f} s, "
+                f"slam run {ours:6.1f} s"
+            )
+        ratio = statistics.median(p / o for p, o in pairs)
+        goal = 0.8 if loaded else 1.0
+        realtime = duration / statistics.median(o for _, o in pairs)
         print(
-            f"throughput pair {k + 1}: plain KISS-ICP {plain:5.1f} scans/s, slam run {ours:5.1f} scans/s"
-        )
-    if ratios:
-        ratio = statistics.median(ratios)
-        print(
-            f"slam run / plain KISS-ICP throughput: {ratio:.2f}x (goal >= 0.8: {'met' if ratio >= 0.8 else 'NOT met'})"
+            f"slam run / plain KISS-ICP throughput ({label}): {ratio:.2f}x (goal >= {goal:g}: "
+            f"{'met' if ratio >= goal else 'NOT met'}); slam run {realtime:.2f}x real time"
+            + ("" if loaded else f" (goal >= 2: {'met' if realtime >= 2 else 'NOT met'})")
         )
 
 
@@ -351,15 +383,18 @@ def kitti_check(out: Path) -> None:
     drive = out / "kitti" / "2011_09_26" / "2011_09_26_drive_0005_sync"
     if not drive.is_dir():
         sh(["bash", str(KITTI / "expand.sh"), str(out / "kitti")])
+    t0 = time.perf_counter()
     report = slam_run(drive, out / "kitti_run")
+    wall = time.perf_counter() - t0  # the whole command
     ours = read_trajectory(out / "kitti_run" / "trajectory_tum.txt").positions
     _, plain_positions = plain_kiss(drive)
-    rtf = report["real_time_factor"]
+    duration = report["counts"]["nodes"] * 0.1  # s of recording at 10 Hz
     la, lb = path_length(ours), path_length(plain_positions)
     diff = abs(la - lb) / lb
     print(
-        f"KITTI 2011_09_26_drive_0005 ({report['counts']['nodes']} scans): real-time factor "
-        f"{rtf:.2f} ({'faster' if rtf < 1 else 'SLOWER'} than real time); path {la:.2f} m vs "
+        f"KITTI 2011_09_26_drive_0005 ({report['counts']['nodes']} scans, {duration:.1f} s): the "
+        f"whole command {wall:.1f} s, {duration / wall:.2f}x real time (goal >= 1.5: "
+        f"{'met' if duration / wall >= 1.5 else 'NOT met'}); path {la:.2f} m vs "
         f"plain KISS-ICP {lb:.2f} m ({diff:.2%}, goal <= 2%: {'met' if diff <= 0.02 else 'NOT met'})"
     )
     print(f"KITTI top-down map: {out / 'kitti_run' / 'map_topdown.png'}")
@@ -387,13 +422,6 @@ def _oracle(out: Path, sim: Path, classes: str) -> Path:
     drop = [c.strip() for c in classes.split(",")]
     oracle = {"name": "labels", "file": str(sim / "labels.npz"), "drop": drop}
     path.write_text(yaml.safe_dump({"filters": [oracle]}))
-    return path
-
-
-def _limit_config(out: Path, scans: int) -> Path:
-    """A config that stops `slam run` after `scans` scans, for the paired throughput runs."""
-    path = out / "throughput_config.yaml"
-    path.write_text(f"input:\n  max_scans: {scans}\n")
     return path
 
 
