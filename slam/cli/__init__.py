@@ -11,6 +11,7 @@ from typer.core import TyperGroup
 from typer.main import get_command_from_info
 from typer.models import CommandInfo
 
+import slam.cli.blas_threads  # noqa: F401  (before numpy loads)
 from slam import __version__
 from slam.cli.common import state
 
