@@ -61,7 +61,9 @@ def main() -> None:
     args = parser.parse_args()
     rows = []
     for preset in args.presets.split(","):
-        walls = [run_once(preset, args.seconds, args.columns, args.cpus) for _ in range(args.repeat)]
+        walls = [
+            run_once(preset, args.seconds, args.columns, args.cpus) for _ in range(args.repeat)
+        ]
         wall = statistics.median(walls)
         rows.append(
             {
