@@ -6,7 +6,7 @@ submaps are never all in memory).
 
 Safe under concurrent workers on one file system: a key is computed under an exclusive lock
 (`fcntl.flock`), and written to a temporary name, then renamed; a worker that waited on the
-lock finds the entry made and loads it.
+lock finds the entry made and makes nothing.
 """
 
 from __future__ import annotations
@@ -82,7 +82,8 @@ def front_end_key(bag_hash: str, filters: list[dict[str, Any]], config: SlamConf
 
 
 class FrontEndCache:
-    """`get_or_make(key, make)`: the stored front end, else `make()`'s, stored."""
+    """`make_if_missing(key, make)` stores `make`'s front end unless the key has one; `load`
+    reads it."""
 
     def __init__(self, folder: Path) -> None:
         self.folder = Path(folder)
@@ -102,19 +103,20 @@ class FrontEndCache:
                 submap.move_to(self.folder / key / SUBMAPS_FOLDER)
         return front
 
-    def get_or_make(
+    def make_if_missing(
         self,
         key: str,
         make: Callable[[Path], FrontEnd],
         about: dict[str, Any] | None = None,
-    ) -> tuple[FrontEnd, bool]:
-        """(front end, whether it came from the cache); `make(folder)` may keep its submaps in
-        `folder`, which becomes part of the entry."""
+    ) -> bool:
+        """Whether the entry was there already; else `make(folder)`'s front end is stored, its
+        submaps kept in `folder`, which becomes part of the entry. Nothing is loaded: the
+        cells that use the entry load it."""
         if self.has(key):
-            return self.load(key), True
+            return True
         with self._locked(key):
             if self.has(key):  # made by another worker while this one waited
-                return self.load(key), True
+                return True
             with atomic_path(self.folder / key) as entry:
                 entry.mkdir()
                 front = make(entry / SUBMAPS_FOLDER)
@@ -122,7 +124,7 @@ class FrontEndCache:
                 (entry / FRONT_END_FILE).write_bytes(data)
             if about is not None:
                 _write_atomic(self.folder / f"{key}.json", json.dumps(about, indent=2).encode())
-            return self.load(key), False
+            return False
 
     @contextmanager
     def _locked(self, key: str) -> Iterator[None]:

@@ -113,7 +113,7 @@ def front_end_task(
 
     about = {"bag": [str(p) for p in bag.paths], "filters": chain.config()}
     t0 = time.perf_counter()
-    front, cached = FrontEndCache(cache_dir / "front_end").get_or_make(key, make, about)
+    cached = FrontEndCache(cache_dir / "front_end").make_if_missing(key, make, about)
     return FrontEndInfo(key, cached, 0.0 if cached else time.perf_counter() - t0)
 
 

@@ -61,8 +61,9 @@ def _slow_make(folder: str, log: str) -> tuple[bool, int]:
         time.sleep(1.0)
         return tiny_front(5)
 
-    front, cached = FrontEndCache(Path(folder)).get_or_make("k", make)
-    return cached, len(front.stamps)
+    cache = FrontEndCache(Path(folder))
+    cached = cache.make_if_missing("k", make)
+    return cached, len(cache.load("k").stamps)
 
 
 def test_concurrent_workers_make_an_entry_once(tmp_path: Path) -> None:
@@ -82,12 +83,13 @@ def test_a_failed_make_stores_nothing(tmp_path: Path) -> None:
         raise RuntimeError("bag unreadable")
 
     try:
-        cache.get_or_make("k", broken)
+        cache.make_if_missing("k", broken)
     except RuntimeError:
         pass
     assert not cache.has("k")
-    front, cached = cache.get_or_make("k", lambda spill: tiny_front())
+    cached = cache.make_if_missing("k", lambda spill: tiny_front())
     assert not cached and cache.load("k").counts == {"nodes": 3}
+    assert cache.make_if_missing("k", broken)  # there: not made again
 
 
 def test_an_entry_keeps_its_submaps_on_disk_and_reads_them_back(tmp_path: Path) -> None:
@@ -103,13 +105,13 @@ def test_an_entry_keeps_its_submaps_on_disk_and_reads_them_back(tmp_path: Path) 
         return front
 
     cache = FrontEndCache(tmp_path / "c")
-    made, cached = cache.get_or_make("k", make)
+    cached = cache.make_if_missing("k", make)
     loaded = cache.load("k")
     assert not cached
     assert [p.name for p in (tmp_path / "c").iterdir() if p.name.startswith(".")] == []
-    for front in (made, loaded):  # the entry was renamed after `make`: both read the entry
-        assert all(isinstance(s, SpilledSubmap) for s in front.submaps)
-        assert all(s.path.parent == tmp_path / "c" / "k" / "submaps" for s in front.submaps)
-        for submap, cloud in zip(front.submaps, clouds, strict=True):
-            np.testing.assert_array_equal(submap.points, cloud)
-            assert submap.intensity is None and len(submap.node) == len(cloud)
+    # the entry was renamed after `make`: the loaded submaps read it where it is now
+    assert all(isinstance(s, SpilledSubmap) for s in loaded.submaps)
+    assert all(s.path.parent == tmp_path / "c" / "k" / "submaps" for s in loaded.submaps)
+    for submap, cloud in zip(loaded.submaps, clouds, strict=True):
+        np.testing.assert_array_equal(submap.points, cloud)
+        assert submap.intensity is None and len(submap.node) == len(cloud)
