@@ -109,22 +109,18 @@ def slam_run(bag: Path, out: Path, *extra: str) -> dict:
     return json.loads((out / "run.json").read_text())
 
 
-def plain_kiss(path: Path, limit: int | None = None) -> tuple[float, np.ndarray]:
-    """Plain KISS-ICP (its default config) on the scans our reader yields: scans/s including
-    reading, and its positions."""
+def plain_kiss(path: Path) -> np.ndarray:
+    """Plain KISS-ICP's positions (its default config) on the scans our reader yields."""
     config = KISSConfig()
     config.mapping.voxel_size = config.data.max_range / 100  # what kiss_icp_pipeline does
     icp = KissICP(config)
     positions = []
-    start = time.perf_counter()
     with open_source([path]) as source:
-        for i, scan in enumerate(source.records(["scan"])):
-            if limit is not None and i >= limit:
-                break
+        for scan in source.records(["scan"]):
             times = scan.time if scan.time is not None else np.zeros(len(scan))
             icp.register_frame(scan.points, times)
             positions.append(icp.last_pose[:3, 3].copy())
-    return len(positions) / (time.perf_counter() - start), np.array(positions)
+    return np.array(positions)
 
 
 def path_length(positions: np.ndarray) -> float:
@@ -387,7 +383,7 @@ def kitti_check(out: Path) -> None:
     report = slam_run(drive, out / "kitti_run")
     wall = time.perf_counter() - t0  # the whole command
     ours = read_trajectory(out / "kitti_run" / "trajectory_tum.txt").positions
-    _, plain_positions = plain_kiss(drive)
+    plain_positions = plain_kiss(drive)
     duration = report["counts"]["nodes"] * 0.1  # s of recording at 10 Hz
     la, lb = path_length(ours), path_length(plain_positions)
     diff = abs(la - lb) / lb

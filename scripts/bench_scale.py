@@ -211,13 +211,7 @@ def print_tools(rows: list[ToolMeasured]) -> None:
         mine = sorted((r for r in rows if r.tool == tool), key=lambda r: r.minutes)
         if len(mine) < 2:
             continue
-        short, long = mine[0], mine[-1]
-        print(f"{tool}, {long.minutes:g} min against {short.minutes:g} min:")
-        print(
-            verdict(
-                "peak RSS, longest over shortest", long.peak_mb / short.peak_mb, GOALS["memory"]
-            )
-        )
+        short, long = against_shortest(tool, mine)
         pace = (long.wall / long.scans) / (short.wall / short.scans)
         print(verdict("wall s/scan, longest over shortest", pace, GOALS["pace"]))
 
@@ -240,18 +234,22 @@ def verdict(name: str, value: float, goal: float) -> str:
     return f"  {name:44s} {value:7.3f}  {'ok' if value <= goal else 'NO'} (goal <= {goal:g})"
 
 
+def against_shortest(label: str, mine: list) -> tuple:
+    """The shortest and the longest drive of `mine` (sorted by duration), after their heading
+    and the memory goal, which every command shares."""
+    short, long = mine[0], mine[-1]
+    print(f"{label}, {long.minutes:g} min against {short.minutes:g} min:")
+    ratio = long.peak_mb / short.peak_mb
+    print(verdict("peak RSS, longest over shortest", ratio, GOALS["memory"]))
+    return short, long
+
+
 def print_goals(rows: list[Measured]) -> None:
     for case in CASES:
         mine = sorted((r for r in rows if r.case == case), key=lambda r: r.minutes)
         if not mine:
             continue
-        short, long = mine[0], mine[-1]
-        print(f"{case}, {long.minutes:g} min against {short.minutes:g} min:")
-        print(
-            verdict(
-                "peak RSS, longest over shortest", long.peak_mb / short.peak_mb, GOALS["memory"]
-            )
-        )
+        short, long = against_shortest(case, mine)
         pace = long.cpu_last / long.cpu_first
         print(verdict("CPU s/scan, last tenth over first", pace, GOALS["pace"]))
         print(f"  {'(wall s/scan, last tenth over first)':44s} {long.last / long.first:7.3f}")
