@@ -144,7 +144,6 @@ class _Truth:
     labels: np.ndarray
     stamps: np.ndarray
     topdown: TopDownMap
-    columns: int
     stats: LabelStats = field(default_factory=LabelStats)
     epochs: list[GnssEpoch] = field(default_factory=list)
 
@@ -154,9 +153,10 @@ class _Truth:
         topdown = TopDownMap(
             (scene.x_min - margin, scene.x_max + margin),
             (scene.y_min - margin, scene.y_max + margin),
+            config.lidar.columns,
         )
         labels = np.zeros((scans, config.lidar.beams * config.lidar.columns), np.uint8)
-        return cls(labels, np.zeros(scans), topdown, config.lidar.columns)
+        return cls(labels, np.zeros(scans), topdown)
 
     def add_sweep(
         self, k: int, points: np.ndarray, cls: np.ndarray, trajectory: Trajectory, clock: _Clock
@@ -165,7 +165,7 @@ class _Truth:
         self.labels[k] = cls
         self.stamps[k] = EPOCH + start
         self.stats.add(cls, points["range"] * 1e-3)
-        self.topdown.add_sweep(points, trajectory, start, clock.period, self.columns)
+        self.topdown.add_sweep(points, trajectory, start, clock.period)
 
 
 def simulate(

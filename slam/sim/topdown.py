@@ -21,18 +21,24 @@ class TopDownMap(GroundGrid):
     """
 
     def __init__(
-        self, x_range: tuple[float, float], y_range: tuple[float, float], cell: float = 0.1
+        self,
+        x_range: tuple[float, float],
+        y_range: tuple[float, float],
+        columns: int,
+        cell: float = 0.1,
     ) -> None:
         super().__init__(x_range, y_range, cell)
+        self.columns = columns  # of the organized clouds it is given
         self._xy: list[np.ndarray] = []
         self._values: list[np.ndarray] = []
         self._held = 0
 
     def add_sweep(
-        self, points: np.ndarray, trajectory: Trajectory, start: float, period: float, columns: int
+        self, points: np.ndarray, trajectory: Trajectory, start: float, period: float
     ) -> None:
         """Place one organized cloud (sensor frame, Ouster layout, row-major by beam, `columns`
         per beam) with the pose at each column's firing time."""
+        columns = self.columns
         times = start + np.arange(columns) * (period / columns)
         rot = trajectory.rotation(times).as_matrix()  # (columns, 3, 3)
         xyz = np.stack([points["x"], points["y"], points["z"]], axis=-1).astype(np.float64)
