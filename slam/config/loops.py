@@ -56,7 +56,12 @@ class LoopAdvanced(BaseModel):
     max_query_points: int = Field(
         default=4000, ge=100, description="query points registered (a random subset beyond)"
     )
-    iterations: int = Field(default=30, ge=1, description="ICP iterations per stage")
+    iterations: int = Field(default=30, ge=1, description="ICP iterations per stage, at most")
+    convergence: float = Field(
+        default=1e-5,
+        gt=0,
+        description="ICP stops once an iteration changes its fitness and its RMSE by less",
+    )
     inlier_distance: float = Field(
         default=0.3, gt=0, description="m: a registered query point this close lies on the target"
     )

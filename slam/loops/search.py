@@ -3,8 +3,10 @@ accepted closures and the rejections kept for run.json."""
 
 from __future__ import annotations
 
+import os
 from collections import Counter
 from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -16,7 +18,7 @@ from slam.graph.submaps import Submap
 from slam.loops.candidates import candidate_pairs
 from slam.loops.closure import LoopClosure, LoopRejection
 from slam.loops.place_recognition import PlaceMatch
-from slam.loops.verification import verify
+from slam.loops.verification import LoopTarget, verify
 
 
 @dataclass
@@ -97,7 +99,8 @@ def search_loops(
     through `poses` (the target then spans the query's extent even where i's does not); a
     neighbour too close to j in time or travel is left out, lest j match its own pass.
     `place` (MapClosures' matches) adds its pairs wherever the estimate puts them, and its
-    relative poses as starts."""
+    relative poses as starts. Pairs with the same target share one prepared target; targets are
+    verified on `odometry.threads` threads (0: every core), the results kept in pair order."""
     pairs = candidate_pairs(submaps, poses, travelled, stamps, relative_covariance, config)
     index = {s.anchor: k for k, s in enumerate(submaps)}
 
@@ -118,20 +121,54 @@ def search_loops(
         pairs.append((i, j, covariance))
     search = LoopSearch(candidates=len(pairs), place_pairs=None if place is None else set(starts))
 
-    for done, (i, j, covariance) in enumerate(pairs, start=1):
+    def target_of(i: int, j: int) -> tuple[int, ...]:
+        """i, then the anchors of submap i and of those neighbours that are another pass than j."""
         k = index[i]
-        frame = poses[i]
-        near = [s for s in submaps[max(k - 1, 0) : k + 2] if s.anchor == i or apart(s.anchor, j)]
-        target = np.concatenate([_in_frame(s, frame, poses) for s in near])
-        estimate = np.linalg.solve(frame, poses[j])
-        result = verify(
-            target, submaps[index[j]].points, estimate, covariance, config, odometry, i, j,
-            starts.get((i, j), ()),
-        )  # fmt: skip
+        near = submaps[max(k - 1, 0) : k + 2]
+        return (i, *(s.anchor for s in near if s.anchor == i or apart(s.anchor, j)))
+
+    groups: dict[tuple[int, ...], list[int]] = {}  # target: the pairs verified against it
+    for n, (i, j, _) in enumerate(pairs):
+        groups.setdefault(target_of(i, j), []).append(n)
+
+    def verify_group(target_key: tuple[int, ...], members: list[int]) -> list:
+        """Every pair of the group against one target prepared for them all, in i's frame."""
+        frame, anchors = poses[target_key[0]], target_key[1:]
+        points = np.concatenate([_in_frame(submaps[index[a]], frame, poses) for a in anchors])
+        target = LoopTarget(points, config, odometry)
+        results = []
+        for n in members:
+            i, j, covariance = pairs[n]
+            estimate = np.linalg.solve(frame, poses[j])
+            results.append(
+                verify(
+                    target,
+                    submaps[index[j]].points,
+                    estimate,
+                    covariance,
+                    config,
+                    odometry,
+                    i,
+                    j,
+                    starts.get((i, j), ()),
+                )  # fmt: skip
+            )
+        return results
+
+    results: list = [None] * len(pairs)
+    workers = min(len(groups), odometry.threads or os.cpu_count() or 1) or 1
+    with ThreadPoolExecutor(workers, thread_name_prefix="loops") as pool:
+        running = {pool.submit(verify_group, *group): group[1] for group in groups.items()}
+        done = 0
+        for future in as_completed(running):
+            for n, result in zip(running[future], future.result(), strict=True):
+                results[n] = result
+            done += len(running[future])
+            if progress is not None:
+                progress(done, len(pairs))
+    for result in results:
         if isinstance(result, LoopClosure):
             search.accepted.append(result)
         else:
             search.rejected.append(result)
-        if progress is not None:
-            progress(done, len(pairs))
     return search

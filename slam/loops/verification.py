@@ -96,6 +96,33 @@ def _correction_d2(estimate: np.ndarray, pose: np.ndarray, innovation: np.ndarra
     return float(xi @ np.linalg.solve(innovation, xi))
 
 
+class LoopTarget:
+    """A target submap prepared once for every query verified against it: downsampled, with
+    point normals and a k-d tree, and (on first use) the voxel Gaussians of the refinement."""
+
+    def __init__(self, points: np.ndarray, config: LoopAdvanced, odometry: OdometryAdvanced):
+        import open3d as o3d  # here: a second of start-up, and most runs verify no candidate
+
+        self.raw, self.odometry = points, odometry
+        self.points = _downsample(points, config.target_voxel)
+        self.cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(self.points))
+        if self.points.shape[0] >= 10:  # fewer: too few to verify against (see `verify`)
+            search = o3d.geometry.KDTreeSearchParamHybrid(3 * config.target_voxel, 20)
+            self.cloud.estimate_normals(search)
+        self.tree = cKDTree(self.points)
+        self.normals = np.asarray(self.cloud.normals)
+        self._gaussians: GaussianMap | None = None
+
+    @property
+    def gaussians(self) -> GaussianMap:
+        """Voxel Gaussians of the target, as the odometry aligns scans against."""
+        if self._gaussians is None:
+            self._gaussians = GaussianMap(self.odometry.refine_voxel, radius=np.inf)
+            sample = _downsample(self.raw, self.odometry.refine_map_sample)
+            self._gaussians.insert(sample, np.zeros(3))
+        return self._gaussians
+
+
 class _Registration:
     """The query registered onto the target from a start, and each result scored: the fraction
     of shared, non-ground query points on the target, the overlap, the point-to-plane RMSE and
@@ -103,22 +130,17 @@ class _Registration:
 
     def __init__(
         self,
-        target: np.ndarray,
+        target: LoopTarget,
         query: np.ndarray,
         estimate: np.ndarray,
         covariance: np.ndarray,
         config: LoopAdvanced,
     ) -> None:
-        import open3d as o3d  # here: a second of start-up, and most runs verify no candidate
+        import open3d as o3d
 
-        self.target, self.query, self.estimate, self.config = target, query, estimate, config
-        self.cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(target))
-        self.cloud.estimate_normals(
-            o3d.geometry.KDTreeSearchParamHybrid(3 * config.target_voxel, 20)
-        )
+        self.target, self.query, self.estimate, self.config = target.points, query, estimate, config
+        self.cloud, self.tree, self.normals = target.cloud, target.tree, target.normals
         self.source = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(query))
-        self.tree = cKDTree(target)
-        self.normals = np.asarray(self.cloud.normals)
         self.scored = _above_ground(query, config.ground_height)
         if self.scored.sum() < _MIN_SCORED:
             self.scored[:] = True
@@ -128,7 +150,7 @@ class _Registration:
         self.bound = _gate_chi2(config, len(_GATED))
         self.point_to_plane = o3d.pipelines.registration.TransformationEstimationPointToPlane()
         self.criteria = o3d.pipelines.registration.ICPConvergenceCriteria(
-            max_iteration=config.iterations
+            config.convergence, config.convergence, config.iterations
         )
 
     def register(self, start: np.ndarray) -> np.ndarray:
@@ -218,7 +240,7 @@ def _rejection(
 
 
 def verify(
-    target_points: np.ndarray,
+    target_points: np.ndarray | LoopTarget,
     query_points: np.ndarray,
     estimate: np.ndarray,
     covariance: np.ndarray,
@@ -237,10 +259,14 @@ def verify(
     The gate is chi-square on (yaw, x, y, z) of the correction, with the innovation covariance:
     the relative covariance plus the closure's own noise (so a tight estimate does not reject
     the registration's centimetres). `starts` (j in i, from place recognition) are tried first;
-    the gate still measures every solution from the estimate."""
-    target = _downsample(target_points, config.target_voxel)
+    the gate still measures every solution from the estimate. A `LoopTarget` given for the
+    target is reused as prepared (queries against the same target share it)."""
+    if isinstance(target_points, LoopTarget):
+        target = target_points
+    else:
+        target = LoopTarget(target_points, config, odometry)
     query = _downsample(query_points, config.query_voxel, config.max_query_points)
-    if target.shape[0] < 10 or query.shape[0] < 10:
+    if target.points.shape[0] < 10 or query.shape[0] < 10:
         return LoopRejection(i, j, "registration failed")
     registration = _Registration(target, query, estimate, covariance, config)
     solutions = registration.solutions([*starts, *_grid_starts(estimate, covariance, config)])
@@ -251,7 +277,7 @@ def verify(
     rejection = _rejection(solutions, shift, registration.bound, config, i, j)
     if rejection is not None:
         return rejection
-    refined = _refined(target_points, query_points, best.pose, config, odometry)
+    refined = _refined(target.gaussians, query_points, best.pose, config, odometry)
     information = _registration_information(
         query, refined, registration.tree, registration.normals, config
     )
@@ -261,7 +287,7 @@ def verify(
 
 
 def _refined(
-    target_points: np.ndarray,
+    gaussians: GaussianMap,
     query_points: np.ndarray,
     pose: np.ndarray,
     config: LoopAdvanced,
@@ -271,8 +297,6 @@ def _refined(
     odometry aligns scans): point-to-plane ICP on foliage seen from the other side of a row
     leans on its near faces, the Gaussians lean on thin structure. Kept only if it stays
     within the inlier distance of the ICP solution."""
-    gaussians = GaussianMap(odometry.refine_voxel, radius=np.inf)
-    gaussians.insert(_downsample(target_points, odometry.refine_map_sample), np.zeros(3))
     sample = _downsample(query_points, odometry.refine_sample)
     alignment = gaussians.align(sample, pose, iterations=20)
     moved = np.linalg.norm(alignment.pose[:3, 3] - pose[:3, 3])

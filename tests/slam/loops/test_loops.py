@@ -16,12 +16,13 @@ from scipy.spatial.transform import Rotation
 from slam.config.loops import LoopAdvanced
 from slam.config.odometry import OdometryAdvanced
 from slam.graph.submaps import Submap
+from slam.loops import search as search_module
 from slam.loops import verification
 from slam.loops.candidates import candidate_pairs
 from slam.loops.closure import LoopClosure, LoopRejection
 from slam.loops.factor import closure_factor, closure_information, closure_noise
 from slam.loops.search import LoopSearch, search_loops
-from slam.loops.verification import _refined, verify
+from slam.loops.verification import LoopTarget, _refined, verify
 
 SPACING = 4.5  # m between row centres (along x); rows run along y
 POLE_PITCH = 4.0
@@ -256,6 +257,44 @@ def test_search_loops_closes_a_return_pass_against_its_own_truth() -> None:
     assert {(c["i"], c["j"]) for c in summary["closures"]} == {(0, 5), (1, 4), (2, 3)}
 
 
+def test_pairs_sharing_a_target_prepare_it_once_and_threads_change_no_result(monkeypatch) -> None:
+    """Every return submap a candidate of every outbound one: the 9 pairs need 3 targets."""
+    rng = np.random.default_rng(4)
+    truth = [pose(2.25, y, 90.0) for y in (10.0, 25.0, 40.0)]
+    truth += [pose(2.5, y, -90.0) for y in (40.5, 25.5, 10.5)]
+    travelled = np.array([0.0, 15.0, 30.0, 70.0, 85.0, 100.0])
+    submaps = [Submap(k, k, scan(t, rng, feature=True), None) for k, t in enumerate(truth)]
+    poses = np.stack(truth[:3] + [pose(0.25, -0.2, 1.0, z=0.0) @ t for t in truth[3:]])
+    wide = LoopAdvanced(search_radius=40.0, min_time_gap=40.0, min_distance_gap=40.0)
+    built = []
+
+    class Counted(search_module.LoopTarget):
+        def __init__(self, *args) -> None:
+            built.append(args[0].shape[0])
+            super().__init__(*args)
+
+    monkeypatch.setattr(search_module, "LoopTarget", Counted)
+    found = {}
+    for threads in (1, 2):
+        found[threads] = search_loops(
+            submaps, poses, travelled, travelled.copy(), lambda i, j: covariance(0.3),
+            wide, OdometryAdvanced(threads=threads),
+        )  # fmt: skip
+    one, two = found[1], found[2]
+    assert one.candidates == 9 and len(built) == 2 * 3
+    order = [(c.i, c.j) for c in one.accepted]
+    pairs = candidate_pairs(
+        submaps, poses, travelled, travelled.copy(), lambda i, j: covariance(0.3), wide
+    )
+    assert len(order) >= 3 and order == [(i, j) for i, j, _ in pairs if (i, j) in order]
+    assert [(c.i, c.j) for c in two.accepted] == order
+    assert [(r.i, r.j, r.reason) for r in two.rejected] == [
+        (r.i, r.j, r.reason) for r in one.rejected
+    ]
+    for a, b in zip(one.accepted, two.accepted, strict=True):
+        np.testing.assert_allclose(a.relative, b.relative, atol=1e-9)
+
+
 def test_summary_counts_rejections_by_reason() -> None:
     search = LoopSearch(
         candidates=3,
@@ -316,13 +355,30 @@ def test_closure_factor_is_exact_at_the_measurement_and_robust_far_from_it(kerne
     assert closure_noise(config, closure_information(closure, config)).robust().weight(45.0) < 0.1
 
 
+def test_icp_stops_at_the_configured_convergence(middle) -> None:
+    """A loose tolerance stops each stage after its first iteration, short of the default's pose."""
+    target, query, truth = middle
+    start = truth @ pose(0.3, 0.2, 2.0, z=0.0)
+    ends = {}
+    for convergence in (1e-5, 1.0):
+        config = LoopAdvanced(convergence=convergence)
+        query_points = verification._downsample(query, config.query_voxel, config.max_query_points)
+        target_prepared = LoopTarget(target, config, OdometryAdvanced())
+        registration = verification._Registration(
+            target_prepared, query_points, start, covariance(0.3), config
+        )
+        ends[convergence] = errors(truth, registration.register(start))[0]
+    assert ends[1e-5] < 0.05 < ends[1.0]
+
+
 def test_the_final_gaussian_alignment_sharpens_a_solution_and_keeps_its_guard(middle) -> None:
     target, query, truth = middle
     off = truth @ pose(0.08, 0.1, 0.5, z=0.05)  # where ICP might stop: 14 cm, half a degree
-    refined = _refined(target, query, off, LoopAdvanced(), OdometryAdvanced())
+    gaussians = LoopTarget(target, LoopAdvanced(), OdometryAdvanced()).gaussians
+    refined = _refined(gaussians, query, off, LoopAdvanced(), OdometryAdvanced())
     assert errors(truth, refined)[0] < 0.02
     tight = LoopAdvanced(inlier_distance=0.01)  # it would move farther than this: ICP's pose kept
-    np.testing.assert_array_equal(_refined(target, query, off, tight, OdometryAdvanced()), off)
+    np.testing.assert_array_equal(_refined(gaussians, query, off, tight, OdometryAdvanced()), off)
 
 
 def test_the_final_alignment_uses_the_odometry_gaussians(middle, monkeypatch) -> None:
@@ -337,8 +393,9 @@ def test_the_final_alignment_uses_the_odometry_gaussians(middle, monkeypatch) ->
 
     monkeypatch.setattr(verification, "GaussianMap", Recorded)
     odometry = OdometryAdvanced(refine_voxel=0.7, refine_sample=0.3, refine_map_sample=0.2)
+    gaussians = LoopTarget(target, LoopAdvanced(), odometry).gaussians
     refined = _refined(
-        target, query, truth @ pose(0.08, 0.1, 0.5, z=0.05), LoopAdvanced(), odometry
+        gaussians, query, truth @ pose(0.08, 0.1, 0.5, z=0.05), LoopAdvanced(), odometry
     )
     assert built == [0.7]
     assert errors(truth, refined)[0] < 0.03
