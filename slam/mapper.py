@@ -40,6 +40,7 @@ from slam.io.source import Source
 from slam.odometry.imu_prediction import ImuMotionPrediction
 from slam.odometry.registration import Odometry, OdometryStep
 from slam.odometry.scan_usability import RangeSpan, too_few_scans
+from slam.peak_memory import peak_rss_mb
 
 FIRST_SCAN_REALIGNED_AFTER = 10  # scans: scan 0 is aligned again on the map they have built
 PACE_PARTS = 10  # the drive's scans in this many parts for the time per scan of each
@@ -81,8 +82,10 @@ class Mapper:
         closure candidates verified after the first solve; the closed submaps are written into
         `spill` where it is given (it must outlive the result's use of them)."""
         front = self.front_end(source, progress, self.config.gnss.enabled, spill)
+        after_pass = peak_rss_mb()
         result = solve(front, self.config, self.dropout, loop_progress)
         result.pace = self.pace
+        result.peak_mb = {"pass": after_pass, **result.peak_mb}
         if result.gnss is not None:
             lever = self.config.gnss.lever_arm or (0.0, 0.0, 0.0)
             result.lever = check_lever_arm(result.odometry, result.gnss.measurements, lever)

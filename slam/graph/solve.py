@@ -32,6 +32,7 @@ from slam.loops.place_recognition import place_matches
 from slam.loops.search import LoopSearch, search_loops
 from slam.odometry.degeneracy import Degeneracy, degeneracy_weighted_information
 from slam.odometry.registration import step_sigmas
+from slam.peak_memory import peak_rss_mb
 
 NESTED_SECONDS = ("solve", "closure_solve")  # timings within "graph" and "loops", not beside them
 
@@ -73,6 +74,7 @@ class MapperResult:
     gravity: GravityInGraph | None = None  # the tilt factors, where there is an IMU
     lever: LeverCheck | None = None  # the fixes' check of gnss.lever_arm, where GNSS was read
     pace: dict[str, list[float]] = field(default_factory=dict)  # s/scan per tenth: wall, cpu
+    peak_mb: dict[str, float] = field(default_factory=dict)  # peak RSS at the end of each stage
 
     @property
     def origin(self) -> tuple[float, float, float] | None:
@@ -121,6 +123,7 @@ def solve(
     t1 = time.perf_counter()
     solution = graph.optimize()
     seconds = {"graph": time.perf_counter() - t0, "solve": time.perf_counter() - t1}
+    peak_mb = {"solve": peak_rss_mb()}
     loops = None
     if config.loops.enabled and len(front.submaps) >= 3:
         t0 = time.perf_counter()
@@ -145,6 +148,7 @@ def solve(
             solution = solve_with_closures(graph, solution, loops, config.loops.advanced)
             seconds["closure_solve"] = time.perf_counter() - t1
         seconds["loops"] = time.perf_counter() - t0
+        peak_mb["loops"] = peak_rss_mb()
     if selection is not None and frame != "enu" and selection.measurements:
         selection.reasons["unused: no heading from the fixes"] = selection.reasons.pop("used")
         selection.measurements = []
@@ -164,6 +168,7 @@ def solve(
         seconds,
         front.setup,
         gravity=gravity,
+        peak_mb=peak_mb,
     )
 
 

@@ -24,6 +24,7 @@ from slam.outputs.map_json import write_map_json
 from slam.outputs.map_stream import write_map_stream
 from slam.outputs.ply import read_map_ply_chunks
 from slam.outputs.topdown import render_topdown
+from slam.peak_memory import peak_rss_mb
 
 CHUNK = 1_000_000  # map points drawn at a time
 
@@ -117,4 +118,5 @@ def write_outputs(
         **report.get("seconds", {}),
         **{f"write_{k}": v for k, v in seconds.items()},
     }
+    report["peak_memory_mb"] = {**report.get("peak_memory_mb", {}), "outputs": peak_rss_mb()}
     write_json(out / "run.json", report)

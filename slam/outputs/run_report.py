@@ -64,6 +64,7 @@ def run_report(
         "setup_checks": _setup_checks(result),
         "seconds": {**result.seconds, "wall_before_outputs": wall},
         "seconds_per_scan_by_tenth": result.pace,
+        "peak_memory_mb": {stage: round(mb, 1) for stage, mb in result.peak_mb.items()},
         "data_seconds": duration,
         "real_time_factor": wall / duration if duration > 0 else None,
         "scans_per_second": result.counts["nodes"] / wall if wall > 0 else None,
