@@ -18,6 +18,7 @@ from slam.graph.submaps import Submap
 from slam.loops.candidates import candidate_pairs
 from slam.loops.closure import LoopClosure, LoopRejection
 from slam.loops.place_recognition import PlaceMatch
+from slam.loops.target_pieces import TargetPieces
 from slam.loops.verification import LoopTarget, verify
 
 
@@ -79,11 +80,6 @@ def _number(value: float) -> float | None:
     return None if np.isnan(value) else round(float(value), 4)
 
 
-def _in_frame(submap: Submap, frame: np.ndarray, poses: np.ndarray) -> np.ndarray:
-    """The submap's points in the frame of the node whose pose is `frame`."""
-    return submap.in_frame(np.linalg.solve(frame, poses[submap.anchor]))
-
-
 def search_loops(
     submaps: list[Submap],
     poses: np.ndarray,
@@ -131,11 +127,17 @@ def search_loops(
     for n, (i, j, _) in enumerate(pairs):
         groups.setdefault(target_of(i, j), []).append(n)
 
+    pieces = TargetPieces(submaps, config)
+
     def verify_group(target_key: tuple[int, ...], members: list[int]) -> list:
         """Every pair of the group against one target prepared for them all, in i's frame."""
         frame, anchors = poses[target_key[0]], target_key[1:]
-        points = np.concatenate([_in_frame(submaps[index[a]], frame, poses) for a in anchors])
-        target = LoopTarget(points, config, odometry)
+        placed = {a: np.linalg.solve(frame, poses[a]) for a in anchors}
+        raw = np.concatenate([submaps[index[a]].in_frame(p) for a, p in placed.items()])
+        moved = [pieces[a].moved(p) for a, p in placed.items()]
+        points = np.concatenate([m[0] for m in moved])
+        normals = np.concatenate([m[1] for m in moved])
+        target = LoopTarget(raw, points, normals, config, odometry)
         results = []
         for n in members:
             i, j, covariance = pairs[n]
@@ -158,7 +160,8 @@ def search_loops(
     results: list = [None] * len(pairs)
     workers = min(len(groups), odometry.threads or os.cpu_count() or 1) or 1
     with ThreadPoolExecutor(workers, thread_name_prefix="loops") as pool:
-        running = {pool.submit(verify_group, *group): group[1] for group in groups.items()}
+        in_order = sorted(groups.items())  # by submap: a piece's uses come together
+        running = {pool.submit(verify_group, *group): group[1] for group in in_order}
         done = 0
         for future in as_completed(running):
             for n, result in zip(running[future], future.result(), strict=True):

@@ -96,22 +96,60 @@ def _correction_d2(estimate: np.ndarray, pose: np.ndarray, innovation: np.ndarra
     return float(xi @ np.linalg.solve(innovation, xi))
 
 
+@dataclass
+class TargetPiece:
+    """One submap's share of a target, in its own frame: thinned to the target voxel, with the
+    point normals estimated on it (made once per submap, whatever target it joins)."""
+
+    points: np.ndarray
+    normals: np.ndarray
+
+    def moved(self, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Points and normals in the frame where the submap's frame has `pose`."""
+        rotation = pose[:3, :3]
+        return self.points @ rotation.T + pose[:3, 3], self.normals @ rotation.T
+
+
+def target_piece(points: np.ndarray, config: LoopAdvanced) -> TargetPiece:
+    import open3d as o3d  # here: a second of start-up, and most runs verify no candidate
+
+    thinned = _downsample(points, config.target_voxel)
+    cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(thinned))
+    if thinned.shape[0] >= 10:  # fewer: too few to verify against (see `verify`)
+        cloud.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(3 * config.target_voxel, 20))
+        return TargetPiece(thinned, np.asarray(cloud.normals))
+    return TargetPiece(thinned, np.zeros_like(thinned))
+
+
 class LoopTarget:
-    """A target submap prepared once for every query verified against it: downsampled, with
-    point normals and a k-d tree, and (on first use) the voxel Gaussians of the refinement."""
+    """A target prepared once for every query verified against it: its pieces' points (one per
+    target voxel, the first piece's where they overlap) and normals, a k-d tree, and (on first
+    use) the voxel Gaussians of the refinement, built from the `raw` points."""
 
-    def __init__(self, points: np.ndarray, config: LoopAdvanced, odometry: OdometryAdvanced):
-        import open3d as o3d  # here: a second of start-up, and most runs verify no candidate
+    def __init__(
+        self,
+        raw: np.ndarray,
+        points: np.ndarray,
+        normals: np.ndarray,
+        config: LoopAdvanced,
+        odometry: OdometryAdvanced,
+    ) -> None:
+        import open3d as o3d
 
-        self.raw, self.odometry = points, odometry
-        self.points = _downsample(points, config.target_voxel)
+        keep = first_in_voxel(points, config.target_voxel)
+        self.raw, self.odometry = raw, odometry
+        self.points = np.ascontiguousarray(points[keep], dtype=np.float64)
+        self.normals = np.ascontiguousarray(normals[keep], dtype=np.float64)
         self.cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(self.points))
-        if self.points.shape[0] >= 10:  # fewer: too few to verify against (see `verify`)
-            search = o3d.geometry.KDTreeSearchParamHybrid(3 * config.target_voxel, 20)
-            self.cloud.estimate_normals(search)
+        self.cloud.normals = o3d.utility.Vector3dVector(self.normals)
         self.tree = cKDTree(self.points)
-        self.normals = np.asarray(self.cloud.normals)
         self._gaussians: GaussianMap | None = None
+
+    @classmethod
+    def of(cls, raw: np.ndarray, config: LoopAdvanced, odometry: OdometryAdvanced) -> LoopTarget:
+        """The target of one cloud, its normals estimated on the whole."""
+        piece = target_piece(raw, config)
+        return cls(raw, piece.points, piece.normals, config, odometry)
 
     @property
     def gaussians(self) -> GaussianMap:
@@ -264,7 +302,7 @@ def verify(
     if isinstance(target_points, LoopTarget):
         target = target_points
     else:
-        target = LoopTarget(target_points, config, odometry)
+        target = LoopTarget.of(target_points, config, odometry)
     query = _downsample(query_points, config.query_voxel, config.max_query_points)
     if target.points.shape[0] < 10 or query.shape[0] < 10:
         return LoopRejection(i, j, "registration failed")

@@ -17,7 +17,7 @@ from slam.config.loops import LoopAdvanced
 from slam.config.odometry import OdometryAdvanced
 from slam.graph.submaps import Submap
 from slam.loops import search as search_module
-from slam.loops import verification
+from slam.loops import target_pieces, verification
 from slam.loops.candidates import candidate_pairs
 from slam.loops.closure import LoopClosure, LoopRejection
 from slam.loops.factor import closure_factor, closure_information, closure_noise
@@ -258,7 +258,8 @@ def test_search_loops_closes_a_return_pass_against_its_own_truth() -> None:
 
 
 def test_pairs_sharing_a_target_prepare_it_once_and_threads_change_no_result(monkeypatch) -> None:
-    """Every return submap a candidate of every outbound one: the 9 pairs need 3 targets."""
+    """Every return submap a candidate of every outbound one: the 9 pairs need 3 targets, made
+    of 4 submaps' pieces, each piece estimated once."""
     rng = np.random.default_rng(4)
     truth = [pose(2.25, y, 90.0) for y in (10.0, 25.0, 40.0)]
     truth += [pose(2.5, y, -90.0) for y in (40.5, 25.5, 10.5)]
@@ -274,6 +275,13 @@ def test_pairs_sharing_a_target_prepare_it_once_and_threads_change_no_result(mon
             super().__init__(*args)
 
     monkeypatch.setattr(search_module, "LoopTarget", Counted)
+    pieces = []
+
+    def counted_piece(points, config):
+        pieces.append(points.shape[0])
+        return verification.target_piece(points, config)
+
+    monkeypatch.setattr(target_pieces, "target_piece", counted_piece)
     found = {}
     for threads in (1, 2):
         found[threads] = search_loops(
@@ -282,6 +290,7 @@ def test_pairs_sharing_a_target_prepare_it_once_and_threads_change_no_result(mon
         )  # fmt: skip
     one, two = found[1], found[2]
     assert one.candidates == 9 and len(built) == 2 * 3
+    assert len(pieces) == 2 * 4  # submaps 0-3 (3 is the first return's, a neighbour of 2)
     order = [(c.i, c.j) for c in one.accepted]
     pairs = candidate_pairs(
         submaps, poses, travelled, travelled.copy(), lambda i, j: covariance(0.3), wide
@@ -363,7 +372,7 @@ def test_icp_stops_at_the_configured_convergence(middle) -> None:
     for convergence in (1e-5, 1.0):
         config = LoopAdvanced(convergence=convergence)
         query_points = verification._downsample(query, config.query_voxel, config.max_query_points)
-        target_prepared = LoopTarget(target, config, OdometryAdvanced())
+        target_prepared = LoopTarget.of(target, config, OdometryAdvanced())
         registration = verification._Registration(
             target_prepared, query_points, start, covariance(0.3), config
         )
@@ -374,7 +383,7 @@ def test_icp_stops_at_the_configured_convergence(middle) -> None:
 def test_the_final_gaussian_alignment_sharpens_a_solution_and_keeps_its_guard(middle) -> None:
     target, query, truth = middle
     off = truth @ pose(0.08, 0.1, 0.5, z=0.05)  # where ICP might stop: 14 cm, half a degree
-    gaussians = LoopTarget(target, LoopAdvanced(), OdometryAdvanced()).gaussians
+    gaussians = LoopTarget.of(target, LoopAdvanced(), OdometryAdvanced()).gaussians
     refined = _refined(gaussians, query, off, LoopAdvanced(), OdometryAdvanced())
     assert errors(truth, refined)[0] < 0.02
     tight = LoopAdvanced(inlier_distance=0.01)  # it would move farther than this: ICP's pose kept
@@ -393,7 +402,7 @@ def test_the_final_alignment_uses_the_odometry_gaussians(middle, monkeypatch) ->
 
     monkeypatch.setattr(verification, "GaussianMap", Recorded)
     odometry = OdometryAdvanced(refine_voxel=0.7, refine_sample=0.3, refine_map_sample=0.2)
-    gaussians = LoopTarget(target, LoopAdvanced(), odometry).gaussians
+    gaussians = LoopTarget.of(target, LoopAdvanced(), odometry).gaussians
     refined = _refined(
         gaussians, query, truth @ pose(0.08, 0.1, 0.5, z=0.05), LoopAdvanced(), odometry
     )
