@@ -18,7 +18,6 @@ between pairs, the first bias held within a MEMS part's offset.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import partial
 
 import gtsam
 import numpy as np
@@ -29,44 +28,87 @@ from slam.graph.pose_graph import PoseGraph, Solution
 from slam.imu.accel_fit import velocity_changes
 from slam.imu.preintegration import ImuTrack, configured_extrinsic, local_gravity
 
+HUBER = 3.0  # sigmas: the kernel's corner, applied at the initial residual
+
+
+@dataclass
+class _Pair:
+    """One pair of spans: what its tilt factor compares (see `tilt_error`)."""
+
+    node: int
+    weight: float
+    measured: np.ndarray
+    turn: np.ndarray
+
 
 @dataclass
 class GravityInGraph:
     """What gravity contributed, for run.json."""
 
-    factors: list[gtsam.CustomFactor]  # one per pair of spans
+    factors: list[gtsam.LinearContainerFactor]  # one per pair of spans
+    pairs: list[_Pair]
     nodes: np.ndarray  # (K,) each pair's middle node, which carries its bias
     gravity: float  # m/s^2, measured or configured
 
     def summary(self, solution: Solution) -> dict:
-        misfit = [np.linalg.norm(f.unwhitenedError(solution.values)) for f in self.factors]
+        values = solution.values
+        misfit = [
+            np.linalg.norm(
+                tilt_error(
+                    p.weight,
+                    p.measured,
+                    p.turn,
+                    values.atPose3(X(p.node)).rotation().matrix(),
+                    np.asarray(values.atPoint3(A(p.node))),
+                )
+            )  # fmt: skip
+            for p in self.pairs
+        ]
         return {
             "factors": len(self.factors),
             "gravity": self.gravity,
             "misfit_rms": float(np.sqrt(np.mean(np.square(misfit)))),
-            "final_bias": np.asarray(solution.values.atPoint3(A(int(self.nodes[-1])))).tolist(),
+            "final_bias": np.asarray(values.atPoint3(A(int(self.nodes[-1])))).tolist(),
         }
 
 
 def tilt_error(
-    weight: float,
-    measured: np.ndarray,
-    turn: np.ndarray,
-    this: gtsam.CustomFactor,
-    values: gtsam.Values,
-    jacobians: list[np.ndarray] | None,
+    weight: float, measured: np.ndarray, turn: np.ndarray, rotation: np.ndarray, bias: np.ndarray
 ) -> np.ndarray:
     """weight R_k^T z - measured - turn b: the up direction in node k's frame, scaled by gravity
     times the pair's weight, against what the accelerometer and the registered velocity change
-    leave for gravity. Blind to a turn of node k about the vertical. Jacobians over node k
-    (GTSAM's rotation-first tangent, right-perturbed) and over the bias."""
-    keys = this.keys()
-    up = weight * values.atPose3(keys[0]).rotation().matrix()[2]  # R^T z: the third row
-    if jacobians is not None:
-        skew = np.array([[0.0, -up[2], up[1]], [up[2], 0.0, -up[0]], [-up[1], up[0], 0.0]])
-        jacobians[0] = np.hstack([skew, np.zeros((3, 3))])
-        jacobians[1] = -turn
-    return up - measured - turn @ values.atPoint3(keys[1])
+    leave for gravity. Blind to a turn of node k about the vertical."""
+    return weight * rotation[2] - measured - turn @ bias  # R^T z: the rotation's third row
+
+
+def tilt_jacobians(
+    weight: float, turn: np.ndarray, rotation: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """`tilt_error`'s Jacobians over node k (GTSAM's rotation-first tangent, right-perturbed)
+    and over the bias."""
+    up = weight * rotation[2]
+    skew = np.array([[0.0, -up[2], up[1]], [up[2], 0.0, -up[0]], [-up[1], up[0], 0.0]])
+    return np.hstack([skew, np.zeros((3, 3))]), -turn
+
+
+def tilt_factor(pair: _Pair, pose: np.ndarray, sigma: float) -> gtsam.LinearContainerFactor:
+    """The pair's tilt factor linearised at the node's initial pose and a zero bias, weighed as
+    a Huber kernel (3 sigmas) weighs its initial residual. The error is linear in the bias; in
+    the pose it is exact for any turn about the vertical and off by the square of the tilt
+    change (milliradians) otherwise. A linear factor, not a Python one: GTSAM hands a Python
+    factor a copy of every value at each evaluation, which on an hour's graph is most of the
+    solve."""
+    rotation = pose[:3, :3]
+    residual = tilt_error(pair.weight, pair.measured, pair.turn, rotation, np.zeros(3))
+    sigmas = np.linalg.norm(residual) / sigma
+    held = sigma * np.sqrt(max(sigmas / HUBER, 1.0))  # Huber's weight, min(1, k / r)
+    jx, ja = tilt_jacobians(pair.weight, pair.turn, rotation)
+    noise = gtsam.noiseModel.Isotropic.Sigma(3, held)
+    linear = gtsam.JacobianFactor(X(pair.node), jx, A(pair.node), ja, -residual, noise)
+    at = gtsam.Values()
+    at.insert(X(pair.node), gtsam.Pose3(pose))
+    at.insert(A(pair.node), gtsam.Point3(0.0, 0.0, 0.0))
+    return gtsam.LinearContainerFactor(linear, at)
 
 
 def add_gravity(
@@ -84,24 +126,19 @@ def add_gravity(
         return None
     gravity = local_gravity(track, float(stamps[0]), config)
     r = configured_extrinsic(config)[:3, :3]  # input.imu_rotation
-    kernel = gtsam.noiseModel.mEstimator.Huber.Create(3.0)
-    noise = gtsam.noiseModel.Robust.Create(
-        kernel, gtsam.noiseModel.Isotropic.Sigma(3, c.gravity_sigma)
-    )
-    factors = []
+    factors, pairs = [], []
     previous = None
     for j, k in enumerate(changes.centre):
         node = int(k)
         to_body = poses[node, :3, :3].T  # the velocity change turned with the initial guess:
         measured = to_body @ (np.einsum("abc,bc->a", changes.force[j], r) - changes.dv[j])
         turn = to_body @ changes.turn[j] @ r  # a tilt of milliradians turns it by as little
-        weight = gravity * changes.weight[j]
+        pair = _Pair(node, gravity * changes.weight[j], measured, turn)
         graph.add_variable(A(node), gtsam.Point3(0.0, 0.0, 0.0))
-        factor = gtsam.CustomFactor(
-            noise, gtsam.KeyVector([X(node), A(node)]), partial(tilt_error, weight, measured, turn)
-        )
+        factor = tilt_factor(pair, poses[node], c.gravity_sigma)
         graph.add_factor(factor)
         factors.append(factor)
+        pairs.append(pair)
         if previous is None:
             held = gtsam.noiseModel.Isotropic.Sigma(3, c.accel_bias_sigma)
             graph.add_factor(gtsam.PriorFactorPoint3(A(node), gtsam.Point3(0.0, 0.0, 0.0), held))
@@ -112,4 +149,4 @@ def add_gravity(
                 gtsam.BetweenFactorPoint3(A(previous), A(node), gtsam.Point3(0.0, 0.0, 0.0), step)
             )
         previous = node
-    return GravityInGraph(factors, changes.centre, float(gravity))
+    return GravityInGraph(factors, pairs, changes.centre, float(gravity))

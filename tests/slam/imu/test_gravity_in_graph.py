@@ -3,8 +3,6 @@ in, with its bias estimated, and the factor's Jacobians are those of its error."
 
 from __future__ import annotations
 
-from functools import partial
-
 import gtsam
 import numpy as np
 import pytest
@@ -12,7 +10,7 @@ from gtsam.symbol_shorthand import A, X
 
 from slam.config import SlamConfig
 from slam.graph.solve import FrontEnd, solve
-from slam.imu.gravity_in_graph import tilt_error
+from slam.imu.gravity_in_graph import HUBER, _Pair, tilt_error, tilt_factor, tilt_jacobians
 from tests.slam.imu.simulated_drive import EPOCH, SECONDS, Drive
 
 PITCH_DRIFT = 1e-5  # rad per 0.1 s step: 5 mrad over the drive, as a swaying row's odometry
@@ -69,33 +67,57 @@ def test_gravity_holds_the_tilt_the_odometry_drifts_in(drive: Drive, factors: bo
         assert worst > 0.05  # the drift the factors take out
 
 
-def test_the_tilt_factor_jacobians_are_its_errors_derivatives() -> None:
+def test_the_tilt_jacobians_are_its_errors_derivatives() -> None:
     rng = np.random.default_rng(2)
     weight, measured = 9.8, rng.normal(0, 1, 3) + [0, 0, 9.8]
     turn = np.eye(3) + rng.normal(0, 0.05, (3, 3))
-    error_of = partial(tilt_error, weight, measured, turn)
-    noise = gtsam.noiseModel.Isotropic.Sigma(3, 0.01)
-    factor = gtsam.CustomFactor(noise, gtsam.KeyVector([X(3), A(3)]), error_of)
     pose = gtsam.Pose3.Expmap(rng.normal(0, 0.3, 6))
     bias = rng.normal(0, 0.1, 3)
 
-    def values(pose: gtsam.Pose3, bias: np.ndarray) -> gtsam.Values:
-        out = gtsam.Values()
-        out.insert(X(3), pose)
-        out.insert(A(3), gtsam.Point3(*bias))
-        return out
+    def error_at(pose: gtsam.Pose3, bias: np.ndarray) -> np.ndarray:
+        return tilt_error(weight, measured, turn, pose.rotation().matrix(), bias)
 
-    jacobians = [np.zeros((3, 6)), np.zeros((3, 3))]
-    error = error_of(factor, values(pose, bias), jacobians)
+    error = error_at(pose, bias)
     up = pose.rotation().matrix().T @ [0.0, 0.0, 1.0]
     np.testing.assert_allclose(error, weight * up - measured - turn @ bias)
     turned = gtsam.Pose3(gtsam.Rot3.Yaw(0.3), gtsam.Point3(1.0, 2.0, 0.0)).compose(pose)
-    np.testing.assert_allclose(error_of(factor, values(turned, bias), None), error, atol=1e-12)
+    np.testing.assert_allclose(error_at(turned, bias), error, atol=1e-12)
+    jx, ja = tilt_jacobians(weight, turn, pose.rotation().matrix())
     eps = 1e-6
     for i in range(6):
-        moved = values(pose.retract(eps * np.eye(6)[i]), bias)
-        numeric = (error_of(factor, moved, None) - error) / eps
-        np.testing.assert_allclose(jacobians[0][:, i], numeric, atol=1e-4)
+        numeric = (error_at(pose.retract(eps * np.eye(6)[i]), bias) - error) / eps
+        np.testing.assert_allclose(jx[:, i], numeric, atol=1e-4)
     for i in range(3):
-        numeric = (error_of(factor, values(pose, bias + eps * np.eye(3)[i]), None) - error) / eps
-        np.testing.assert_allclose(jacobians[1][:, i], numeric, atol=1e-4)
+        numeric = (error_at(pose, bias + eps * np.eye(3)[i]) - error) / eps
+        np.testing.assert_allclose(ja[:, i], numeric, atol=1e-4)
+
+
+def test_the_linear_tilt_factor_costs_what_the_exact_error_does() -> None:
+    """Exact for a turn about the vertical and any bias, within the square of a tilt change of
+    milliradians; an outlier's initial residual is weighed down as Huber's kernel would."""
+    rng = np.random.default_rng(3)
+    start = gtsam.Pose3.Expmap(np.r_[rng.normal(0, 0.05, 2), 1.0, rng.normal(0, 1, 3)])
+    weight, turn, sigma = 9.8, np.eye(3) + rng.normal(0, 0.05, (3, 3)), 0.01
+    measured = weight * start.rotation().matrix()[2] + rng.normal(0, sigma, 3)
+    factor = tilt_factor(_Pair(3, weight, measured, turn), start.matrix(), sigma)
+
+    def cost(pose: gtsam.Pose3, bias: np.ndarray) -> tuple[float, float]:
+        values = gtsam.Values()
+        values.insert(X(3), pose)
+        values.insert(A(3), gtsam.Point3(*bias))
+        exact = tilt_error(weight, measured, turn, pose.rotation().matrix(), bias)
+        return factor.error(values), 0.5 * float(exact @ exact) / sigma**2
+
+    bias = rng.normal(0, 0.05, 3)
+    yawed = gtsam.Pose3(gtsam.Rot3.Yaw(0.7), gtsam.Point3(3.0, -1.0, 0.2)).compose(start)
+    linear, exact = cost(yawed, bias)
+    assert linear == pytest.approx(exact, rel=1e-9)
+    tilted = start.retract(np.r_[0.002, -0.001, 0.0, 0.0, 0.0, 0.0])
+    linear, exact = cost(tilted, bias)
+    assert linear == pytest.approx(exact, rel=1e-3)
+    outlier = tilt_factor(_Pair(3, weight, measured + [0.3, 0.0, 0.0], turn), start.matrix(), sigma)
+    values = gtsam.Values()
+    values.insert(X(3), start)
+    values.insert(A(3), gtsam.Point3(0.0, 0.0, 0.0))
+    plain = 0.5 * (0.3 / sigma) ** 2  # about 30 sigmas
+    assert outlier.error(values) == pytest.approx(plain * HUBER / 30.0, rel=0.05)
