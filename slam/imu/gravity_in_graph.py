@@ -28,8 +28,6 @@ from slam.graph.pose_graph import PoseGraph, Solution
 from slam.imu.accel_fit import velocity_changes
 from slam.imu.preintegration import ImuTrack, configured_extrinsic, local_gravity
 
-HUBER = 3.0  # sigmas: the kernel's corner, applied at the initial residual
-
 
 @dataclass
 class _Pair:
@@ -92,18 +90,16 @@ def tilt_jacobians(
 
 
 def tilt_factor(pair: _Pair, pose: np.ndarray, sigma: float) -> gtsam.LinearContainerFactor:
-    """The pair's tilt factor linearised at the node's initial pose and a zero bias, weighed as
-    a Huber kernel (3 sigmas) weighs its initial residual. The error is linear in the bias; in
-    the pose it is exact for any turn about the vertical and off by the square of the tilt
-    change (milliradians) otherwise. A linear factor, not a Python one: GTSAM hands a Python
-    factor a copy of every value at each evaluation, which on an hour's graph is most of the
-    solve."""
+    """The pair's tilt factor linearised at the node's initial pose and a zero bias. The error
+    is linear in the bias; in the pose it is exact for any turn about the vertical and off by
+    the square of the tilt change (milliradians) otherwise. A linear factor, not a Python one:
+    GTSAM hands a Python factor a copy of every value at each evaluation, which on an hour's
+    graph is most of the solve. Gaussian: a robust kernel weighed at the initial residual
+    would take the unknown bias for an outlier."""
     rotation = pose[:3, :3]
     residual = tilt_error(pair.weight, pair.measured, pair.turn, rotation, np.zeros(3))
-    sigmas = np.linalg.norm(residual) / sigma
-    held = sigma * np.sqrt(max(sigmas / HUBER, 1.0))  # Huber's weight, min(1, k / r)
     jx, ja = tilt_jacobians(pair.weight, pair.turn, rotation)
-    noise = gtsam.noiseModel.Isotropic.Sigma(3, held)
+    noise = gtsam.noiseModel.Isotropic.Sigma(3, sigma)
     linear = gtsam.JacobianFactor(X(pair.node), jx, A(pair.node), ja, -residual, noise)
     at = gtsam.Values()
     at.insert(X(pair.node), gtsam.Pose3(pose))

@@ -10,7 +10,7 @@ from gtsam.symbol_shorthand import A, X
 
 from slam.config import SlamConfig
 from slam.graph.solve import FrontEnd, solve
-from slam.imu.gravity_in_graph import HUBER, _Pair, tilt_error, tilt_factor, tilt_jacobians
+from slam.imu.gravity_in_graph import _Pair, tilt_error, tilt_factor, tilt_jacobians
 from tests.slam.imu.simulated_drive import EPOCH, SECONDS, Drive
 
 PITCH_DRIFT = 1e-5  # rad per 0.1 s step: 5 mrad over the drive, as a swaying row's odometry
@@ -94,7 +94,7 @@ def test_the_tilt_jacobians_are_its_errors_derivatives() -> None:
 
 def test_the_linear_tilt_factor_costs_what_the_exact_error_does() -> None:
     """Exact for a turn about the vertical and any bias, within the square of a tilt change of
-    milliradians; an outlier's initial residual is weighed down as Huber's kernel would."""
+    milliradians."""
     rng = np.random.default_rng(3)
     start = gtsam.Pose3.Expmap(np.r_[rng.normal(0, 0.05, 2), 1.0, rng.normal(0, 1, 3)])
     weight, turn, sigma = 9.8, np.eye(3) + rng.normal(0, 0.05, (3, 3)), 0.01
@@ -115,9 +115,3 @@ def test_the_linear_tilt_factor_costs_what_the_exact_error_does() -> None:
     tilted = start.retract(np.r_[0.002, -0.001, 0.0, 0.0, 0.0, 0.0])
     linear, exact = cost(tilted, bias)
     assert linear == pytest.approx(exact, rel=1e-3)
-    outlier = tilt_factor(_Pair(3, weight, measured + [0.3, 0.0, 0.0], turn), start.matrix(), sigma)
-    values = gtsam.Values()
-    values.insert(X(3), start)
-    values.insert(A(3), gtsam.Point3(0.0, 0.0, 0.0))
-    plain = 0.5 * (0.3 / sigma) ** 2  # about 30 sigmas
-    assert outlier.error(values) == pytest.approx(plain * HUBER / 30.0, rel=0.05)
