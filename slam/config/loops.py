@@ -51,6 +51,11 @@ class LoopAdvanced(BaseModel):
     max_candidates: int = Field(
         default=3, ge=1, description="target submaps tried per query submap, nearest first"
     )
+    until_closed: bool = Field(
+        default=True,
+        description="skip a query submap's farther targets once a nearer one closed it (each "
+        "target holds its submap's neighbours: the next shares two of its three submaps)",
+    )
     target_voxel: float = Field(default=0.25, gt=0, description="m: target downsampling")
     query_voxel: float = Field(default=0.4, gt=0, description="m: query downsampling")
     max_query_points: int = Field(

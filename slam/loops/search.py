@@ -28,6 +28,7 @@ class LoopSearch:
     accepted: list[LoopClosure] = field(default_factory=list)
     rejected: list[LoopRejection] = field(default_factory=list)
     place_pairs: set[tuple[int, int]] | None = None  # pairs MapClosures proposed; None: not asked
+    skipped: int = 0  # candidates not verified: a nearer target had closed their query
 
     def summary(self) -> dict:
         """JSON-ready counts and the accepted closures, for run reports."""
@@ -39,6 +40,7 @@ class LoopSearch:
             }
         return {
             "candidates": self.candidates,
+            "skipped": self.skipped,
             "place_recognition": place,
             "accepted": len(self.accepted),
             "rejected": len(self.rejected),
@@ -95,7 +97,9 @@ def search_loops(
     through `poses` (the target then spans the query's extent even where i's does not); a
     neighbour too close to j in time or travel is left out, lest j match its own pass.
     `place` (MapClosures' matches) adds its pairs wherever the estimate puts them, and its
-    relative poses as starts. Pairs with the same target share one prepared target; targets are
+    relative poses as starts. A query's targets are tried nearest first, and with
+    `until_closed` its farther ones are skipped once one closed it: the next target shares two
+    of its three submaps. Pairs with the same target share one prepared target; targets are
     verified on `odometry.threads` threads (0: every core), the results kept in pair order."""
     pairs = candidate_pairs(submaps, poses, travelled, stamps, relative_covariance, config)
     index = {s.anchor: k for k, s in enumerate(submaps)}
@@ -123,10 +127,11 @@ def search_loops(
         near = submaps[max(k - 1, 0) : k + 2]
         return (i, *(s.anchor for s in near if s.anchor == i or apart(s.anchor, j)))
 
-    groups: dict[tuple[int, ...], list[int]] = {}  # target: the pairs verified against it
-    for n, (i, j, _) in enumerate(pairs):
-        groups.setdefault(target_of(i, j), []).append(n)
-
+    rank: list[int] = []  # each pair's place among its query's, nearest target first
+    tried: Counter[int] = Counter()
+    for _, j, _ in pairs:
+        rank.append(tried[j])
+        tried[j] += 1
     pieces = TargetPieces(submaps, config)
 
     def verify_group(target_key: tuple[int, ...], members: list[int]) -> list:
@@ -158,20 +163,37 @@ def search_loops(
         return results
 
     results: list = [None] * len(pairs)
-    workers = min(len(groups), odometry.threads or os.cpu_count() or 1) or 1
+    closed: set[int] = set()  # queries a nearer target has closed
+    done = 0
+    workers = min(len(pairs), odometry.threads or os.cpu_count() or 1) or 1
     with ThreadPoolExecutor(workers, thread_name_prefix="loops") as pool:
-        in_order = sorted(groups.items())  # by submap: a piece's uses come together
-        running = {pool.submit(verify_group, *group): group[1] for group in in_order}
-        done = 0
-        for future in as_completed(running):
-            for n, result in zip(running[future], future.result(), strict=True):
-                results[n] = result
-            done += len(running[future])
-            if progress is not None:
-                progress(done, len(pairs))
+        # the nearest targets, then the next ones where they may be skipped; else all at once
+        rounds = sorted(set(rank)) if config.until_closed else [None]
+        for r in rounds:
+            groups: dict[tuple[int, ...], list[int]] = {}  # target: its pairs of this round
+            for n, (i, j, _) in enumerate(pairs):
+                if r is not None and rank[n] != r:
+                    continue
+                if j in closed:
+                    search.skipped += 1
+                    done += 1
+                    continue
+                groups.setdefault(target_of(i, j), []).append(n)
+            in_order = sorted(groups.items())  # by submap: a piece's uses come together
+            running = {pool.submit(verify_group, *group): group[1] for group in in_order}
+            for future in as_completed(running):
+                for n, result in zip(running[future], future.result(), strict=True):
+                    results[n] = result
+                    if isinstance(result, LoopClosure):
+                        closed.add(result.j)
+                done += len(running[future])
+                if progress is not None:
+                    progress(done, len(pairs))
+    if progress is not None and done > 0 and search.skipped:  # the last skipped count too
+        progress(done, len(pairs))
     for result in results:
         if isinstance(result, LoopClosure):
             search.accepted.append(result)
-        else:
+        elif result is not None:
             search.rejected.append(result)
     return search

@@ -259,14 +259,16 @@ def test_search_loops_closes_a_return_pass_against_its_own_truth() -> None:
 
 def test_pairs_sharing_a_target_prepare_it_once_and_threads_change_no_result(monkeypatch) -> None:
     """Every return submap a candidate of every outbound one: the 9 pairs need 3 targets, made
-    of 4 submaps' pieces, each piece estimated once."""
+    of 3 submaps' pieces, each piece estimated once."""
     rng = np.random.default_rng(4)
     truth = [pose(2.25, y, 90.0) for y in (10.0, 25.0, 40.0)]
     truth += [pose(2.5, y, -90.0) for y in (40.5, 25.5, 10.5)]
     travelled = np.array([0.0, 15.0, 30.0, 70.0, 85.0, 100.0])
     submaps = [Submap(k, k, scan(t, rng, feature=True), None) for k, t in enumerate(truth)]
     poses = np.stack(truth[:3] + [pose(0.25, -0.2, 1.0, z=0.0) @ t for t in truth[3:]])
-    wide = LoopAdvanced(search_radius=40.0, min_time_gap=40.0, min_distance_gap=40.0)
+    wide = LoopAdvanced(
+        search_radius=40.0, min_time_gap=40.0, min_distance_gap=40.0, until_closed=False
+    )
     built = []
 
     class Counted(search_module.LoopTarget):
@@ -290,7 +292,7 @@ def test_pairs_sharing_a_target_prepare_it_once_and_threads_change_no_result(mon
         )  # fmt: skip
     one, two = found[1], found[2]
     assert one.candidates == 9 and len(built) == 2 * 3
-    assert len(pieces) == 2 * 4  # submaps 0-3 (3 is the first return's, a neighbour of 2)
+    assert len(pieces) == 2 * 3  # submaps 0-2, whichever targets they join
     order = [(c.i, c.j) for c in one.accepted]
     pairs = candidate_pairs(
         submaps, poses, travelled, travelled.copy(), lambda i, j: covariance(0.3), wide
@@ -302,6 +304,26 @@ def test_pairs_sharing_a_target_prepare_it_once_and_threads_change_no_result(mon
     ]
     for a, b in zip(one.accepted, two.accepted, strict=True):
         np.testing.assert_allclose(a.relative, b.relative, atol=1e-9)
+
+
+def test_a_query_closed_by_its_nearest_target_skips_the_farther_ones() -> None:
+    rng = np.random.default_rng(4)
+    truth = [pose(2.25, y, 90.0) for y in (10.0, 25.0, 40.0)]
+    truth += [pose(2.5, y, -90.0) for y in (40.5, 25.5, 10.5)]
+    travelled = np.array([0.0, 15.0, 30.0, 70.0, 85.0, 100.0])
+    submaps = [Submap(k, k, scan(t, rng, feature=True), None) for k, t in enumerate(truth)]
+    poses = np.stack(truth[:3] + [pose(0.25, -0.2, 1.0, z=0.0) @ t for t in truth[3:]])
+    config = LoopAdvanced(search_radius=40.0, min_time_gap=40.0, min_distance_gap=40.0)
+    calls = []
+    search = search_loops(
+        submaps, poses, travelled, travelled.copy(), lambda i, j: covariance(0.3), config,
+        OdometryAdvanced(), progress=lambda done, total: calls.append((done, total)),
+    )  # fmt: skip
+    assert search.candidates == 9
+    assert sorted((c.i, c.j) for c in search.accepted) == [(0, 5), (1, 4), (2, 3)]  # the nearest
+    assert search.skipped == 6 and not search.rejected
+    assert calls[-1] == (9, 9)
+    assert search.summary()["skipped"] == 6
 
 
 def test_summary_counts_rejections_by_reason() -> None:
