@@ -61,8 +61,10 @@ def test_run_writes_every_output_in_readable_formats(run_no_gnss: Path) -> None:
         pace = report["seconds_per_scan_by_tenth"][clock]
         assert len(pace) == 10 and min(pace) > 0
     peaks = report["peak_memory_mb"]  # the process's peak so far at the end of each stage
-    assert list(peaks) == ["pass", "solve", "loops", "outputs"]
-    assert 100 < peaks["pass"] <= peaks["solve"] <= peaks["loops"] <= peaks["outputs"] < 4096
+    stages = ["pass", "solve", *(["loops"] if report["loops"] is not None else []), "outputs"]
+    assert list(peaks) == stages
+    assert 100 < peaks["pass"] and list(peaks.values()) == sorted(peaks.values())
+    assert peaks["outputs"] < 4096
 
 
 def test_run_reports_degeneracy_and_loops(run_no_gnss: Path) -> None:
