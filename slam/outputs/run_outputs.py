@@ -118,5 +118,8 @@ def write_outputs(
         **report.get("seconds", {}),
         **{f"write_{k}": v for k, v in seconds.items()},
     }
-    report["peak_memory_mb"] = {**report.get("peak_memory_mb", {}), "outputs": peak_rss_mb()}
+    report["peak_memory_mb"] = {
+        **report.get("peak_memory_mb", {}),
+        "outputs": round(peak_rss_mb(), 1),
+    }
     write_json(out / "run.json", report)
