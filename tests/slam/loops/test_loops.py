@@ -257,15 +257,22 @@ def test_search_loops_closes_a_return_pass_against_its_own_truth() -> None:
     assert {(c["i"], c["j"]) for c in summary["closures"]} == {(0, 5), (1, 4), (2, 3)}
 
 
-def test_pairs_sharing_a_target_prepare_it_once_and_threads_change_no_result(monkeypatch) -> None:
-    """Every return submap a candidate of every outbound one: the 9 pairs need 3 targets, made
-    of 3 submaps' pieces, each piece estimated once."""
+def out_and_back() -> tuple[list[Submap], np.ndarray, np.ndarray]:
+    """Submaps out and back along the corridor by the first row (the return drifted), their
+    estimated poses and the distance travelled at each."""
     rng = np.random.default_rng(4)
     truth = [pose(2.25, y, 90.0) for y in (10.0, 25.0, 40.0)]
     truth += [pose(2.5, y, -90.0) for y in (40.5, 25.5, 10.5)]
     travelled = np.array([0.0, 15.0, 30.0, 70.0, 85.0, 100.0])
     submaps = [Submap(k, k, scan(t, rng, feature=True), None) for k, t in enumerate(truth)]
     poses = np.stack(truth[:3] + [pose(0.25, -0.2, 1.0, z=0.0) @ t for t in truth[3:]])
+    return submaps, poses, travelled
+
+
+def test_pairs_sharing_a_target_prepare_it_once_and_threads_change_no_result(monkeypatch) -> None:
+    """Every return submap a candidate of every outbound one: the 9 pairs need 3 targets, made
+    of 3 submaps' pieces, each piece estimated once."""
+    submaps, poses, travelled = out_and_back()
     wide = LoopAdvanced(
         search_radius=40.0, min_time_gap=40.0, min_distance_gap=40.0, until_closed=False
     )
@@ -307,12 +314,7 @@ def test_pairs_sharing_a_target_prepare_it_once_and_threads_change_no_result(mon
 
 
 def test_a_query_closed_by_its_nearest_target_skips_the_farther_ones() -> None:
-    rng = np.random.default_rng(4)
-    truth = [pose(2.25, y, 90.0) for y in (10.0, 25.0, 40.0)]
-    truth += [pose(2.5, y, -90.0) for y in (40.5, 25.5, 10.5)]
-    travelled = np.array([0.0, 15.0, 30.0, 70.0, 85.0, 100.0])
-    submaps = [Submap(k, k, scan(t, rng, feature=True), None) for k, t in enumerate(truth)]
-    poses = np.stack(truth[:3] + [pose(0.25, -0.2, 1.0, z=0.0) @ t for t in truth[3:]])
+    submaps, poses, travelled = out_and_back()
     config = LoopAdvanced(search_radius=40.0, min_time_gap=40.0, min_distance_gap=40.0)
     calls = []
     search = search_loops(
