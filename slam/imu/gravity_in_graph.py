@@ -43,9 +43,7 @@ class _Pair:
 class GravityInGraph:
     """What gravity contributed, for run.json."""
 
-    factors: list[gtsam.LinearContainerFactor]  # one per pair of spans
-    pairs: list[_Pair]
-    nodes: np.ndarray  # (K,) each pair's middle node, which carries its bias
+    pairs: list[_Pair]  # one tilt factor each; its middle node carries its bias
     gravity: float  # m/s^2, measured or configured
 
     def summary(self, solution: Solution) -> dict:
@@ -63,10 +61,10 @@ class GravityInGraph:
             for p in self.pairs
         ]
         return {
-            "factors": len(self.factors),
+            "factors": len(self.pairs),
             "gravity": self.gravity,
             "misfit_rms": float(np.sqrt(np.mean(np.square(misfit)))),
-            "final_bias": np.asarray(values.atPoint3(A(int(self.nodes[-1])))).tolist(),
+            "final_bias": np.asarray(values.atPoint3(A(self.pairs[-1].node))).tolist(),
         }
 
 
@@ -122,7 +120,7 @@ def add_gravity(
         return None
     gravity = local_gravity(track, float(stamps[0]), config)
     r = configured_extrinsic(config)[:3, :3]  # input.imu_rotation
-    factors, pairs = [], []
+    pairs = []
     previous = None
     for j, k in enumerate(changes.centre):
         node = int(k)
@@ -131,9 +129,7 @@ def add_gravity(
         turn = to_body @ changes.turn[j] @ r  # a tilt of milliradians turns it by as little
         pair = _Pair(node, gravity * changes.weight[j], measured, turn)
         graph.add_variable(A(node), gtsam.Point3(0.0, 0.0, 0.0))
-        factor = tilt_factor(pair, poses[node], c.gravity_sigma)
-        graph.add_factor(factor)
-        factors.append(factor)
+        graph.add_factor(tilt_factor(pair, poses[node], c.gravity_sigma))
         pairs.append(pair)
         if previous is None:
             held = gtsam.noiseModel.Isotropic.Sigma(3, c.accel_bias_sigma)
@@ -145,4 +141,4 @@ def add_gravity(
                 gtsam.BetweenFactorPoint3(A(previous), A(node), gtsam.Point3(0.0, 0.0, 0.0), step)
             )
         previous = node
-    return GravityInGraph(factors, pairs, changes.centre, float(gravity))
+    return GravityInGraph(pairs, float(gravity))

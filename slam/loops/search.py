@@ -189,7 +189,7 @@ def search_loops(
                 done += len(running[future])
                 if progress is not None:
                     progress(done, len(pairs))
-    if progress is not None and done > 0 and search.skipped:  # the last skipped count too
+    if progress is not None and search.skipped:  # the skipped ones of the last round too
         progress(done, len(pairs))
     for result in results:
         if isinstance(result, LoopClosure):

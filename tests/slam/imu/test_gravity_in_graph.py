@@ -58,7 +58,7 @@ def test_gravity_holds_the_tilt_the_odometry_drifts_in(drive: Drive, factors: bo
     result = solve(front, config)
     worst = float(np.abs(climb(result.poses, truth)).max())
     if factors:
-        assert result.gravity is not None and len(result.gravity.factors) >= SECONDS - 4
+        assert result.gravity is not None and len(result.gravity.pairs) >= SECONDS - 4
         assert worst < 0.02
         bias = np.asarray(result.gravity.summary(result.solution)["final_bias"])
         assert np.all(np.isfinite(bias)) and np.linalg.norm(bias) < 0.2
