@@ -54,33 +54,52 @@ def apply_imu_time_offset(records: Iterable[Record], offset: float) -> Iterator[
         yield record
 
 
-def _residuals(
+def _covered(
+    starts: np.ndarray, ends: np.ndarray, attitude: GyroAttitude, offsets: np.ndarray
+) -> np.ndarray:
+    """Which scan intervals the gyro covers at every trial offset."""
+    keep = np.ones(len(starts), bool)
+    for offset in offsets:
+        keep &= attitude.covers(starts - offset) & attitude.covers(ends - offset)
+    return keep
+
+
+def _misfit(
+    lidar: np.ndarray,
+    starts: np.ndarray,
+    ends: np.ndarray,
+    attitude: GyroAttitude,
+    rotation: Rotation,
+    offset: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """(K, 3) registered rates minus the gyro's at one trial offset, their median taken off
+    (the gyro's bias); and the gyro's rates. One offset at a time, so that an hour's scans
+    never need a (offsets, scans) array of rotations."""
+    rates = rotation.apply(attitude.mean_rates(starts - offset, ends - offset)[0])
+    residual = lidar - rates
+    return residual - np.median(residual, axis=0), rates
+
+
+def _misfit_lengths(
     lidar: np.ndarray,
     starts: np.ndarray,
     ends: np.ndarray,
     attitude: GyroAttitude,
     rotation: Rotation,
     offsets: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray] | None:
-    """(O, K, 3) registered rates minus the gyro's at each trial offset, each offset's median
-    taken off (the gyro's bias), over the scan intervals the gyro covers at all of them; and the
-    gyro's rates there. None where fewer than MIN_INTERVALS are covered."""
-    t0 = (starts[None, :] - offsets[:, None]).ravel()
-    t1 = (ends[None, :] - offsets[:, None]).ravel()
-    rates, covered = attitude.mean_rates(t0, t1)
-    rates = rotation.apply(rates).reshape(len(offsets), len(starts), 3)
-    keep = covered.reshape(len(offsets), len(starts)).all(axis=0)
-    if keep.sum() < MIN_INTERVALS:
-        return None
-    residual = lidar[keep][None] - rates[:, keep]
-    return residual - np.median(residual, axis=1, keepdims=True), rates[:, keep]
+) -> np.ndarray:
+    """(O, K) lengths of the misfit at each trial offset."""
+    lengths = np.empty((len(offsets), len(starts)))
+    for row, offset in zip(lengths, offsets, strict=True):
+        row[:] = np.linalg.norm(_misfit(lidar, starts, ends, attitude, rotation, offset)[0], axis=1)
+    return lengths
 
 
-def _huber(residual: np.ndarray, scale: float) -> np.ndarray:
-    """Summed Huber loss of the residual vectors' lengths, per offset: quadratic up to `scale`,
-    linear beyond, so that a scan the registration got wrong in a sudden turn cannot pull the
-    offset to itself."""
-    r = np.linalg.norm(residual, axis=2)
+def _huber(lengths: np.ndarray, scale: float) -> np.ndarray:
+    """Summed Huber loss of the misfits' lengths, per offset: quadratic up to `scale`, linear
+    beyond, so that a scan the registration got wrong in a sudden turn cannot pull the offset to
+    itself."""
+    r = lengths
     return np.sum(np.where(r <= scale, 0.5 * r**2, scale * (r - 0.5 * scale)), axis=1)
 
 
@@ -138,20 +157,22 @@ def _best_offset(
     starts, ends = stamps[:-1], stamps[1:]
     lidar = (rotations[:-1].inv() * rotations[1:]).as_rotvec() / (ends - starts)[:, None]
     coarse = np.arange(-SEARCH, SEARCH + 1e-12, COARSE_STEP)
-    found = _residuals(lidar, starts, ends, attitude, rotation, coarse)
-    if found is None:
+    keep = _covered(starts, ends, attitude, coarse)
+    if keep.sum() < MIN_INTERVALS:
         return None, float("nan")
-    residual, rates = found
+    spans = lidar[keep], starts[keep], ends[keep], attitude, rotation
+    lengths = _misfit_lengths(*spans, coarse)
     # the loss turns linear beyond three times the typical misfit at the best offset
-    lengths = np.linalg.norm(residual, axis=2)
     scale = 3.0 * float(np.median(lengths[np.argmin(np.median(lengths, axis=1))]))
-    best, i, inside = _peak(coarse, _huber(residual, scale))
-    correlation = _correlation(residual[i] + rates[i], rates[i])  # the registered rates, kept
+    best, i, inside = _peak(coarse, _huber(lengths, scale))
+    residual, rates = _misfit(*spans, coarse[i])
+    correlation = _correlation(residual + rates, rates)  # the registered rates, kept
     if not inside or correlation < MIN_CORRELATION:
         return None, correlation
     fine = best + np.arange(-COARSE_STEP, COARSE_STEP + 1e-12, FINE_STEP)
-    found = _residuals(lidar, starts, ends, attitude, rotation, fine)
-    if found is None:
+    keep = _covered(starts, ends, attitude, fine)
+    if keep.sum() < MIN_INTERVALS:
         return None, correlation
-    best, _, inside = _peak(fine, _huber(found[0], scale))
+    lengths = _misfit_lengths(lidar[keep], starts[keep], ends[keep], attitude, rotation, fine)
+    best, _, inside = _peak(fine, _huber(lengths, scale))
     return (best if inside else None), correlation

@@ -3,14 +3,17 @@ stamps shifted; the checks must name the turn and the shift."""
 
 from __future__ import annotations
 
+import tracemalloc
+
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
 from slam.geometry.axis_rotations import AXIS_ALIGNED, angle_between, format_quaternion
 from slam.imu.accel_fit import AccelFit
+from slam.imu.gyro_attitude import GyroAttitude
 from slam.imu.setup_check import check_gravity, check_setup
-from slam.imu.time_offset import apply_imu_time_offset
+from slam.imu.time_offset import apply_imu_time_offset, estimate_time_offset
 from slam.io.records import ImuSample, Scan
 from tests.slam.imu.synthetic_motion import Motion, synthetic_motion
 
@@ -260,3 +263,18 @@ def test_gravity_takes_the_accelerometers_turn_only_where_it_explains_the_motion
         assert check.turn_known and angle_between(check.fitting, liked) < 1e-6
     else:
         assert not check.turn_known and angle_between(check.fitting, QUARTER_TURN_X) < 1e-6
+
+
+def test_the_time_offset_search_holds_no_array_of_every_offset_and_scan() -> None:
+    """The 51 trial offsets are tried one at a time: an hour's scans at every offset at once
+    would need gigabytes of rotations."""
+    motion = synthetic_motion(seconds=200.0)
+    attitude = GyroAttitude(motion.imu_stamps + 0.015, motion.gyro)
+    tracemalloc.start()
+    try:
+        found = estimate_time_offset(motion.scan_stamps, motion.registered, attitude, IDENTITY)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert found.estimate == pytest.approx(-0.015, abs=1e-3)
+    assert peak < 2500 * len(motion.scan_stamps)  # bytes; all offsets at once: 5,500 a scan
