@@ -82,7 +82,14 @@ class Mapper:
         closure candidates verified after the first solve; the closed submaps are written into
         `spill` where it is given (it must outlive the result's use of them)."""
         front = self.front_end(source, progress, self.config.gnss.enabled, spill)
-        after_pass = peak_rss_mb()
+        return self.back_end(front, loop_progress)
+
+    def back_end(
+        self, front: FrontEnd, loop_progress: Callable[[int, int], None] | None = None
+    ) -> MapperResult:
+        """The graph over the pass's front end: the source may be closed by now, and should be,
+        as a long bag's index is large."""
+        after_pass = front.peak_mb
         result = solve(front, self.config, self.dropout, loop_progress)
         result.pace = self.pace
         result.peak_mb = {"pass": after_pass, **result.peak_mb}
@@ -176,6 +183,7 @@ class Mapper:
         self.seconds["setup_checks"] = time.perf_counter() - t0
         front_end.seconds = dict(self.seconds)
         front_end.source_format = source.format
+        front_end.peak_mb = peak_rss_mb()
         return front_end
 
     def _setup_check(self, front: FrontEnd, first: Scan | None) -> SetupCheck | None:

@@ -102,10 +102,10 @@ def run(
         tempfile.TemporaryDirectory(prefix=".submaps-", dir=staging) as spill,
     ):  # the submaps wait on disk until the map is written, then go
         with open_source(paths, cfg.input) as source, progress_bars() as bar:
-            result = mapper.run(
-                source, bar("mapping"), bar("loop closures", "candidates"), Path(spill)
-            )
-            fmt = source.format
+            front = mapper.front_end(source, bar("mapping"), cfg.gnss.enabled, Path(spill))
+        with progress_bars() as bar:  # the bag closed: its index is large for a long drive
+            result = mapper.back_end(front, bar("loop closures", "candidates"))
+        fmt = front.source_format
         filters_used = chain.report() if chain is not None else []
         report = run_report(
             paths,

@@ -53,6 +53,7 @@ class FrontEnd:
     source_format: str = ""  # the input's format, for the run report
     filter_report: list[dict[str, Any]] = field(default_factory=list)  # per pre-filter
     setup: SetupCheck | None = None  # the IMU set-up checks, where there is an IMU
+    peak_mb: float = 0.0  # the process's peak resident memory at the pass's end
 
 
 @dataclass

@@ -4,6 +4,7 @@ Open3D, GNSS bookkeeping, pose stamps, and accuracy within bounds derived from t
 from __future__ import annotations
 
 import json
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -219,3 +220,38 @@ def test_pre_filters_run_in_the_mapper(sim_row: Path, tmp_path: Path) -> None:
     assert entry["filter"] == "min_height" and 0.05 < entry["kept_fraction"] < 0.95
     assert report["counts"]["points_kept"] < report["counts"]["points"]
     assert report["seconds"]["filter"] > 0
+
+
+def test_the_bag_is_closed_before_the_graph(
+    sim_row: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A long bag's index is large (about 100 MB for 40 minutes): the back end runs without it."""
+    import slam.cli.run as run_command
+    from slam.mapper import Mapper
+
+    open_now: list[object] = []
+    real_open, real_back_end = run_command.open_source, Mapper.back_end
+
+    @contextmanager
+    def tracked(*args, **kwargs):
+        with real_open(*args, **kwargs) as source:
+            open_now.append(source)
+            yield source
+        open_now.remove(source)
+
+    sources_open_at_back_end: list[int] = []
+
+    def back_end(self, *args, **kwargs):
+        sources_open_at_back_end.append(len(open_now))
+        return real_back_end(self, *args, **kwargs)
+
+    monkeypatch.setattr(run_command, "open_source", tracked)
+    monkeypatch.setattr(Mapper, "back_end", back_end)
+    config = tmp_path / "short.yaml"
+    config.write_text("input:\n  max_scans: 60\n")
+    bag, out = str(sim_row / "run.bag"), str(tmp_path / "run")
+    result = CliRunner().invoke(
+        app, ["run", bag, "--out", out, "--config", str(config), "--no-gnss"]
+    )
+    assert result.exit_code == 0, result.output
+    assert sources_open_at_back_end == [0]
