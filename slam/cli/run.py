@@ -20,6 +20,7 @@ from slam.cli.common import (
     err_console,
     reports_errors,
 )
+from slam.cli.large_blocks import release_large_blocks
 from slam.cli.progress import progress_bars
 from slam.config import load_config
 from slam.gnss.dropout import GnssDropout
@@ -103,6 +104,7 @@ def run(
     ):  # the submaps wait on disk until the map is written, then go
         with open_source(paths, cfg.input) as source, progress_bars() as bar:
             front = mapper.front_end(source, bar("mapping"), cfg.gnss.enabled, Path(spill))
+        release_large_blocks()
         with progress_bars() as bar:  # the bag closed: its index is large for a long drive
             result = mapper.back_end(front, bar("loop closures", "candidates"))
         fmt = front.source_format

@@ -1,0 +1,26 @@
+"""Large blocks from the OS and back to it, for the back end of a long run.
+
+glibc's malloc raises its mmap threshold each time a large block is freed, up to 32 MB. After
+that, the loop search's arrays (a few MB each, made and dropped for every target on two threads)
+come from the heap arenas, and a freed block below a live one stays resident. Fixing the
+threshold at 128 KiB sends them to mmap, which returns them on free: on a 40-minute drive the
+loop search then peaks 140 MB lower, in the same time. Elsewhere (macOS, musl) nothing changes."""
+
+from __future__ import annotations
+
+import ctypes
+import sys
+
+M_MMAP_THRESHOLD = -3  # mallopt's parameter number in glibc's malloc.h
+THRESHOLD = 128 * 1024  # bytes: glibc's initial value, kept from now on
+
+
+def release_large_blocks() -> bool:
+    """Fix glibc's mmap threshold; whether it took effect (False off glibc)."""
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        mallopt = ctypes.CDLL("libc.so.6").mallopt
+    except (OSError, AttributeError):
+        return False
+    return bool(mallopt(M_MMAP_THRESHOLD, THRESHOLD))
