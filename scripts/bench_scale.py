@@ -39,6 +39,7 @@ SLAM = [sys.executable, "-m", "slam"]
 ROW_LENGTH = 60.0  # m, the serpentine_high preset's rows
 BEAMS, COLUMNS = 32, 512
 SAMPLE_EVERY = 0.25  # s between two samples of the memory
+WARM_UP_SCANS = 600  # enough for three submaps and a loop search
 CASES = {  # name: (slam run flags, given the simulation's folder; trajectory alignment)
     "no GNSS": (lambda sim: ["--no-gnss"], "start"),
     "GNSS at row ends": (lambda sim: ["--gnss-dropout", f"region:{sim / 'rows.geojson'}"], "none"),
@@ -145,6 +146,19 @@ def run_sampled(command: list[str]) -> tuple[float, float]:
     if code != 0:
         raise SystemExit(f"{' '.join(command)} failed ({code})")
     return time.perf_counter() - start, peak[0] / 2**20
+
+
+def warm_up(sim: Path, out: Path) -> None:
+    """A short run first, unmeasured: the first run after a change compiles the numba kernels
+    (and caches them), which would add about 80 MB and some seconds to the shortest drive's."""
+    config = out / "warm_up.yaml"
+    config.write_text(yaml.safe_dump({"input": {"max_scans": WARM_UP_SCANS}}))
+    run = out / "warm_up"
+    command = [*SLAM, "run", str(sim / "run.bag"), "--out", str(run), "--force", "--no-gnss"]
+    subprocess.run(
+        [*command, "--config", str(config)], check=True, cwd=ROOT, stdout=subprocess.DEVNULL
+    )
+    shutil.rmtree(run)
 
 
 def measure(sim: Path, run: Path, minutes: float, case: str) -> Measured:
@@ -281,6 +295,8 @@ def main() -> None:
     for minutes in sorted(args.minutes):
         sim = args.out / f"sim_{minutes:g}min"
         simulate(sim, minutes)
+        if not rows:
+            warm_up(sim, args.out)
         for case in args.cases:
             run = args.out / f"run_{minutes:g}min_{case.replace(' ', '_')}"
             rows.append(measure(sim, run, minutes, case))

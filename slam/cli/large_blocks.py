@@ -1,10 +1,12 @@
-"""Large blocks from the OS and back to it, for the back end of a long run.
+"""Large blocks from the OS and back to it, for a long run.
 
 glibc's malloc raises its mmap threshold each time a large block is freed, up to 32 MB. After
-that, the loop search's arrays (a few MB each, made and dropped for every target on two threads)
-come from the heap arenas, and a freed block below a live one stays resident. Fixing the
-threshold at 128 KiB sends them to mmap, which returns them on free: on a 40-minute drive the
-loop search then peaks 140 MB lower, in the same time. Elsewhere (macOS, musl) nothing changes."""
+that, arrays of a few MB made and dropped again and again (the registration's Gaussian map,
+rebuilt every 50 scans; the loop search's targets, on two threads) come from the heap arenas,
+and a freed block below a live one stays resident. Fixing the threshold at 1 MiB sends them to
+mmap, which returns them on free, while a scan's smaller arrays stay on the faster heap: on a
+40-minute drive the loop search then peaks 130 MB lower, in the same time. Elsewhere (macOS,
+musl) nothing changes."""
 
 from __future__ import annotations
 
@@ -12,7 +14,7 @@ import ctypes
 import sys
 
 M_MMAP_THRESHOLD = -3  # mallopt's parameter number in glibc's malloc.h
-THRESHOLD = 128 * 1024  # bytes: glibc's initial value, kept from now on
+THRESHOLD = 1 << 20  # bytes
 
 
 def release_large_blocks() -> bool:

@@ -1,5 +1,5 @@
 """The back end's large blocks go back to the OS when freed: without the fixed threshold, glibc
-keeps 200 freed 1 MB arrays resident under one live block above them."""
+keeps 100 freed 2 MB arrays resident under one live block above them."""
 
 from __future__ import annotations
 
@@ -22,8 +22,8 @@ if sys.argv[1] == "fixed":
 big = np.ones(2**21)
 del big  # a freed 16 MB block raises glibc's threshold to 16 MB
 base = rss_mb()
-blocks = [np.ones(2**17) for _ in range(200)]  # 1 MB each
-above = np.ones(2**17)
+blocks = [np.ones(2**18) for _ in range(100)]  # 2 MB each
+above = np.ones(2**18)
 del blocks
 print(rss_mb() - base)
 """
