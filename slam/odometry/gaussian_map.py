@@ -282,25 +282,32 @@ class GaussianMap:
             self._rebuild(position, room=0)
 
     def _rebuild(self, position: np.ndarray, room: int) -> None:
-        """Keep the voxels within `radius` of `position`, in a table with room to spare."""
+        """Keep the voxels within `radius` of `position`, in a table with room to spare: the
+        same table where it has room (every 50 scans), a twice larger one where not."""
         n = self.used
         centre = self.s1[:n] / np.maximum(self.count[:n, None], 1)
         keep = np.flatnonzero(np.linalg.norm(centre - position, axis=1) <= self.radius)
-        old = (self.count, self.s1, self.s2, self.mean, self.info, self.fresh)
-        old = tuple(a[keep] for a in old)
-        old_keys = self.keys[self.keys != _EMPTY]
-        old_slots = self.slots[self.keys != _EMPTY]
+        full = self.keys != _EMPTY
         key_of = np.empty(n, np.int64)
-        key_of[old_slots] = old_keys
+        key_of[self.slots[full]] = self.keys[full]
         capacity = self.count.shape[0]
         while capacity < 2 * (keep.size + room):
             capacity *= 2
-        self._allocate(capacity)
+        sums = (self.count, self.s1, self.s2, self.mean, self.info, self.fresh)
+        kept = [a[keep] for a in sums]
+        if capacity == self.count.shape[0]:
+            for a in sums:
+                a[:n] = 0.0
+            self.keys[:] = _EMPTY
+            self.slots[:] = 0
+            self.stamp[:n] = -1
+        else:
+            self._allocate(capacity)
         m = keep.size
-        for new, kept in zip(
-            (self.count, self.s1, self.s2, self.mean, self.info, self.fresh), old, strict=True
+        for new, values in zip(
+            (self.count, self.s1, self.s2, self.mean, self.info, self.fresh), kept, strict=True
         ):
-            new[:m] = kept
+            new[:m] = values
         _reinsert(self.keys, self.slots, key_of[keep])
         self.used = m
 

@@ -252,3 +252,18 @@ def test_normal_equations_match_a_numpy_reference_as_the_points_cross_voxels() -
         assert used == used_ref > 2000
         np.testing.assert_allclose(h, h_ref, rtol=1e-9, atol=1e-9 * np.abs(h_ref).max())
         np.testing.assert_allclose(g, g_ref, rtol=1e-9, atol=1e-9 * np.abs(g_ref).max())
+
+
+def test_a_prune_in_the_same_table_leaves_no_trace_of_the_dropped_voxels() -> None:
+    gmap = GaussianMap(voxel=0.5, radius=5.0, capacity=1 << 12)
+    here, there = np.array([0.1, 0.1, 0.1]), np.array([100.1, 0.1, 0.1])
+    cluster = RNG.uniform(-0.05, 0.05, (7, 3))
+    for _ in range(49):
+        gmap.insert(here + cluster, here)
+    gmap.insert(there + cluster, there)  # the 50th scan: pruned to 5 m of `there`
+    assert len(gmap) == 1 and gmap.count.shape[0] == 1 << 12  # one voxel left, same table
+    gmap.insert(here + cluster[:3], here)  # the dropped voxel again, from nothing
+    assert len(gmap) == 2
+    assert gmap.count[:2].tolist() == [7.0, 3.0]
+    np.testing.assert_allclose(gmap.s1[1], (here + cluster[:3]).sum(axis=0))
+    np.testing.assert_allclose(gmap.s1[0], (there + cluster).sum(axis=0))
