@@ -1,12 +1,13 @@
-"""Large blocks from the OS and back to it, for a long run.
+"""Large blocks from the OS and back to it, for the back end of a long run.
 
 glibc's malloc raises its mmap threshold each time a large block is freed, up to 32 MB. After
-that, arrays of a few MB made and dropped again and again (the registration's Gaussian map,
-rebuilt every 50 scans; the loop search's targets, on two threads) come from the heap arenas,
-and a freed block below a live one stays resident. Fixing the threshold at 1 MiB sends them to
-mmap, which returns them on free, while a scan's smaller arrays stay on the faster heap: on a
-40-minute drive the loop search then peaks 130 MB lower, in the same time. Elsewhere (macOS,
-musl) nothing changes."""
+that, the loop search's arrays (a few MB each, made and dropped for every target on two threads)
+come from the heap arenas, and a freed block below a live one stays resident. Fixing the
+threshold at 1 MiB sends them to mmap, which returns them on free: on a 40-minute drive the loop
+search then peaks 130 MB lower, in the same time. The pass is left as it is: with the threshold
+fixed from its start, its CPU time per scan grew from 0.030 s to 0.036 s over 40 minutes (the
+growing submaps' arrays, copied at every scan, then come from mmap each time). Elsewhere
+(macOS, musl) nothing changes."""
 
 from __future__ import annotations
 

@@ -85,7 +85,6 @@ def run(
     stage, real-time factor). Evaluate with `slam evaluate OUT`.
     """
     started = time.perf_counter()
-    release_large_blocks()
     cfg = load_config(
         config, input={"scan_topic": scan_topic, "imu_topic": imu_topic, "gnss_topic": gnss_topic}
     )
@@ -105,6 +104,7 @@ def run(
     ):  # the submaps wait on disk until the map is written, then go
         with open_source(paths, cfg.input) as source, progress_bars() as bar:
             front = mapper.front_end(source, bar("mapping"), cfg.gnss.enabled, Path(spill))
+        release_large_blocks()  # for the back end only: the pass registers slower with it
         with progress_bars() as bar:  # the bag closed: its index is large for a long drive
             result = mapper.back_end(front, bar("loop closures", "candidates"))
         fmt = front.source_format
