@@ -95,11 +95,10 @@ def _misfit_lengths(
     return lengths
 
 
-def _huber(lengths: np.ndarray, scale: float) -> np.ndarray:
-    """Summed Huber loss of the misfits' lengths, per offset: quadratic up to `scale`, linear
-    beyond, so that a scan the registration got wrong in a sudden turn cannot pull the offset to
-    itself."""
-    r = lengths
+def _huber(r: np.ndarray, scale: float) -> np.ndarray:
+    """Summed Huber loss of the misfits' lengths `r` (O, K), per offset: quadratic up to
+    `scale`, linear beyond, so that a scan the registration got wrong in a sudden turn cannot
+    pull the offset to itself."""
     return np.sum(np.where(r <= scale, 0.5 * r**2, scale * (r - 0.5 * scale)), axis=1)
 
 
@@ -173,6 +172,7 @@ def _best_offset(
     keep = _covered(starts, ends, attitude, fine)
     if keep.sum() < MIN_INTERVALS:
         return None, correlation
-    lengths = _misfit_lengths(lidar[keep], starts[keep], ends[keep], attitude, rotation, fine)
+    spans = lidar[keep], starts[keep], ends[keep], attitude, rotation
+    lengths = _misfit_lengths(*spans, fine)
     best, _, inside = _peak(fine, _huber(lengths, scale))
     return (best if inside else None), correlation

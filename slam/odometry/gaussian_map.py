@@ -281,6 +281,10 @@ class GaussianMap:
         if self.scans % 50 == 0:
             self._rebuild(position, room=0)
 
+    def _per_voxel(self) -> tuple[np.ndarray, ...]:
+        """The arrays a rebuild carries over for the voxels it keeps (the table's own now)."""
+        return (self.count, self.s1, self.s2, self.mean, self.info, self.fresh)
+
     def _rebuild(self, position: np.ndarray, room: int) -> None:
         """Keep the voxels within `radius` of `position`, in a table with room to spare: the
         same table where it has room (every 50 scans), a twice larger one where not."""
@@ -293,10 +297,9 @@ class GaussianMap:
         capacity = self.count.shape[0]
         while capacity < 2 * (keep.size + room):
             capacity *= 2
-        sums = (self.count, self.s1, self.s2, self.mean, self.info, self.fresh)
-        kept = [a[keep] for a in sums]
+        kept = [a[keep] for a in self._per_voxel()]
         if capacity == self.count.shape[0]:
-            for a in sums:
+            for a in self._per_voxel():
                 a[:n] = 0.0
             self.keys[:] = _EMPTY
             self.slots[:] = 0
@@ -304,9 +307,7 @@ class GaussianMap:
         else:
             self._allocate(capacity)
         m = keep.size
-        for new, values in zip(
-            (self.count, self.s1, self.s2, self.mean, self.info, self.fresh), kept, strict=True
-        ):
+        for new, values in zip(self._per_voxel(), kept, strict=True):
             new[:m] = values
         _reinsert(self.keys, self.slots, key_of[keep])
         self.used = m
