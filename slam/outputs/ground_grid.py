@@ -22,6 +22,8 @@ _TRACK_STYLES = {
     "odometry": {"color": "violet", "linestyle": "--"},
 }
 _GREY_LEVELS = 256  # the levels of matplotlib's colour maps
+PICTURE_INCHES = 12.0  # along the picture's longer side
+PICTURE_DPI = 110
 _LINK_STYLES = {
     "loop closure": {"color": "lime", "linestyle": "-"},
     "rejected closure": {"color": "red", "linestyle": ":"},
@@ -38,19 +40,26 @@ class GroundGrid:
         self.x0, self.y0, self.cell = x_range[0], y_range[0], cell
         self.nx = int(np.ceil((x_range[1] - x_range[0]) / cell))
         self.ny = int(np.ceil((y_range[1] - y_range[0]) / cell))
-        self.total = np.zeros(self.nx * self.ny)
-        self.count = np.zeros(self.nx * self.ny)
+        # float32: a picture needs no more, and a park's grid has millions of cells (counts are
+        # exact up to 2**24 returns a cell)
+        self.total = np.zeros(self.nx * self.ny, np.float32)
+        self.count = np.zeros(self.nx * self.ny, np.float32)
 
     def add(self, xy: np.ndarray, values: np.ndarray) -> None:
-        """Accumulate `values` (N,) at the ground positions `xy` (N, 2)."""
+        """Accumulate `values` (N,) at the ground positions `xy` (N, 2); only the span of cells
+        the points reach is counted anew, so that a piece of a large map costs what it covers."""
         ix = np.floor((xy[:, 0] - self.x0) / self.cell).astype(np.int64)
         iy = np.floor((xy[:, 1] - self.y0) / self.cell).astype(np.int64)
         ok = (ix >= 0) & (ix < self.nx) & (iy >= 0) & (iy < self.ny)
         flat = ix[ok] * self.ny + iy[ok]
-        size = self.nx * self.ny
+        if not flat.size:
+            return
+        first = int(flat.min())
+        flat -= first
+        span = slice(first, first + int(flat.max()) + 1)
         weights = np.asarray(values, dtype=np.float64)[ok]
-        self.total += np.bincount(flat, weights=weights, minlength=size)
-        self.count += np.bincount(flat, minlength=size)
+        self.total[span] += np.bincount(flat, weights=weights)
+        self.count[span] += np.bincount(flat)
 
     def save_picture(
         self,
@@ -68,12 +77,15 @@ class GroundGrid:
         orange from a green start to a red end, `extra_tracks` under it, `links` (name to
         (K, 2, 2) segments, e.g. loop closures) over it, a scale bar in metres."""
         count = self.count.reshape(self.nx, self.ny)
-        (i0, i1), (j0, j1) = _bulk(count.sum(axis=1)), _bulk(count.sum(axis=0))
+        mass = (count.sum(axis=1, dtype=np.float64), count.sum(axis=0, dtype=np.float64))
+        (i0, i1), (j0, j1) = _bulk(mass[0]), _bulk(mass[1])
         count = count[i0 : i1 + 1, j0 : j1 + 1]
         total = self.total.reshape(self.nx, self.ny)[i0 : i1 + 1, j0 : j1 + 1]
-        mean = np.where(count > 0, total / np.maximum(count, 1), np.nan)
+        mean = np.full(count.shape, np.nan, np.float32)
+        np.divide(total, count, out=mean, where=count > 0)
         if value_range is None:
-            mean, (vmin, vmax) = _equalized(mean), (0.0, 1.0)
+            _equalize(mean)
+            vmin, vmax = 0.0, 1.0
         else:
             vmin, vmax = value_range
         c = self.cell
@@ -86,7 +98,9 @@ class GroundGrid:
         width, height = extent[1] - extent[0], extent[3] - extent[2]
         fig, ax = plt.subplots(figsize=_figure_size(width, height))
         ax.set_facecolor("black")
-        ax.imshow(_grey(mean.T, vmin, vmax), origin="lower", extent=extent, interpolation="nearest")
+        picture = _grey(mean.T, vmin, vmax)
+        del mean  # the picture holds what is drawn
+        ax.imshow(picture, origin="lower", extent=extent, interpolation="nearest")
         ax.plot(track[:, 0], track[:, 1], color="orange", lw=1, label=track_label)
         if len(track):
             ax.plot(*track[0, :2], "o", color="lime", ms=8, label="start")
@@ -118,7 +132,7 @@ class GroundGrid:
         ax.set(xlabel="east (m)", ylabel="north (m)", title=title)
         ax.legend(loc="upper right", fontsize=8)
         ax.set_aspect("equal")
-        save_figure(fig, path, dpi=110)
+        save_figure(fig, path, dpi=PICTURE_DPI)
 
 
 def _bulk(mass: np.ndarray, keep: float = 0.995) -> tuple[int, int]:
@@ -132,39 +146,45 @@ def _bulk(mass: np.ndarray, keep: float = 0.995) -> tuple[int, int]:
 
 
 def _grey(values: np.ndarray, vmin: float, vmax: float) -> np.ndarray:
-    """The values as grey RGBA bytes from `vmin` (black) to `vmax` (white), transparent where
-    NaN, as matplotlib's "gray" colour map gives them: coloured before matplotlib resamples the
-    picture, which then only copies bytes (colouring the resampled floats is most of the
-    drawing's time)."""
+    """The values as grey RGBA bytes from `vmin` (black) to `vmax` (white), as matplotlib's
+    "gray" colour map gives them, and opaque black where NaN (the axes' own colour): coloured
+    before matplotlib resamples the picture (colouring the resampled floats is most of the
+    drawing's time), and opaque, which spares matplotlib's premultiplied copies of the picture.
+    Worked out in one copy of the values, in their own precision (float32 at least), as
+    matplotlib does."""
     levels = plt.get_cmap("gray")(np.arange(_GREY_LEVELS), bytes=True)
+    scaled = np.array(values, dtype=np.result_type(values, np.float32))
     with np.errstate(invalid="ignore"):
-        values = np.asarray(values, dtype=np.float64)
-        span = vmax - vmin if vmax != vmin else np.inf  # one value: all black, as matplotlib
-        scaled = (values - vmin) / span * _GREY_LEVELS
-        index = np.clip(scaled, 0, _GREY_LEVELS - 1)
-    shown = np.isfinite(index)
-    rgba = levels[np.where(shown, index, 0).astype(np.intp)]
-    rgba[~shown] = 0
+        scaled -= vmin
+        scaled /= vmax - vmin if vmax != vmin else np.inf  # one value: all black, as matplotlib
+        scaled *= _GREY_LEVELS
+        np.clip(scaled, 0, _GREY_LEVELS - 1, out=scaled)
+    hidden = ~np.isfinite(scaled)
+    scaled[hidden] = 0
+    rgba = levels[scaled.astype(np.uint8)]
+    rgba[hidden, :3] = 0
     return rgba
 
 
-def _equalized(mean: np.ndarray) -> np.ndarray:
-    """Cells by their rank among the cells shown (0 to 1): Ouster intensity, reflectivity and
-    KITTI reflectance differ by orders of magnitude, near returns are far brighter than distant
-    ones, and a few retro-reflectors would otherwise turn the rest black."""
-    out = np.full(mean.shape, np.nan)
+def _equalize(mean: np.ndarray) -> None:
+    """Replace the cells shown (not NaN) by their rank among them, 0 to 1, in place: Ouster
+    intensity, reflectivity and KITTI reflectance differ by orders of magnitude, near returns
+    are far brighter than distant ones, and a few retro-reflectors would otherwise turn the rest
+    black."""
     shown = np.isfinite(mean)
-    if shown.any():
-        values = mean[shown]
-        out[shown] = np.searchsorted(np.sort(values), values, side="right") / values.size
-    return out
+    values = mean[shown]
+    if values.size:
+        rank = np.searchsorted(np.sort(values), values, side="right")
+        mean[shown] = np.divide(rank, values.size, out=values, casting="same_kind")
 
 
 def _figure_size(width: float, height: float) -> tuple[float, float]:
-    """Inches: 12 along the longer side, the other in proportion plus room for labels."""
+    """Inches: PICTURE_INCHES along the longer side, the other in proportion plus room for
+    labels."""
+    side = PICTURE_INCHES
     if width >= height:
-        return 12.0, max(3.0, 12 * height / width + 1.5)
-    return max(4.0, 12 * width / height + 1.5), 12.0
+        return side, max(3.0, side * height / width + 1.5)
+    return max(4.0, side * width / height + 1.5), side
 
 
 def _round_length(most: float) -> float:

@@ -9,12 +9,12 @@ from pathlib import Path
 
 import numpy as np
 
-from slam.outputs.ground_grid import GroundGrid
+from slam.outputs.ground_grid import PICTURE_DPI, PICTURE_INCHES, GroundGrid
 from slam.outputs.map_json import MapExtent
 
-# Cells per side at most: about 1.5 times the picture's pixels (12 in at 110 dpi); finer cells would
-# not show, and would cost memory on a large park.
-MAX_CELLS = 2048
+# Cells per side at most: the picture's pixels along its longer side. Finer cells would not show
+# (each pixel would show one of them, the others dropped), and drawing costs about 60 bytes a cell.
+MAX_CELLS = round(PICTURE_INCHES * PICTURE_DPI)
 # The grid spans the points' range without its farthest strays, which would otherwise set its size.
 STRAYS = 1e-4
 # The range is found on a histogram of this many bins per axis: within 1/BINS of the extent.
