@@ -95,29 +95,34 @@ class PoseGraph:
 
         The joint marginal of `nodes` (those the pairs will join, e.g. the submaps' anchors) is
         computed once, at the first call: a pair's own joint costs a pass along the graph, so
-        asking every pair of an hour's submaps alone would take longer than the drive."""
+        asking every pair of an hour's submaps alone would take longer than the drive. The
+        factored graph goes once that joint is out (an hour's takes about 70 MB); a pair outside
+        `nodes` factors it again, once."""
         values = gtsam.Values()
         for i, pose in enumerate(solution.poses):
             values.insert(X(i), gtsam.Pose3(pose))
         known = set(nodes)
-        marginals: list[gtsam.Marginals] = []  # factored at the first call: often none comes
+        marginals: list[gtsam.Marginals] = []  # factored when first needed: often none comes
         joints: list[gtsam.JointMarginal] = []
 
+        def factored() -> gtsam.Marginals:
+            poses_only = gtsam.NonlinearFactorGraph()
+            for _, factor in self.factors:
+                if all(chr(gtsam.Symbol(key).chr()) == "x" for key in factor.keys()):
+                    poses_only.add(factor)
+            return gtsam.Marginals(poses_only, values)
+
         def joint_of(i: int, j: int) -> np.ndarray:
-            if not marginals:
-                poses_only = gtsam.NonlinearFactorGraph()
-                for _, factor in self.factors:
-                    if all(chr(gtsam.Symbol(key).chr()) == "x" for key in factor.keys()):
-                        poses_only.add(factor)
-                marginals.append(gtsam.Marginals(poses_only, values))
-                if known:
-                    keys = gtsam.KeyVector([X(k) for k in sorted(known)])
-                    joints.append(marginals[0].jointMarginalCovariance(keys))
+            if known and not joints:
+                keys = gtsam.KeyVector([X(k) for k in sorted(known)])
+                joints.append(factored().jointMarginalCovariance(keys))
             if joints and i in known and j in known:
                 at = joints[0].at
                 return np.block(
                     [[at(X(i), X(i)), at(X(i), X(j))], [at(X(j), X(i)), at(X(j), X(j))]]
                 )
+            if not marginals:
+                marginals.append(factored())
             keys = gtsam.KeyVector([X(i), X(j)])
             return marginals[0].jointMarginalCovariance(keys).fullMatrix()
 

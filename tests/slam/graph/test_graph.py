@@ -3,6 +3,9 @@ kernel, the lever arm, and fixes between nodes."""
 
 from __future__ import annotations
 
+import gc
+import weakref
+
 import gtsam
 import numpy as np
 import pytest
@@ -186,3 +189,28 @@ def test_relative_covariance_of_known_nodes_is_each_pairs_own() -> None:
         expected = single(i, j) if i != j else np.zeros((6, 6))
         np.testing.assert_allclose(batch(i, j), expected, rtol=1e-8, atol=1e-12)
     assert np.linalg.eigvalsh(batch(7, 31)[3:, 3:]).max() > 1e-3  # loose: a real spread
+
+
+def test_the_factored_graph_goes_once_the_known_nodes_joint_is_out(monkeypatch) -> None:
+    """An hour's factored graph takes tens of MB: once the joint of the named nodes is computed,
+    nothing holds it; a pair outside them factors the graph again, once."""
+    live: weakref.WeakSet = weakref.WeakSet()
+    made = []
+
+    class Counted(gtsam.Marginals):
+        def __init__(self, *args) -> None:
+            super().__init__(*args)
+            live.add(self)
+            made.append(1)
+
+    monkeypatch.setattr(gtsam, "Marginals", Counted)
+    truth = square()
+    graph = build(drifting_odometry(truth, yaw_bias=0.01))
+    covariance = graph.relative_covariance(graph.optimize(), [0, 7, 15])
+    for i, j in [(0, 7), (7, 15), (15, 0)]:
+        covariance(i, j)
+    gc.collect()
+    assert len(made) == 1 and len(live) == 0
+    covariance(3, 31)
+    covariance(4, 30)
+    assert len(made) == 2 and len(live) == 1
