@@ -7,7 +7,11 @@ threshold at 1 MiB sends them to mmap, which returns them on free: on a 40-minut
 search then peaks 130 MB lower, in the same time. The pass is left as it is: with the threshold
 fixed from its start, its CPU time per scan grew from 0.030 s to 0.036 s over 40 minutes (the
 growing submaps' arrays, copied at every scan, then come from mmap each time). Elsewhere
-(macOS, musl) nothing changes."""
+(macOS, musl) nothing changes.
+
+Blocks below the threshold stay in the heap when freed, for the next small ones. After the back
+end, the graph's and the loop search's leave about 120 MB there on a 40-minute drive, which the
+outputs' arrays (mmapped, being large) cannot use: they are handed back before the outputs."""
 
 from __future__ import annotations
 
@@ -27,3 +31,14 @@ def release_large_blocks() -> bool:
     except (OSError, AttributeError):
         return False
     return bool(mallopt(M_MMAP_THRESHOLD, THRESHOLD))
+
+
+def return_freed_heap() -> bool:
+    """Give the heap's free pages back to the OS (malloc_trim); whether glibc did any."""
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        trim = ctypes.CDLL("libc.so.6").malloc_trim
+    except (OSError, AttributeError):
+        return False
+    return bool(trim(0))

@@ -20,7 +20,7 @@ from slam.cli.common import (
     err_console,
     reports_errors,
 )
-from slam.cli.large_blocks import release_large_blocks
+from slam.cli.large_blocks import release_large_blocks, return_freed_heap
 from slam.cli.progress import progress_bars
 from slam.config import load_config
 from slam.gnss.dropout import GnssDropout
@@ -108,6 +108,7 @@ def run(
         with progress_bars() as bar:  # the bag closed: its index is large for a long drive
             result = mapper.back_end(front, bar("loop closures", "candidates"))
         fmt = front.source_format
+        del front  # the IMU's samples and the scans' Hessians: the outputs need none of it
         filters_used = chain.report() if chain is not None else []
         report = run_report(
             paths,
@@ -121,6 +122,7 @@ def run(
         )
         for line in report["warnings"]:
             err_console.print(f"[yellow]warning:[/] {line}", highlight=False, soft_wrap=True)
+        return_freed_heap()  # the back end's small blocks: the outputs' large ones are mmapped
         write_outputs(result, cfg, staging, report)
     _print_summary(result, report, out)
 

@@ -1,5 +1,6 @@
-"""The back end's large blocks go back to the OS when freed: without the fixed threshold, glibc
-keeps 100 freed 2 MB arrays resident under one live block above them."""
+"""The back end's memory goes back to the OS when freed: without the fixed threshold, glibc
+keeps 100 freed 2 MB arrays resident under one live block above them; small blocks freed under
+a live one stay until the heap is handed back."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ import pytest
 PROGRAM = """
 import sys
 import numpy as np
-from slam.cli.large_blocks import release_large_blocks
+from slam.cli.large_blocks import release_large_blocks, return_freed_heap
 
 def rss_mb():
     status = open("/proc/self/status").read().split("VmRSS:")[1]
@@ -28,10 +29,27 @@ del blocks
 print(rss_mb() - base)
 """
 
+SMALL_BLOCKS = """
+import sys
+from slam.cli.large_blocks import return_freed_heap
 
-def resident_after_free(mode: str) -> float:
+def rss_mb():
+    status = open("/proc/self/status").read().split("VmRSS:")[1]
+    return int(status.split()[0]) / 1024
+
+base = rss_mb()
+blocks = [bytearray(4000) for _ in range(50_000)]  # 200 MB in small blocks
+above = bytearray(4000)
+del blocks
+if sys.argv[1] == "returned":
+    assert return_freed_heap()
+print(rss_mb() - base)
+"""
+
+
+def resident_after_free(mode: str, program: str = PROGRAM) -> float:
     done = subprocess.run(
-        [sys.executable, "-c", PROGRAM, mode], capture_output=True, text=True, check=True
+        [sys.executable, "-c", program, mode], capture_output=True, text=True, check=True
     )
     return float(done.stdout)
 
@@ -40,3 +58,9 @@ def resident_after_free(mode: str) -> float:
 def test_freed_blocks_leave_the_process() -> None:
     assert resident_after_free("default") > 150.0  # what the loop search suffered
     assert resident_after_free("fixed") < 20.0
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="glibc's malloc")
+def test_freed_small_blocks_leave_when_the_heap_is_handed_back() -> None:
+    assert resident_after_free("kept", SMALL_BLOCKS) > 150.0
+    assert resident_after_free("returned", SMALL_BLOCKS) < 20.0
