@@ -20,10 +20,10 @@ from slam.cli.common import (
     err_console,
     reports_errors,
 )
-from slam.cli.large_blocks import release_large_blocks, return_freed_heap
 from slam.cli.progress import progress_bars
 from slam.config import load_config
 from slam.gnss.dropout import GnssDropout
+from slam.heap import release_large_blocks, return_freed_heap
 from slam.io.extrinsics import resolve_extrinsics
 from slam.io.open_source import open_source
 from slam.io.output_folder import output

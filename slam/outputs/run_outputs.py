@@ -14,6 +14,7 @@ from scipy.spatial.transform import Rotation
 
 from slam.config import SlamConfig, write_config
 from slam.geometry.trajectory import Trajectory
+from slam.heap import return_freed_heap
 from slam.io.json_report import write_json
 from slam.io.trajectory_files import write_tum
 from slam.loops.factor import closure_information
@@ -81,6 +82,7 @@ def write_outputs(
         extra={"submaps": len(result.submaps), "trajectory": "trajectory_tum.txt"},
     )
     seconds["map"] = time.perf_counter() - t0
+    return_freed_heap()  # the tiles' small blocks, before the pictures' large arrays
     if config.output.export:
         from slam.export.exporter import ExportOptions, export_map  # only here: its libraries
         from slam.export.run_map import RunMap

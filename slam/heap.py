@@ -1,4 +1,4 @@
-"""Large blocks from the OS and back to it, for the back end of a long run.
+"""The heap and the OS, for the back end and the outputs of a long run.
 
 glibc's malloc raises its mmap threshold each time a large block is freed, up to 32 MB. After
 that, the loop search's arrays (a few MB each, made and dropped for every target on two threads)
@@ -11,7 +11,8 @@ growing submaps' arrays, copied at every scan, then come from mmap each time). E
 
 Blocks below the threshold stay in the heap when freed, for the next small ones. After the back
 end, the graph's and the loop search's leave about 120 MB there on a 40-minute drive, which the
-outputs' arrays (mmapped, being large) cannot use: they are handed back before the outputs."""
+outputs' arrays (mmapped, being large) cannot use: they are handed back before the outputs,
+and again after the map."""
 
 from __future__ import annotations
 

@@ -12,7 +12,7 @@ import pytest
 PROGRAM = """
 import sys
 import numpy as np
-from slam.cli.large_blocks import release_large_blocks, return_freed_heap
+from slam.heap import release_large_blocks, return_freed_heap
 
 def rss_mb():
     status = open("/proc/self/status").read().split("VmRSS:")[1]
@@ -31,7 +31,7 @@ print(rss_mb() - base)
 
 SMALL_BLOCKS = """
 import sys
-from slam.cli.large_blocks import return_freed_heap
+from slam.heap import return_freed_heap
 
 def rss_mb():
     status = open("/proc/self/status").read().split("VmRSS:")[1]
