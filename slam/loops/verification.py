@@ -24,6 +24,7 @@ from slam.geometry.voxel_hash import first_in_voxel
 from slam.loops.chi2 import chi2_quantile
 from slam.loops.closure import LoopClosure, LoopRejection
 from slam.loops.factor import closure_sigmas
+from slam.loops.point_to_plane import point_to_plane_icp
 from slam.odometry.degeneracy import degeneracy_weighted_information
 from slam.odometry.gaussian_map import GaussianMap
 
@@ -134,14 +135,10 @@ class LoopTarget:
         config: LoopAdvanced,
         odometry: OdometryAdvanced,
     ) -> None:
-        import open3d as o3d
-
         keep = first_in_voxel(points, config.target_voxel)
         self.raw, self.odometry = raw, odometry
         self.points = np.ascontiguousarray(points[keep], dtype=np.float64)
         self.normals = np.ascontiguousarray(normals[keep], dtype=np.float64)
-        self.cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(self.points))
-        self.cloud.normals = o3d.utility.Vector3dVector(self.normals)
         self.tree = cKDTree(self.points)
         self._gaussians: GaussianMap | None = None
 
@@ -174,11 +171,8 @@ class _Registration:
         covariance: np.ndarray,
         config: LoopAdvanced,
     ) -> None:
-        import open3d as o3d
-
         self.target, self.query, self.estimate, self.config = target.points, query, estimate, config
-        self.cloud, self.tree, self.normals = target.cloud, target.tree, target.normals
-        self.source = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(query))
+        self.tree, self.normals = target.tree, target.normals
         self.scored = _above_ground(query, config.ground_height)
         if self.scored.sum() < _MIN_SCORED:
             self.scored[:] = True
@@ -186,21 +180,21 @@ class _Registration:
         gated = np.ix_(_GATED, _GATED)
         self.innovation = (np.asarray(covariance, dtype=np.float64) + np.diag(noise))[gated]
         self.bound = _gate_chi2(config, len(_GATED))
-        self.point_to_plane = o3d.pipelines.registration.TransformationEstimationPointToPlane()
-        self.criteria = o3d.pipelines.registration.ICPConvergenceCriteria(
-            config.convergence, config.convergence, config.iterations
-        )
 
     def register(self, start: np.ndarray) -> np.ndarray:
         """Point-to-plane ICP twice: with correspondences up to the hypothesis spacing (the
         grid's cells are covered), then up to twice the inlier distance (precision)."""
-        import open3d as o3d
-
-        pose = start
-        for distance in (self.config.hypothesis_spacing, 2 * self.config.inlier_distance):
-            pose = o3d.pipelines.registration.registration_icp(
-                self.source, self.cloud, distance, pose, self.point_to_plane, self.criteria
-            ).transformation
+        config, pose = self.config, start
+        for distance in (config.hypothesis_spacing, 2 * config.inlier_distance):
+            pose = point_to_plane_icp(
+                self.query,
+                self.tree,
+                self.normals,
+                pose,
+                distance,
+                config.iterations,
+                config.convergence,
+            )  # fmt: skip
         return pose
 
     def score(self, pose: np.ndarray) -> _Solution:
