@@ -1,5 +1,6 @@
-"""The zone-plane fit of `ransac_ground` is pinned bit for bit: on a seeded scene its planes and the
-filter's mask hash to fixed digests, so a change to the compiled code must give the same floats."""
+"""The zone-plane fit of `ransac_ground` is pinned: on a seeded scene its planes (to 1e-9, below
+which numba's releases differ in the last bits) and the filter's mask hash to fixed digests, so a
+change to the compiled code must give the same planes and the same mask."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ from frontends.builtin.ransac_zones import zone_order, zone_planes
 from frontends.registry import get_filter
 from slam.io.records import Scan
 
-PLANES_SHA256 = "664b9aacb4b46ddecafc5f8f9f908eb02f600b7678b87233c6b9d01572bbb6c9"
+PLANES_SHA256 = "05ae1db6b72d0fead7d7cd76f08dbf6b5f7ddf64ba8425ef0b371f3285975779"
 KEEP_SHA256 = "fc8e120208b34df1ef02b1a860ea25dd16fb8508b4930db610020beb89743f42"
 
 
@@ -32,12 +33,12 @@ def sha256(values: np.ndarray) -> str:
     return hashlib.sha256(np.ascontiguousarray(values).tobytes()).hexdigest()
 
 
-def test_zone_planes_are_pinned_bit_for_bit() -> None:
+def test_zone_planes_are_pinned_to_a_nanometre() -> None:
     p = rough_ground()
     zone, order, starts = zone_order(p, np.array([0.0, 5.0, 10.0, 20.0, 40.0]), 8)
     planes = zone_planes(p, order, starts, 0.7, 0.1, np.cos(np.deg2rad(15)), 0.999, 256, 400, 30, 0)
     assert np.isnan(planes[:, 0]).sum() == 1  # the sparse sector's outer zone has no plane
-    assert sha256(planes) == PLANES_SHA256
+    assert sha256(np.round(planes, 9)) == PLANES_SHA256
 
 
 def test_ransac_ground_mask_is_pinned_bit_for_bit() -> None:
