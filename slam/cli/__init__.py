@@ -11,7 +11,7 @@ from typer.core import TyperGroup
 from typer.main import get_command_from_info
 from typer.models import CommandInfo
 
-import slam.cli.blas_threads  # noqa: F401  (before numpy loads)
+import slam.cli.native_threads  # noqa: F401  (before numpy and Open3D load)
 from slam import __version__
 from slam.cli.common import state
 
