@@ -166,6 +166,7 @@ def measure(sim: Path, run: Path, minutes: float, case: str) -> Measured:
     command = [*SLAM, "run", str(sim / "run.bag"), "--out", str(run), "--force", *flags(sim)]
     wall, peak = run_sampled(command)
     report = json.loads((run / "run.json").read_text())
+    peak = max(peak, *report["peak_memory_mb"].values())  # the samples can miss a short peak
     seconds, pace = report["seconds"], report["seconds_per_scan_by_tenth"]
     wall_pace, cpu_pace = pace["wall"], pace["cpu"]
     closure_solve = seconds.get("closure_solve")
