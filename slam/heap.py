@@ -23,23 +23,23 @@ M_MMAP_THRESHOLD = -3  # mallopt's parameter number in glibc's malloc.h
 THRESHOLD = 1 << 20  # bytes
 
 
+def _glibc(name: str):
+    """glibc's function `name`, or None off Linux or where the C library lacks it."""
+    if not sys.platform.startswith("linux"):
+        return None
+    try:
+        return getattr(ctypes.CDLL("libc.so.6"), name)
+    except (OSError, AttributeError):
+        return None
+
+
 def release_large_blocks() -> bool:
     """Fix glibc's mmap threshold; whether it took effect (False off glibc)."""
-    if not sys.platform.startswith("linux"):
-        return False
-    try:
-        mallopt = ctypes.CDLL("libc.so.6").mallopt
-    except (OSError, AttributeError):
-        return False
-    return bool(mallopt(M_MMAP_THRESHOLD, THRESHOLD))
+    mallopt = _glibc("mallopt")
+    return mallopt is not None and bool(mallopt(M_MMAP_THRESHOLD, THRESHOLD))
 
 
 def return_freed_heap() -> bool:
     """Give the heap's free pages back to the OS (malloc_trim); whether glibc did any."""
-    if not sys.platform.startswith("linux"):
-        return False
-    try:
-        trim = ctypes.CDLL("libc.so.6").malloc_trim
-    except (OSError, AttributeError):
-        return False
-    return bool(trim(0))
+    trim = _glibc("malloc_trim")
+    return trim is not None and bool(trim(0))
