@@ -1,6 +1,7 @@
-"""Point-to-plane ICP against a prepared target: its k-d tree is built once and shared by every
-start and every query, where Open3D's `registration_icp` rebuilds its own tree on each call (at
-a loop target's 80,000 points that build costs more than the iterations). The pairs' normal
+"""Point-to-plane ICP against a prepared target: its search structure (a k-d tree, or a
+`NearestGrid`) is built once and shared by every start and every query, where Open3D's
+`registration_icp` rebuilds its own tree on each call (at a loop target's 80,000 points that
+build costs more than the iterations). The pairs' normal
 equations are summed in one compiled pass that holds no lock, so two threads register at once."""
 
 from __future__ import annotations
@@ -9,6 +10,8 @@ import numpy as np
 from numba import njit
 from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
+
+from slam.geometry.nearest_grid import NearestGrid
 
 
 @njit(cache=True, nogil=True)
@@ -45,7 +48,7 @@ def _normal_equations(
 
 def point_to_plane_icp(
     source: np.ndarray,
-    tree: cKDTree,
+    tree: cKDTree | NearestGrid,
     normals: np.ndarray,
     start: np.ndarray,
     max_distance: float,

@@ -20,6 +20,7 @@ from scipy.spatial import cKDTree
 
 from slam.config.loops import LoopAdvanced
 from slam.config.odometry import OdometryAdvanced
+from slam.geometry.nearest_grid import NearestGrid
 from slam.geometry.voxel_hash import first_in_voxel
 from slam.loops.chi2 import chi2_quantile
 from slam.loops.closure import LoopClosure, LoopRejection
@@ -31,6 +32,7 @@ from slam.odometry.gaussian_map import GaussianMap
 _GATED = [2, 3, 4, 5]  # yaw, x, y, z in GTSAM's (rotation, translation) tangent order
 _GROUND_CELL = 2.0  # m: cells whose lowest point is taken as the ground
 _MIN_SCORED = 50  # fewer non-ground points than this: score all points
+GRID_CELLS_PER_VOXEL = 2  # the ICP's pairing grid: cells of two target voxels
 
 
 @dataclass
@@ -124,8 +126,9 @@ def target_piece(points: np.ndarray, config: LoopAdvanced) -> TargetPiece:
 
 class LoopTarget:
     """A target prepared once for every query verified against it: its pieces' points (one per
-    target voxel, the first piece's where they overlap) and normals, a k-d tree, and (on first
-    use) the voxel Gaussians of the refinement, built from the `raw` points."""
+    target voxel, the first piece's where they overlap) and normals, a k-d tree, a grid that
+    pairs the ICP's points faster within its few-cell bounds, and (on first use) the voxel
+    Gaussians of the refinement, built from the `raw` points."""
 
     def __init__(
         self,
@@ -140,6 +143,9 @@ class LoopTarget:
         self.points = np.ascontiguousarray(points[keep], dtype=np.float64)
         self.normals = np.ascontiguousarray(normals[keep], dtype=np.float64)
         self.tree = cKDTree(self.points)
+        cell = GRID_CELLS_PER_VOXEL * config.target_voxel
+        fits = NearestGrid.fits(self.points, cell)
+        self.pairing = NearestGrid(self.points, cell) if fits else self.tree  # for ICP
         self._gaussians: GaussianMap | None = None
 
     @classmethod
@@ -172,7 +178,7 @@ class _Registration:
         config: LoopAdvanced,
     ) -> None:
         self.target, self.query, self.estimate, self.config = target.points, query, estimate, config
-        self.tree, self.normals = target.tree, target.normals
+        self.tree, self.pairing, self.normals = target.tree, target.pairing, target.normals
         self.scored = _above_ground(query, config.ground_height)
         if self.scored.sum() < _MIN_SCORED:
             self.scored[:] = True
@@ -188,7 +194,7 @@ class _Registration:
         for distance in (config.hypothesis_spacing, 2 * config.inlier_distance):
             pose = point_to_plane_icp(
                 self.query,
-                self.tree,
+                self.pairing,
                 self.normals,
                 pose,
                 distance,

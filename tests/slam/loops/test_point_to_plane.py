@@ -9,6 +9,7 @@ import pytest
 from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
+from slam.geometry.nearest_grid import NearestGrid
 from slam.loops.point_to_plane import point_to_plane_icp
 
 
@@ -60,10 +61,11 @@ def test_it_recovers_a_known_offset(scene) -> None:
     assert angle < 1e-4
 
 
+@pytest.mark.parametrize("pairing", [cKDTree, lambda points: NearestGrid(points, 0.5)])
 @pytest.mark.parametrize("iterations, convergence", [(30, 1e-5), (2, 1e-5), (30, 1.0)])
-def test_it_lands_where_open3d_lands(scene, iterations: int, convergence: float) -> None:
+def test_it_lands_where_open3d_lands(scene, pairing, iterations: int, convergence: float) -> None:
     """The same pairing, step and stopping rule as Open3D's point-to-plane ICP, to the micron:
-    after two steps, after one (a loose tolerance), and converged."""
+    after two steps, after one (a loose tolerance), and converged; on a k-d tree or a grid."""
     points, normals, query, _ = scene
     start = _pose([0.0, 0.01, -0.02], [0.1, 0.1, 0.0])
     target = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
@@ -76,7 +78,7 @@ def test_it_lands_where_open3d_lands(scene, iterations: int, convergence: float)
         o3d.pipelines.registration.TransformationEstimationPointToPlane(),
         o3d.pipelines.registration.ICPConvergenceCriteria(convergence, convergence, iterations),
     ).transformation
-    ours = point_to_plane_icp(query, cKDTree(points), normals, start, 0.5, iterations, convergence)
+    ours = point_to_plane_icp(query, pairing(points), normals, start, 0.5, iterations, convergence)
     assert not np.allclose(ours, start)
     np.testing.assert_allclose(ours, theirs, atol=1e-6)
 
