@@ -64,15 +64,21 @@ def _query(
     return distance, nearest
 
 
+def _cells(points: np.ndarray, cell: float) -> tuple[np.ndarray, np.ndarray]:
+    """The corner of the points' box and its cells along x, y and z."""
+    if len(points) == 0:
+        return np.zeros(3), np.ones(3, np.int64)
+    origin = points.min(axis=0)
+    return origin, np.floor((points.max(axis=0) - origin) / cell).astype(np.int64) + 1
+
+
 class NearestGrid:
     """`points` sorted into cells of `cell` metres; `data` and `query` as a k-d tree has them."""
 
     def __init__(self, points: np.ndarray, cell: float) -> None:
         self.data = np.ascontiguousarray(points, dtype=np.float64)
         self.cell = float(cell)
-        self.origin = self.data.min(axis=0) if len(self.data) else np.zeros(3)
-        span = (self.data.max(axis=0) - self.origin) if len(self.data) else np.zeros(3)
-        self.dims = np.floor(span / self.cell).astype(np.int64) + 1
+        self.origin, self.dims = _cells(self.data, self.cell)
         index = np.floor((self.data - self.origin) / self.cell).astype(np.int64)
         linear = (index[:, 0] * self.dims[1] + index[:, 1]) * self.dims[2] + index[:, 2]
         self.order = np.argsort(linear, kind="stable")
@@ -83,10 +89,7 @@ class NearestGrid:
     @staticmethod
     def fits(points: np.ndarray, cell: float) -> bool:
         """Whether the points' box holds at most MAX_CELLS cells."""
-        if len(points) == 0:
-            return True
-        span = points.max(axis=0) - points.min(axis=0)
-        return float(np.prod(np.floor(span / cell) + 1)) <= MAX_CELLS
+        return float(np.prod(_cells(points, cell)[1].astype(np.float64))) <= MAX_CELLS
 
     def query(
         self, queries: np.ndarray, distance_upper_bound: float

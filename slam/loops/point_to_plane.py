@@ -1,8 +1,8 @@
 """Point-to-plane ICP against a prepared target: its search structure (a k-d tree, or a
 `NearestGrid`) is built once and shared by every start and every query, where Open3D's
 `registration_icp` rebuilds its own tree on each call (at a loop target's 80,000 points that
-build costs more than the iterations). The pairs' normal
-equations are summed in one compiled pass that holds no lock, so two threads register at once."""
+build costs more than the iterations). The pairs' normal equations are summed in one compiled
+pass that holds no lock, so two threads register at once."""
 
 from __future__ import annotations
 
@@ -48,26 +48,26 @@ def _normal_equations(
 
 def point_to_plane_icp(
     source: np.ndarray,
-    tree: cKDTree | NearestGrid,
+    pairing: cKDTree | NearestGrid,
     normals: np.ndarray,
     start: np.ndarray,
     max_distance: float,
     iterations: int,
     convergence: float,
 ) -> np.ndarray:
-    """The pose of `source` on the tree's points, from `start`: each iteration pairs every
+    """The pose of `source` on the points of `pairing`, from `start`: each iteration pairs every
     source point with its nearest target point within `max_distance` and takes the Gauss-Newton
     step of the point-to-plane distances (small rotations about x, y and z, composed as Open3D
     composes them, and a translation, applied on the left). It stops after `iterations` steps,
     or once a step changes the fitness (the share of paired points) and the RMS pairing distance
     by less than `convergence` each, the criteria of Open3D's ICP; the pose stays where no point
     pairs."""
-    target = tree.data
+    target = pairing.data
     pose = np.array(start, dtype=np.float64)
     previous: tuple[float, float] | None = None
     for step in range(iterations + 1):
         moved = source @ pose[:3, :3].T + pose[:3, 3]
-        distance, nearest = tree.query(moved, distance_upper_bound=max_distance)
+        distance, nearest = pairing.query(moved, distance_upper_bound=max_distance)
         hessian, gradient, pairs, squared = _normal_equations(
             moved, distance, nearest, target, normals
         )
